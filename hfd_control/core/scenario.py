@@ -1,0 +1,263 @@
+"""Scenario files: YAML with units in every key, loaded into frozen dataclasses.
+
+``config/scenarios/thesis_table_3_2.yaml`` (the default) documents every field. Unknown keys,
+wrong types and out-of-range values raise :class:`~.errors.ConfigError` naming the field and what
+is allowed.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, Optional
+
+import yaml
+
+from .allocator_design import PbDesign
+from .disturbance import DisturbanceConfig, Harmonic
+from .errors import ConfigError
+from .nominal import PidGains
+from .plant import MotorParams, PlantParams
+from .trajectory import TrajectoryLimits
+
+ALLOCATORS = ('none', 'smb', 'pb')
+
+
+def _find_default() -> Path:
+    here = Path(__file__).resolve()
+    candidates = [here.parents[2] / 'config' / 'scenarios' / 'thesis_table_3_2.yaml']
+    try:  # installed with colcon: share/hfd_control/config/scenarios
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory('hfd_control')) / 'config' /
+                          'scenarios' / 'thesis_table_3_2.yaml')
+    except Exception:   # noqa: BLE001 - ament index absent or package not installed
+        pass
+    for c in candidates:
+        if c.exists():
+            return c
+    return candidates[0]
+
+
+@dataclass(frozen=True)
+class SmbDesign:
+    kz: float = 1000.0          # allocator speed K_z of eq. (1.15)
+
+    def __post_init__(self):
+        if not (math.isfinite(self.kz) and self.kz > 0):
+            raise ConfigError(f'allocator.smb.kz must be > 0, got {self.kz!r}')
+
+
+@dataclass(frozen=True)
+class SaturationConfig:
+    force_limit: Optional[float] = None   # [N] symmetric |u1|, |u2| bound; None: unconstrained
+    lowpass_hz: float = 16.0              # [Hz] bounds apply to the low-passed forces
+    horizon_s: float = 0.002              # [s] prediction horizon of the bound
+
+    def __post_init__(self):
+        if self.force_limit is not None and not (math.isfinite(self.force_limit)
+                                                 and self.force_limit > 0):
+            raise ConfigError('saturation.force_limit_N must be > 0 N or null, '
+                              f'got {self.force_limit!r}')
+        if not (math.isfinite(self.lowpass_hz) and self.lowpass_hz > 0):
+            raise ConfigError(f'saturation.lowpass_hz must be > 0 Hz, got {self.lowpass_hz!r}')
+        if not (math.isfinite(self.horizon_s) and self.horizon_s >= 0):
+            raise ConfigError(f'saturation.horizon_s must be >= 0 s, got {self.horizon_s!r}')
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run: machine, reference, disturbance, controller, allocator, limits, rate, seed."""
+
+    rate_hz: float = 10000.0
+    seed: int = 0
+    duration_s: Optional[float] = None        # None: end of the move
+    allocator: str = 'pb'
+    plant: PlantParams = field(default_factory=PlantParams)
+    motors: MotorParams = field(default_factory=MotorParams)
+    trajectory: TrajectoryLimits = field(default_factory=TrajectoryLimits)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    controller: PidGains = field(default_factory=PidGains)
+    smb: SmbDesign = field(default_factory=SmbDesign)
+    pb: PbDesign = field(default_factory=PbDesign)
+    saturation: SaturationConfig = field(default_factory=SaturationConfig)
+    source: str = '<defaults>'
+
+    def __post_init__(self):
+        if not (math.isfinite(self.rate_hz) and 10.0 <= self.rate_hz <= 1e6):
+            raise ConfigError(f'rate_hz must be in [10, 1e6] Hz, got {self.rate_hz!r}')
+        if self.allocator not in ALLOCATORS:
+            raise ConfigError(f'allocator.kind must be one of {", ".join(ALLOCATORS)}, '
+                              f'got {self.allocator!r}')
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f'seed must be an integer >= 0, got {self.seed!r}')
+        if self.duration_s is not None and not (math.isfinite(self.duration_s)
+                                                and self.duration_s > 0):
+            raise ConfigError(f'duration_s must be > 0 s or null, got {self.duration_s!r}')
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate_hz
+
+    @property
+    def duration(self) -> float:
+        """Run duration [s]: ``duration_s`` or the end of the move."""
+        if self.duration_s is not None:
+            return self.duration_s
+        return self.trajectory.start + self.trajectory.duration
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration * self.rate_hz))
+
+    def replace(self, **changes) -> 'Scenario':
+        return dataclasses.replace(self, **changes)
+
+    def with_force_limit(self, limit: Optional[float]) -> 'Scenario':
+        return self.replace(saturation=dataclasses.replace(self.saturation, force_limit=limit))
+
+
+# ---------------------------------------------------------------------------------------------
+# YAML mapping: file key -> (dataclass field, scale to SI)
+
+_PLANT = {'m1_kg': ('m1', 1.0), 'm2_kg': ('m2', 1.0), 'b1_kg_per_s': ('b1', 1.0),
+          'b2_kg_per_s': ('b2', 1.0), 'c_kg_per_s': ('c', 1.0), 'k_N_per_um': ('k', 1e6)}
+_MOTORS = {'Km1_N_per_sqrtW': ('Km1', 1.0), 'Km2_N_per_sqrtW': ('Km2', 1.0)}
+_TRAJ = {'stroke_mm': ('stroke', 1e-3), 'velocity_mm_s': ('velocity', 1e-3),
+         'acceleration_mm_s2': ('acceleration', 1e-3), 'jerk_mm_s3': ('jerk', 1e-3),
+         'snap_mm_s4': ('snap', 1e-3), 'start_s': ('start', 1.0)}
+_DIST = {'dc_N': ('dc', 1.0), 'noise_sigma_N': ('noise_sigma', 1.0),
+         'noise_cutoff_hz': ('noise_cutoff', 1.0), 't_on_s': ('t_on', 1.0),
+         't_off_s': ('t_off', 1.0)}
+_HARM = {'amplitude_N': ('amplitude', 1.0), 'frequency_hz': ('frequency', 1.0),
+         'phase_rad': ('phase', 1.0)}
+_PID = {'kp_N_per_m': ('kp', 1.0), 'ki_N_per_m_s': ('ki', 1.0), 'kd_N_s_per_m': ('kd', 1.0),
+        'tf_s': ('tf', 1.0)}
+_SMB = {'kz': ('kz', 1.0)}
+_PB = {'hv_order': ('hv_order', None), 'hv_cutoff_hz': ('hv_cutoff_hz', 1.0),
+       'omega0_hz': ('omega0_hz', 1.0), 'zeta': ('zeta', 1.0), 'epsilon_rad_s': ('epsilon', 1.0),
+       'k_al': ('k_al', 1.0), 'gain_margin': ('gain_margin', 1.0), 'h0_order': ('h0_order', None),
+       'h0_cutoff_hz': ('h0_cutoff_hz', 1.0), 'use_ff': ('use_ff', bool),
+       'use_fb': ('use_fb', bool), 'anti_windup': ('anti_windup', bool)}
+_SAT = {'force_limit_N': ('force_limit', 1.0), 'lowpass_hz': ('lowpass_hz', 1.0),
+        'horizon_s': ('horizon_s', 1.0)}
+
+
+def _number(value):
+    """A float from a YAML scalar; PyYAML reads ``1e6`` (no dot) as a string, accept it."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return None
+    return None
+
+
+def _section(data: Any, where: str, table: Dict[str, tuple], cls, nullable=()):
+    if data is None:
+        return cls()
+    if not isinstance(data, dict):
+        raise ConfigError(f'{where} must be a mapping, got {type(data).__name__}')
+    unknown = sorted(set(data) - set(table))
+    if unknown:
+        raise ConfigError(f'{where}: unknown key(s) {", ".join(unknown)}; allowed: '
+                          f'{", ".join(sorted(table))}')
+    kwargs = {}
+    for key, value in data.items():
+        name, scale = table[key]
+        if value is None and key in nullable:
+            kwargs[name] = None
+        elif scale is bool:
+            if not isinstance(value, bool):
+                raise ConfigError(f'{where}.{key} must be true or false, got {value!r}')
+            kwargs[name] = value
+        elif scale is None:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f'{where}.{key} must be an integer, got {value!r}')
+            kwargs[name] = value
+        else:
+            value = _number(value)
+            if value is None:
+                raise ConfigError(f'{where}.{key} must be a number, got {data[key]!r}')
+            kwargs[name] = float(value) * scale
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f'{where}: {exc}') from None
+
+
+def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario:
+    """Build a :class:`Scenario` from the YAML mapping (see the default file for the fields)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f'{source}: a scenario must be a mapping, got {type(data).__name__}')
+    top = {'rate_hz', 'seed', 'duration_s', 'plant', 'motors', 'trajectory', 'disturbance',
+           'controller', 'allocator', 'saturation', 'description'}
+    unknown = sorted(set(data) - top)
+    if unknown:
+        raise ConfigError(f'{source}: unknown key(s) {", ".join(unknown)}; allowed: '
+                          f'{", ".join(sorted(top))}')
+    dist = dict(data.get('disturbance') or {})
+    harmonics = dist.pop('harmonics', None)
+    dcfg = _section(dist, 'disturbance', _DIST, DisturbanceConfig)
+    if harmonics is not None:
+        if not isinstance(harmonics, list):
+            raise ConfigError('disturbance.harmonics must be a list of '
+                              '{amplitude_N, frequency_hz, phase_rad}')
+        hs = tuple(_section(h, f'disturbance.harmonics[{i}]', _HARM, Harmonic)
+                   for i, h in enumerate(harmonics))
+        dcfg = dataclasses.replace(dcfg, harmonics=hs)
+    alloc = dict(data.get('allocator') or {})
+    unknown = sorted(set(alloc) - {'kind', 'smb', 'pb'})
+    if unknown:
+        raise ConfigError(f'allocator: unknown key(s) {", ".join(unknown)}; allowed: kind, pb, smb')
+    kw: Dict[str, Any] = dict(
+        plant=_section(data.get('plant'), 'plant', _PLANT, PlantParams),
+        motors=_section(data.get('motors'), 'motors', _MOTORS, MotorParams),
+        trajectory=_section(data.get('trajectory'), 'trajectory', _TRAJ, TrajectoryLimits),
+        disturbance=dcfg,
+        controller=_section(data.get('controller'), 'controller', _PID, PidGains),
+        smb=_section(alloc.get('smb'), 'allocator.smb', _SMB, SmbDesign),
+        pb=_section(alloc.get('pb'), 'allocator.pb', _PB, PbDesign, nullable=('k_al',)),
+        saturation=_section(data.get('saturation'), 'saturation', _SAT, SaturationConfig,
+                            nullable=('force_limit_N',)),
+        source=source,
+    )
+    if 'kind' in alloc:
+        kw['allocator'] = alloc['kind']
+    for key, kind in (('rate_hz', float), ('seed', int), ('duration_s', float)):
+        if key in data and data[key] is not None:
+            value = data[key]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    (kind is int and not isinstance(value, int)):
+                raise ConfigError(f'{key} must be {"an integer" if kind is int else "a number"}, '
+                                  f'got {value!r}')
+            kw[key] = kind(value)
+    return Scenario(**kw)
+
+
+def load_scenario(path=None, allocator: Optional[str] = None,
+                  force_limit: Optional[float] = None, **overrides) -> Scenario:
+    """Load a scenario file (default ``config/scenarios/thesis_table_3_2.yaml``).
+
+    ``allocator`` and ``force_limit`` [N] override the file; other keyword arguments replace
+    top-level fields (``rate_hz``, ``seed``, ``duration_s``).
+    """
+    p = Path(path) if path is not None else _find_default()
+    if not p.exists():
+        raise ConfigError(f'scenario file not found: {p}')
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{p}: not valid YAML: {exc}') from None
+    sc = scenario_from_dict(data or {}, str(p))
+    if allocator is not None:
+        sc = sc.replace(allocator=allocator)
+    if force_limit is not None:
+        sc = sc.with_force_limit(force_limit)
+    if overrides:
+        sc = sc.replace(**overrides)
+    return sc

@@ -1,0 +1,164 @@
+"""Offline closed loop: the reference ordering that the ROS node graph reproduces bit for bit.
+
+One sample ``k`` (SPEC §4)::
+
+    z = plant.output()                       # z[k]
+    y_d, v_d, a_d = trajectory.sample(k)
+    u0 = controller.step(y_d, v_d, a_d, z2)  # u0[k]
+    v = allocator.output()                   # from the allocator state after k−1
+    u1, u2, v̂ = saturation.step(*u0, v)      # u[k]
+    allocator.update(*u0, u1, u2, v̂)
+    plant.update(u1, u2, d[k])               # integrate to k+1
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Dict, Optional
+
+import numpy as np
+
+from .allocator_design import discrete_pb_blocks
+from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
+from .disturbance import disturbance_sequence
+from .filters import lowpass_block
+from .metrics import compute_metrics
+from .nominal import NominalController
+from .nullspace import static_null_space, zero_map
+from .plant import TwoMassPlant
+from .saturation import ForceLimits, SaturationHandler
+from .trajectory import TrajectoryGenerator
+
+
+@dataclass
+class Loop:
+    """Fresh blocks for one run of a scenario."""
+
+    scenario: object
+    plant: TwoMassPlant
+    trajectory: TrajectoryGenerator
+    controller: NominalController
+    allocator: object
+    saturation: SaturationHandler
+    disturbance: np.ndarray
+    design: Optional[object] = None
+
+    @property
+    def dt(self) -> float:
+        return self.scenario.dt
+
+    @property
+    def n_steps(self) -> int:
+        return self.scenario.n_steps
+
+
+def build_allocator(sc, plant: TwoMassPlant):
+    """``(allocator, null_space_map, design)`` for ``sc.allocator``."""
+    if sc.allocator == 'none':
+        return NoAllocator(), zero_map(sc.dt), None
+    if sc.allocator == 'smb':
+        return SmbAllocator(sc.motors.R, sc.smb.kz, sc.dt), static_null_space(sc.dt), None
+    blocks, design = discrete_pb_blocks(plant, sc.motors, sc.pb)
+    alloc = ProxyAllocator(blocks['beta'], blocks['hff'], blocks['hfb'], blocks['null'],
+                           anti_windup=sc.pb.anti_windup)
+    # the saturation handler owns its own copy of the null-space map
+    null = type(blocks['null'])(blocks['null'].A, blocks['null'].B, blocks['null'].C,
+                                blocks['null'].D, sc.dt)
+    return alloc, null, design
+
+
+def build_saturation(sc, null) -> SaturationHandler:
+    cfg = sc.saturation
+    limits = None if cfg.force_limit is None else ForceLimits.symmetric(cfg.force_limit)
+    lowpass = lowpass_block(cfg.lowpass_hz, sc.dt) if limits is not None else None
+    horizon = max(1, int(round(cfg.horizon_s * sc.rate_hz)))
+    return SaturationHandler(null, limits, lowpass, horizon)
+
+
+def build_loop(sc) -> Loop:
+    plant = TwoMassPlant(sc.plant, sc.dt)
+    alloc, null, design = build_allocator(sc, plant)
+    return Loop(scenario=sc, plant=plant,
+                trajectory=TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps),
+                controller=NominalController(sc.plant, sc.controller, sc.dt),
+                allocator=alloc, saturation=build_saturation(sc, null),
+                disturbance=disturbance_sequence(sc.disturbance, sc.dt, sc.n_steps, sc.seed),
+                design=design)
+
+
+@dataclass
+class SampleLog:
+    """Signals of one run, one row per sample (SI units)."""
+
+    t: np.ndarray
+    y_d: np.ndarray
+    z: np.ndarray        # (n, 4): z1, z2, ż1, ż2
+    u0: np.ndarray       # (n, 2)
+    u: np.ndarray        # (n, 2)
+    v: np.ndarray        # (n, 2): v, v̂
+    proxy: np.ndarray    # (n, 2): u_D0, u_D
+    d: np.ndarray
+
+
+@dataclass
+class RunResult:
+    metrics: Dict[str, object]
+    log: SampleLog
+
+
+def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) -> SampleLog:
+    """Run every sample of ``loop`` in the reference order; returns the log."""
+    n = loop.n_steps
+    t = np.arange(n) * loop.dt
+    y_d = np.empty(n)
+    z = np.empty((n, 4))
+    u0 = np.empty((n, 2))
+    u = np.empty((n, 2))
+    v = np.empty((n, 2))
+    proxy = np.empty((n, 2))
+    plant, traj, ctrl = loop.plant, loop.trajectory, loop.controller
+    alloc, sat = loop.allocator, loop.saturation
+    d = loop.disturbance
+    d_list = d.tolist()
+    chunk = max(1, n // 20)
+    for k in range(n):
+        zk = plant.output()
+        yd, vd, ad = traj.sample(k)
+        u01, u02 = ctrl.step(yd, vd, ad, zk[1])
+        vk = alloc.output()
+        u1, u2, va = sat.step(u01, u02, vk)
+        alloc.update(u01, u02, u1, u2, va)
+        plant.update(u1, u2, d_list[k])
+        y_d[k] = yd
+        z[k] = zk
+        u0[k] = (u01, u02)
+        u[k] = (u1, u2)
+        v[k] = (vk, va)
+        proxy[k] = alloc.proxy
+        if progress is not None and (k + 1) % chunk == 0:
+            progress(k + 1, n)
+    return SampleLog(t=t, y_d=y_d, z=z, u0=u0, u=u, v=v, proxy=proxy, d=d.copy())
+
+
+def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:
+    """The run's JSON metrics (without ``wall_s``)."""
+    m = compute_metrics(sc, log.t, log.y_d, log.z[:, 1], log.u, log.u0,
+                        proxy=log.proxy[:, 1] if sc.allocator == 'pb' else None, plant=plant)
+    head = {'allocator': sc.allocator, 'force_limit_N': sc.saturation.force_limit,
+            'rate_hz': sc.rate_hz, 'seed': sc.seed, 'steps': len(log.t)}
+    head.update(m)
+    return head
+
+
+def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> RunResult:
+    """Build the loop, run it, and compute the metrics (``wall_s`` = loop time only)."""
+    loop = build_loop(sc)
+    t0 = time.perf_counter()
+    log = run_loop(loop, progress)
+    wall = time.perf_counter() - t0
+    metrics = result_metrics(sc, log, loop.plant)
+    metrics['wall_s'] = wall
+    if loop.design is not None:
+        metrics['K_AL'] = loop.design.k_al
+    metrics['infeasible_samples'] = loop.saturation.infeasible_count
+    return RunResult(metrics=metrics, log=log)
