@@ -113,6 +113,7 @@ class ProxyAllocator:
         B[sh, 2:4] = hfb.B @ Db
         if anti_windup:
             A[sh, sba] = hfb.B @ Cb
+            A[sh, sn] = hfb.B @ Db @ null.C
         Cv = np.zeros(n)
         Cv[sf] = hff.C[0]
         Cv[sh] = hfb.C[0]

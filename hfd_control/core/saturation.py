@@ -43,8 +43,11 @@ class SaturationHandler:
     """``step(u0_1, u0_2, v) -> (u1, u2, v̂)``: forces for sample k and the applied ``v̂[k]``."""
 
     def __init__(self, null: DiscreteStateSpace, limits: Optional[ForceLimits] = None,
-                 lowpass: Optional[DiscreteStateSpace] = None, horizon: int = 20):
+                 lowpass: Optional[DiscreteStateSpace] = None, horizon: int = 20,
+                 lowpass_null: bool = False):
         self.null = null
+        self.lowpass_null = lowpass_null
+        self.extrapolate = 0.0
         self.limits = limits
         self.infeasible_count = 0
         self.clipped_count = 0
@@ -58,6 +61,8 @@ class SaturationHandler:
         lim = self.limits
         self._lo = np.array([lim.u1[0], lim.u2[0]])
         self._hi = np.array([lim.u1[1], lim.u2[1]])
+        self._Fv = None if lowpass is None else DiscreteStateSpace(
+            lowpass.A, lowpass.B, lowpass.C, lowpass.D, lowpass.dt)
         if lowpass is None:
             F = DiscreteStateSpace(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)),
                                    np.eye(2), null.dt)
@@ -65,7 +70,11 @@ class SaturationHandler:
             F = _diag2(lowpass)
         self._F0 = F                                   # F applied to u0
         self._F0_prev = np.zeros(2)
-        # Z = F ∘ N: input v, output F(N v); state [x_N, x_F]
+        # Z = F ∘ N: input v, output F(N v); state [x_N, x_F]. N is already a low-pass
+        # (H_v), so F is applied to u0 only unless lowpass_null is set.
+        if not self.lowpass_null:
+            F = DiscreteStateSpace(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)),
+                                   np.eye(2), null.dt)
         nN, nF = null.n_states, F.n_states
         A = np.zeros((nN + nF, nN + nF))
         A[:nN, :nN] = null.A
@@ -89,6 +98,7 @@ class SaturationHandler:
         self._P = C @ Ah if A.size else np.zeros((2, 0))
         self._S = S[:, 0]
         self._absS = np.abs(self._S)
+        self._priority = int(np.argmax(self._absS))
 
     # -- per sample ------------------------------------------------------------------------------
     def step(self, u0_1: float, u0_2: float, v: float):
@@ -112,7 +122,7 @@ class SaturationHandler:
     def _bound(self, u0_1, u0_2, v):
         f0 = self._F0.step((u0_1, u0_2))
         h = self._h
-        pred0 = f0 + h * (f0 - self._F0_prev)
+        pred0 = f0 + self.extrapolate * h * (f0 - self._F0_prev)
         self._F0_prev = f0.copy()
         free = pred0 + self._P @ self._Z.x
         S = self._S
@@ -129,23 +139,32 @@ class SaturationHandler:
                 lo_v, lo_i = a, i
             if b < hi_v:
                 hi_v, hi_i = b, i
+        # bound the low-frequency part of v only; N(z) filters the rest anyway
+        v_lp = float(self._Fv.step((v,))[0]) if self._Fv is not None else v
         if lo_v > hi_v:
+            # infeasible: keep the bound of the channel that v moves most (largest |S|)
             self.infeasible_count += 1
-            wl, wh = self._absS[lo_i], self._absS[hi_i]
-            return float((lo_v * wl + hi_v * wh) / (wl + wh))
-        if v < lo_v:
+            lo_v, hi_v = self._interval(self._priority, free)
+        if v_lp < lo_v:
             self.clipped_count += 1
-            return float(lo_v)
-        if v > hi_v:
+            return v - v_lp + float(lo_v)
+        if v_lp > hi_v:
             self.clipped_count += 1
-            return float(hi_v)
+            return v - v_lp + float(hi_v)
         return v
+
+    def _interval(self, i, free):
+        a = (self._lo[i] - free[i]) / self._S[i]
+        b = (self._hi[i] - free[i]) / self._S[i]
+        return (a, b) if a <= b else (b, a)
 
     def reset(self) -> None:
         self.null.reset()
         if self.limits is not None:
             self._Z.reset()
             self._F0.reset()
+            if self._Fv is not None:
+                self._Fv.reset()
             self._F0_prev = np.zeros(2)
         self.infeasible_count = 0
         self.clipped_count = 0
