@@ -22,7 +22,7 @@ test: setup
 	$(PY) -m pytest -q test
 
 bench: setup
-	$(PY) -m pytest -q test/bench -s
+	$(PY) -m pytest -q -s test/bench/bench_*.py
 
 clean:
 	rm -rf $(VENV) build install log

@@ -82,9 +82,11 @@ class ProxyAllocator:
                  hfb: DiscreteStateSpace, null: DiscreteStateSpace, anti_windup: bool = True):
         self.blocks = dict(beta=beta, hff=hff, hfb=hfb, null=null)
         self.anti_windup = anti_windup
-        nb, nf, nh, nn = beta.n_states, hff.n_states, hfb.n_states, null.n_states
+        nb, nf, nh = beta.n_states, hff.n_states, hfb.n_states
+        nn = null.n_states if anti_windup else 0
+        nba = nb if anti_windup else 0
         # state X = [x_beta(u0), x_beta(u), x_ff, x_fb, x_null(aw), x_beta(aw)]
-        n = 2 * nb + nf + nh + nn + nb
+        n = 2 * nb + nf + nh + nn + nba
         sb0, sb, sf, sh = slice(0, nb), slice(nb, 2 * nb), slice(2 * nb, 2 * nb + nf), \
             slice(2 * nb + nf, 2 * nb + nf + nh)
         sn = slice(sh.stop, sh.stop + nn)
@@ -102,11 +104,11 @@ class ProxyAllocator:
         A[sf, sf] = hff.A
         A[sf, sb0] = hff.B @ Cb
         B[sf, 0:2] = hff.B @ Db
-        # anti-windup copy: du = N(z) dv; proxy_aw = beta(du)
-        A[sn, sn] = null.A
-        B[sn, 4:5] = null.B
-        A[sba, sba] = beta.A
-        A[sba, sn] = beta.B @ null.C              # null has D = 0
+        if anti_windup:  # copy: du = N(z) dv; proxy_aw = beta(du)
+            A[sn, sn] = null.A
+            B[sn, 4:5] = null.B
+            A[sba, sba] = beta.A
+            A[sba, sn] = beta.B @ null.C          # null has D = 0
         # H_fb driven by u_D + proxy_aw (the proxy of u + N (v − v̂))
         A[sh, sh] = hfb.A
         A[sh, sb] = hfb.B @ Cb
@@ -124,7 +126,9 @@ class ProxyAllocator:
         Dp[0, 0:2] = Db[0]
         Dp[1, 2:4] = Db[0]
         self._A, self._B, self._Cv, self._Cp, self._Dp = A, B, Cv, Cp, Dp
-        self._U = np.zeros(5)
+        self._M = np.block([[A, B], [Cp, Dp]])        # one product per update
+        self._n = n
+        self._xU = np.zeros(n + 5)
         self.x = np.zeros(n)
         self._v = 0.0
         self.proxy = (0.0, 0.0)
@@ -134,15 +138,13 @@ class ProxyAllocator:
         return self._v
 
     def update(self, u0_1, u0_2, u1, u2, v_applied) -> None:
-        U = self._U
-        U[0] = u0_1
-        U[1] = u0_2
-        U[2] = u1
-        U[3] = u2
-        U[4] = self._v - v_applied
-        p = self._Cp @ self.x + self._Dp @ U
-        self.proxy = (float(p[0]), float(p[1]))
-        self.x = self._A @ self.x + self._B @ U
+        n = self._n
+        xU = self._xU
+        xU[:n] = self.x
+        xU[n:] = (u0_1, u0_2, u1, u2, self._v - v_applied)
+        out = self._M @ xU
+        self.x = out[:n]
+        self.proxy = (float(out[n]), float(out[n + 1]))
 
     def reset(self) -> None:
         self.x = np.zeros_like(self.x)

@@ -105,8 +105,8 @@ class TwoMassPlant:
         self.params = params
         self.dt = float(dt)
         self.model = DiscreteStateSpace.from_continuous(*params.state_space(), dt, method='zoh')
-        self._A, self._B = self.model.A, self.model.B
-        self._u = np.zeros(3)
+        self._M = np.hstack([self.model.A, self.model.B])   # x[k+1] = [A B] [x; u]
+        self._xu = np.zeros(7)
         self.x = np.zeros(4)
 
     def output(self):
@@ -114,11 +114,10 @@ class TwoMassPlant:
         return float(x[0]), float(x[1]), float(x[2]), float(x[3])
 
     def update(self, u1: float, u2: float, d: float) -> None:
-        u = self._u
-        u[0] = u1
-        u[1] = u2
-        u[2] = d
-        self.x = self._A @ self.x + self._B @ u
+        xu = self._xu
+        xu[:4] = self.x
+        xu[4:] = (u1, u2, d)
+        self.x = self._M @ xu
 
     def reset(self) -> None:
         self.x = np.zeros(4)

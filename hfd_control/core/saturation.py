@@ -107,17 +107,15 @@ class SaturationHandler:
             if self._static:
                 d = self._D
                 return u0_1 + d[0] * v, u0_2 + d[1] * v, v
-            du = self._C @ null.x
-            null.x = null.A @ null.x + null.B[:, 0] * v
-            return u0_1 + float(du[0]), u0_2 + float(du[1]), v
+            out = null.step((v,))                  # output before update: C x[k] (D = 0)
+            return u0_1 + float(out[0]), u0_2 + float(out[1]), v
         v_hat = self._bound(u0_1, u0_2, v)
         if self._static:
             d = self._D
             return u0_1 + d[0] * v_hat, u0_2 + d[1] * v_hat, v_hat
-        du = self._C @ null.x
-        null.x = null.A @ null.x + null.B[:, 0] * v_hat
+        out = null.step((v_hat,))
         self._Z.update((v_hat,))
-        return u0_1 + float(du[0]), u0_2 + float(du[1]), v_hat
+        return u0_1 + float(out[0]), u0_2 + float(out[1]), v_hat
 
     def _bound(self, u0_1, u0_2, v):
         f0 = self._F0.step((u0_1, u0_2))

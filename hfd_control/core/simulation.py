@@ -59,8 +59,10 @@ def build_allocator(sc, plant: TwoMassPlant):
     if sc.allocator == 'smb':
         return SmbAllocator(sc.motors.R, sc.smb.kz, sc.dt), static_null_space(sc.dt), None
     blocks, design = discrete_pb_blocks(plant, sc.motors, sc.pb)
+    # the anti-windup copy only acts when v is bounded (v̂ = v otherwise): leave it out then
+    bounded = sc.saturation.force_limit is not None
     alloc = ProxyAllocator(blocks['beta'], blocks['hff'], blocks['hfb'], blocks['null'],
-                           anti_windup=sc.pb.anti_windup)
+                           anti_windup=sc.pb.anti_windup and bounded)
     # the saturation handler owns its own copy of the null-space map
     null = type(blocks['null'])(blocks['null'].A, blocks['null'].B, blocks['null'].C,
                                 blocks['null'].D, sc.dt)
@@ -110,12 +112,7 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
     """Run every sample of ``loop`` in the reference order; returns the log."""
     n = loop.n_steps
     t = np.arange(n) * loop.dt
-    y_d = np.empty(n)
-    z = np.empty((n, 4))
-    u0 = np.empty((n, 2))
-    u = np.empty((n, 2))
-    v = np.empty((n, 2))
-    proxy = np.empty((n, 2))
+    y_d, z, u0, u, v, proxy = [], [], [], [], [], []
     plant, traj, ctrl = loop.plant, loop.trajectory, loop.controller
     alloc, sat = loop.allocator, loop.saturation
     d = loop.disturbance
@@ -129,15 +126,18 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
         u1, u2, va = sat.step(u01, u02, vk)
         alloc.update(u01, u02, u1, u2, va)
         plant.update(u1, u2, d_list[k])
-        y_d[k] = yd
-        z[k] = zk
-        u0[k] = (u01, u02)
-        u[k] = (u1, u2)
-        v[k] = (vk, va)
-        proxy[k] = alloc.proxy
+        y_d.append(yd)
+        z.append(zk)
+        u0.append((u01, u02))
+        u.append((u1, u2))
+        v.append((vk, va))
+        proxy.append(alloc.proxy)
         if progress is not None and (k + 1) % chunk == 0:
             progress(k + 1, n)
-    return SampleLog(t=t, y_d=y_d, z=z, u0=u0, u=u, v=v, proxy=proxy, d=d.copy())
+    return SampleLog(t=t, y_d=np.array(y_d), z=np.array(z).reshape(-1, 4),
+                     u0=np.array(u0).reshape(-1, 2), u=np.array(u).reshape(-1, 2),
+                     v=np.array(v).reshape(-1, 2), proxy=np.array(proxy).reshape(-1, 2),
+                     d=d.copy())
 
 
 def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:

@@ -1,0 +1,117 @@
+"""Run the reference scenario: ``python -m hfd_sim.run [--scenario FILE] [--allocator none|smb|pb]
+[--force-limit N] [--json] [--backend offline|ros] [--processes] [--record DIR]``.
+
+Without ``--allocator`` all four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import List, Optional, Tuple
+
+from hfd_control.core.errors import HfdError
+from hfd_control.core.scenario import load_scenario
+from hfd_control.core.simulation import run_offline
+
+# thesis Table 3.2 (simulation): max err, RMS err [µm], P1, P2, P_total [W]
+THESIS_TABLE_3_2 = {
+    ('none', None): (22.73, 8.96, 0.0, 21.982, 21.982),
+    ('smb', None): (23.08, 9.41, 0.038, 11.092, 11.130),
+    ('pb', None): (22.73, 8.96, 0.047, 1.108, 1.155),
+    ('pb', 100.0): (22.73, 8.96, 0.034, 1.396, 1.430),
+}
+ROWS: List[Tuple[str, Optional[float]]] = list(THESIS_TABLE_3_2)
+LABELS = {('none', None): 'no allocator', ('smb', None): 'SMB allocator',
+          ('pb', None): 'PB allocator'}
+
+
+def _label(allocator, limit):
+    return LABELS.get((allocator, limit), f'{allocator.upper() if allocator != "none" else "no"}'
+                      f' allocator' + (f' ±{limit:g} N' if limit else ''))
+
+
+def format_table(results) -> str:
+    head = (f'{"":22s} {"max err":>9s} {"RMS err":>9s} {"P1":>8s} {"P2":>8s} {"P_total":>8s} '
+            f'{"P_opt":>7s} {"P/P_opt":>8s} {"LP |u|":>7s}   thesis P_total\n'
+            f'{"":22s} {"[µm]":>9s} {"[µm]":>9s} {"[W]":>8s} {"[W]":>8s} {"[W]":>8s} '
+            f'{"[W]":>7s} {"":>8s} {"[N]":>7s}\n')
+    lines = []
+    for m in results:
+        key = (m['allocator'], m['force_limit_N'])
+        ref = THESIS_TABLE_3_2.get(key)
+        lines.append(
+            f'{_label(*key):22s} {m["max_err_um"]:9.2f} {m["rms_err_um"]:9.2f} {m["P1_W"]:8.3f} '
+            f'{m["P2_W"]:8.3f} {m["P_total_W"]:8.3f} {m["P_opt_W"]:7.3f} '
+            f'{m["P_total_W"] / m["P_opt_W"]:8.1f} {m["max_lowpass_force_N"]:7.1f}   '
+            + (f'{ref[4]:.3f}' if ref else '-'))
+    first = results[0]
+    foot = (f'\nrate {first["rate_hz"]:g} Hz, seed {first["seed"]}, duration {first["duration_s"]:.3f} s'
+            f', {first["steps"]} samples; P_opt = non-causal energy floor of the same table motion;'
+            f' LP |u| = largest 16 Hz low-passed force')
+    return head + '\n'.join(lines) + foot
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='python -m hfd_sim.run', description=__doc__.split('\n')[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog='example: python -m hfd_sim.run --allocator pb --json')
+    ap.add_argument('--scenario', help='scenario YAML (default config/scenarios/'
+                    'thesis_table_3_2.yaml)')
+    ap.add_argument('--allocator', choices=['none', 'smb', 'pb'],
+                    help='run one allocator (default: all four rows of Table 3.2)')
+    ap.add_argument('--force-limit', type=float, metavar='N',
+                    help='symmetric force limit [N] for the saturation handler (> 0)')
+    ap.add_argument('--json', action='store_true', help='print JSON (one object per run)')
+    ap.add_argument('--backend', choices=['offline', 'ros'], default='offline',
+                    help='offline core loop, or the ROS 2 node graph (lock-step)')
+    ap.add_argument('--processes', action='store_true',
+                    help='with --backend ros: one process per node')
+    ap.add_argument('--record', metavar='DIR', help='with --backend ros: record an MCAP bag')
+    ap.add_argument('--duration', type=float, metavar='S', help='override the run length [s]')
+    args = ap.parse_args(argv)
+    if args.force_limit is not None and not args.force_limit > 0:
+        ap.error(f'--force-limit must be > 0 N, got {args.force_limit}')
+    if args.backend == 'offline' and (args.processes or args.record):
+        ap.error('--processes and --record need --backend ros')
+    rows = ROWS if args.allocator is None else [(args.allocator, args.force_limit)]
+    results = []
+    try:
+        for allocator, limit in rows:
+            kw = {} if args.duration is None else {'duration_s': args.duration}
+            sc = load_scenario(args.scenario, allocator=allocator, **kw)
+            sc = sc.with_force_limit(limit)
+            if args.backend == 'offline':
+                m = run_offline(sc).metrics
+            else:
+                from hfd_sim.graph import run_ros
+                record = None
+                if args.record:
+                    record = args.record if len(rows) == 1 else \
+                        f'{args.record.rstrip("/")}/{allocator}' + (f'_{limit:g}N' if limit else '')
+                m = run_ros(sc, processes=args.processes, record=record)
+            m['backend'] = args.backend
+            results.append(m)
+            if not args.json:
+                print(f'  ran {_label(allocator, limit)}: {m["wall_s"]:.2f} s wall',
+                      file=sys.stderr)
+    except HfdError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    if args.json:
+        out = results[0] if len(results) == 1 else results
+        print(json.dumps(out, indent=None if len(results) == 1 else 1, default=_jsonable))
+    else:
+        print(format_table(results))
+    return 0
+
+
+def _jsonable(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return str(x)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,16 @@
+"""Benchmark: offline PB run of the reference scenario; prints wall time / simulated time.
+
+Run: ``make bench`` (or ``.venv/bin/python -m pytest -s test/bench/bench_offline.py``).
+Goal (issue 2): ratio < 0.25. Figures, not a timed assertion: machines are shared and noisy.
+"""
+from hfd_control.core.scenario import load_scenario
+from hfd_control.core.simulation import run_offline
+
+
+def test_offline_pb_wall_ratio():
+    sc = load_scenario(allocator='pb')
+    walls = sorted(run_offline(sc).metrics['wall_s'] for _ in range(3))
+    sim = sc.n_steps * sc.dt
+    print(f'\noffline PB, {sc.n_steps} samples at {sc.rate_hz:g} Hz: wall {walls[0]:.3f} s '
+          f'(best of 3), simulated {sim:.2f} s, wall/simulated = {walls[0] / sim:.3f} '
+          f'(goal < 0.25), {1e6 * walls[0] / sc.n_steps:.1f} µs/sample')

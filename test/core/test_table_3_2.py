@@ -1,0 +1,59 @@
+"""The reference scenario at 10 kHz against thesis Table 3.2 (issue 2 "Must show").
+
+Reference values: thesis Table 3.2 (simulation). Tolerances are those the issue states.
+"""
+import pytest
+
+from hfd_control.core.scenario import load_scenario
+from hfd_control.core.simulation import run_offline
+
+THESIS_NONE = dict(max_err_um=22.73, rms_err_um=8.96, P_total_W=21.982)   # Table 3.2 row 1
+
+
+@pytest.fixture(scope='module')
+def rows():
+    return {key: run_offline(load_scenario(allocator=key[0], force_limit=key[1])).metrics
+            for key in (('none', None), ('smb', None), ('pb', None), ('pb', 100.0))}
+
+
+def test_no_allocator_within_10_percent_of_thesis(rows):
+    m = rows['none', None]
+    for key, ref in THESIS_NONE.items():
+        assert m[key] == pytest.approx(ref, rel=0.10), key
+
+
+def test_smb_halves_the_power_and_costs_tracking(rows):
+    none, smb = rows['none', None], rows['smb', None]
+    assert 0.45 <= smb['P_total_W'] / none['P_total_W'] <= 0.56
+    assert smb['rms_err_um'] >= none['rms_err_um']
+
+
+def test_pb_cuts_power_without_touching_tracking(rows):
+    none, pb = rows['none', None], rows['pb', None]
+    assert pb['P_total_W'] / none['P_total_W'] <= 0.065
+    # the null space is exact for the sampled plant: identical tracking to ~1e-9 µm
+    assert pb['max_err_um'] == pytest.approx(none['max_err_um'], rel=0.01)
+    assert pb['rms_err_um'] == pytest.approx(none['rms_err_um'], rel=0.01)
+    assert abs(pb['rms_err_um'] - none['rms_err_um']) < 1e-6
+
+
+def test_energy_floor_is_below_every_row(rows):
+    for key, m in rows.items():
+        assert m['P_opt_W'] <= m['P_total_W'], key
+        # the floor depends only on the table motion, which no allocator changes much
+        assert m['P_opt_W'] == pytest.approx(rows['none', None]['P_opt_W'], rel=0.05), key
+
+
+def test_pb_constrained_keeps_tracking(rows):
+    none, pbc = rows['none', None], rows['pb', 100.0]
+    assert pbc['max_err_um'] == pytest.approx(none['max_err_um'], rel=0.01)
+    assert pbc['rms_err_um'] == pytest.approx(none['rms_err_um'], rel=0.01)
+
+
+@pytest.mark.xfail(strict=True, reason='known gap (issue 2 open): the horizon-bound handler '
+                   'gives ~9.9 W and 182 N low-passed at ±100 N; see README "Known gaps"')
+def test_pb_constrained_energy_and_bounds(rows):
+    none, pb, pbc = rows['none', None], rows['pb', None], rows['pb', 100.0]
+    assert pbc['P_total_W'] <= 2 * pb['P_total_W']
+    assert pbc['P_total_W'] <= 0.13 * none['P_total_W']
+    assert pbc['max_lowpass_force_N'] <= 105.0
