@@ -18,6 +18,12 @@ done here instead:
   (largest ``|S_h|``, the screw drive here) keeps its bound; such samples are counted.
 * **Wind-up** is handled in the allocator (model recovery from ``v − v̂ = −δ``).
 
+Known limit (README "Known gaps"): the bound holds ``F(u0 + N v) + N δ``, not ``F(u)`` itself.
+Through ``F ∘ N`` a held ``δ`` reaches half its effect on the low-passed screw force only after
+~30 ms, a quarter period of the 10 Hz disturbance, so individual 10 Hz peaks of ``F(u)`` cannot
+be clipped causally; at ±100 N the low-passed screw force still reaches ~130 N at the onset of
+the disturbance.
+
 ``δ = 0`` whenever the prediction is inside the limits, so without limits ``v̂ = v`` exactly.
 """
 from __future__ import annotations
@@ -57,18 +63,6 @@ def _diag2(f: DiscreteStateSpace) -> DiscreteStateSpace:
     C[0, :n] = C[1, n:] = f.C[0]
     D = np.eye(2) * f.D[0, 0]
     return DiscreteStateSpace(A, B, C, D, f.dt)
-
-
-def _series(first: DiscreteStateSpace, second: DiscreteStateSpace) -> DiscreteStateSpace:
-    """``second ∘ first`` (output of ``first`` feeds ``second``)."""
-    n1, n2 = first.n_states, second.n_states
-    A = np.zeros((n1 + n2, n1 + n2))
-    A[:n1, :n1] = first.A
-    A[n1:, :n1] = second.B @ first.C
-    A[n1:, n1:] = second.A
-    B = np.vstack([first.B, second.B @ first.D])
-    C = np.hstack([second.D @ first.C, second.C])
-    return DiscreteStateSpace(A, B, C, second.D @ first.D, first.dt)
 
 
 class SaturationHandler:

@@ -52,7 +52,7 @@ class SmbDesign:
 class SaturationConfig:
     force_limit: Optional[float] = None   # [N] symmetric |u1|, |u2| bound; None: unconstrained
     lowpass_hz: float = 16.0              # [Hz] bounds apply to the low-passed forces
-    horizon_s: float = 0.010              # [s] prediction horizon of the bound
+    horizon_s: float = 0.005              # [s] prediction horizon of the bound
 
     def __post_init__(self):
         if self.force_limit is not None and not (math.isfinite(self.force_limit)

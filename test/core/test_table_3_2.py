@@ -50,10 +50,15 @@ def test_pb_constrained_keeps_tracking(rows):
     assert pbc['rms_err_um'] == pytest.approx(none['rms_err_um'], rel=0.01)
 
 
-@pytest.mark.xfail(strict=True, reason='known gap (issue 2 open): the horizon-bound handler '
-                   'gives ~9.9 W and 182 N low-passed at ±100 N; see README "Known gaps"')
-def test_pb_constrained_energy_and_bounds(rows):
+def test_pb_constrained_energy(rows):
     none, pb, pbc = rows['none', None], rows['pb', None], rows['pb', 100.0]
     assert pbc['P_total_W'] <= 2 * pb['P_total_W']
     assert pbc['P_total_W'] <= 0.13 * none['P_total_W']
-    assert pbc['max_lowpass_force_N'] <= 105.0
+    # the handler does act: the low-passed screw force is lower than unconstrained
+    assert pbc['max_lowpass_force_N'] < pb['max_lowpass_force_N'] - 5
+
+
+@pytest.mark.xfail(strict=True, reason='known gap (issue 2 open): the low-passed screw force '
+                   'reaches ~130 N at ±100 N (saturation.py "Known limit"; README "Known gaps")')
+def test_pb_constrained_lowpass_bound(rows):
+    assert rows['pb', 100.0]['max_lowpass_force_N'] <= 105.0
