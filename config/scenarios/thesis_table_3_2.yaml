@@ -65,4 +65,5 @@ allocator:
 saturation:             # constraint handler (§3.3.3), PB only
   force_limit_N: null   # symmetric bound on |u1| and |u2|; null = none (--force-limit overrides)
   lowpass_hz: 16.0      # bounds act on the forces low-passed at this cutoff (> 0)
-  horizon_s: 0.005      # prediction horizon of the bound (> 0); also checked at 4x and at DC
+  horizon_s: 0.020      # first coincidence point of the bound (> 0); also at 2x and at steady state
+  predictor_q: 1.0e-4   # process noise of the forecast model (DC + ramp + the omega0_hz harmonic)

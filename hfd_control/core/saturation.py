@@ -1,30 +1,29 @@
 """Saturation handler (thesis §3.3.3, eq. 3.22-3.27), re-designed so that it works in discrete time.
 
 It owns the null-space map ``N(z)`` (``u = u0 + N(z) v̂``) and adds to the allocator's ``v`` a
-correction ``δ`` (``v̂ = v + δ``) that keeps the low-frequency forces inside
-``U⁻ ≤ F(u) ≤ U⁺`` (``F``: the 16 Hz Butterworth; the thesis, too, bounds only the
-low-frequency part, §3.3.3 end and §3.4.3.2). What the printed method glosses over, and what is
-done here instead:
+correction ``δ`` (``v̂ = v + δ``) that keeps the low-frequency forces inside ``U⁻ ≤ u ≤ U⁺``.
+As in the thesis (§3.3.3 end, §3.4.3.2) only the low-frequency part is bounded: the forces after
+``F``, the 16 Hz Butterworth. What the printed method glosses over, and what is done instead:
 
 * **Tiny Markov parameters.** At 10 kHz the first non-zero Markov parameter of the ``u2``
   channel is ~3e-6, so a one-step-ahead bound (eq. 3.24-3.26) lets ``v`` jump by 1e5 N per
-  sample and chatters. Here the bound is placed ``h`` samples ahead (``horizon_s``) where the
-  step response ``S_h`` of ``F∘N`` is of order one: a single-coincidence-point predictive bound.
+  sample and chatters (measured: 9-17 W at ±100 N). Here a held ``δ`` is bounded at coincidence
+  points ``horizons`` samples ahead (20 ms and 40 ms by default), where its step response through
+  ``N`` is of order one, and at steady state — a receding-horizon bound with one decision.
 * **Noisy v.** ``v`` carries broadband feedforward that ``N`` filters out; bounding ``v`` itself
-  clips that noise and biases the low-frequency forces. So only ``δ`` is bounded and held over
-  the horizon; the unconstrained forces ``F(u0 + N v)`` are predicted by extrapolating their
-  last samples (quadratic through the last three, ``extrapolation``).
-* **Infeasible bounds** (no ``δ`` satisfies both channels): the channel that ``δ`` moves most
-  (largest ``|S_h|``, the screw drive here) keeps its bound; such samples are counted.
+  clips that noise and biases the low-frequency forces. So only ``δ`` is bounded.
+* **Prediction.** The low-passed unconstrained forces ``F(u0 + N v)`` are forecast with an
+  internal model of the disturbance the allocator is designed for (DC + ramp + the ω0 harmonic
+  of ``W_d``), tracked by a steady-state Kalman observer (:class:`HarmonicPredictor`). At steady
+  state the bound uses the model's envelope (level ± harmonic amplitude): shifting the mean
+  re-assignment costs far less than clipping each 10 Hz peak — at 10 Hz, 1 N less on the screw
+  drive needs ~4 N more on the linear motor (|G1/G2|), at DC only 1 N.
+* **Infeasible bounds**: the screw drive's bounds win; such samples are counted.
 * **Wind-up** is handled in the allocator (model recovery from ``v − v̂ = −δ``).
 
-Known limit (README "Known gaps"): the bound holds ``F(u0 + N v) + N δ``, not ``F(u)`` itself.
-Through ``F ∘ N`` a held ``δ`` reaches half its effect on the low-passed screw force only after
-~30 ms, a quarter period of the 10 Hz disturbance, so individual 10 Hz peaks of ``F(u)`` cannot
-be clipped causally; at ±100 N the low-passed screw force still reaches ~130 N at the onset of
-the disturbance.
-
-``δ = 0`` whenever the prediction is inside the limits, so without limits ``v̂ = v`` exactly.
+``δ = 0`` whenever every forecast is inside the limits, so without limits ``v̂ = v`` exactly.
+Known limit: the broadband part of the forces (30 Hz noise leaking below 16 Hz) is not
+predictable, so the bound is exceeded by about that amplitude (~14 N at ±100 N; README).
 """
 from __future__ import annotations
 
@@ -65,12 +64,55 @@ def _diag2(f: DiscreteStateSpace) -> DiscreteStateSpace:
     return DiscreteStateSpace(A, B, C, D, f.dt)
 
 
+class HarmonicPredictor:
+    """Observer of ``f = level + slope·t + a cos ω0 t + b sin ω0 t`` per channel (the internal
+    model W_d already assumes: DC plus the dominant harmonic ω0), used to forecast the
+    low-passed unconstrained forces ``p`` samples ahead and their steady-state envelope.
+
+    A steady-state Kalman gain (process noise ``q``, measurement noise 1) fixes how fast the
+    model follows; forecasts are ``C A^p x̂``.
+    """
+
+    def __init__(self, omega0: float, dt: float, q: float = 1e-4):
+        from scipy.linalg import solve_discrete_are
+        c, s_ = np.cos(omega0 * dt), np.sin(omega0 * dt)
+        A = np.array([[1.0, dt, 0, 0], [0, 1.0, 0, 0], [0, 0, c, s_], [0, 0, -s_, c]])
+        C = np.array([[1.0, 0, 1.0, 0]])
+        Q = np.diag([q, q / dt ** 2 * 1e-4, q, q])
+        P = solve_discrete_are(A.T, C.T, Q, np.eye(1))
+        self.L = (A @ P @ C.T @ np.linalg.inv(C @ P @ C.T + 1.0))[:, 0]
+        self.A, self.C = A, C[0]
+        self.x = np.zeros((2, 4))
+
+    def update(self, f) -> None:
+        for i in range(2):
+            x = self.x[i]
+            self.x[i] = self.A @ x + self.L * (f[i] - self.C @ x)
+
+    def forecast(self, Ap: np.ndarray) -> np.ndarray:
+        """``C A^p x̂`` for both channels; ``Ap = A^p`` precomputed."""
+        return self.x @ Ap.T @ self.C
+
+    def envelope(self):
+        """Steady state ``(low, high)`` per channel: level ∓ harmonic amplitude (slope ignored)."""
+        amp = np.hypot(self.x[:, 2], self.x[:, 3])
+        return self.x[:, 0] - amp, self.x[:, 0] + amp
+
+    def reset(self) -> None:
+        self.x[:] = 0.0
+
+
 class SaturationHandler:
-    """``step(u0_1, u0_2, v) -> (u1, u2, v̂)``: forces for sample k and the applied ``v̂[k]``."""
+    """``step(u0_1, u0_2, v) -> (u1, u2, v̂)``: forces for sample k and the applied ``v̂[k]``.
+
+    ``limits`` None: ``v̂ = v``. ``lowpass``: the SISO filter ``F`` whose output is bounded;
+    ``horizons``: coincidence points [samples]; ``omega0``: harmonic of the internal model
+    [rad/s]; ``q``: its process noise (how fast the forecast follows).
+    """
 
     def __init__(self, null: DiscreteStateSpace, limits: Optional[ForceLimits] = None,
-                 lowpass: Optional[DiscreteStateSpace] = None, horizon: int = 50,
-                 extrapolation: int = 2):
+                 lowpass: Optional[DiscreteStateSpace] = None, horizons=(200, 400),
+                 omega0: float = 20 * np.pi, q: float = 1e-4):
         self.null = null
         self.limits = limits
         self.infeasible_count = 0
@@ -79,10 +121,9 @@ class SaturationHandler:
         self._static = null.n_states == 0
         self._D = null.D[:, 0]
         if limits is not None:
-            self._setup_bounds(null, lowpass, horizon, extrapolation)
+            self._setup_bounds(null, lowpass, horizons, omega0, q)
 
-    # -- design --------------------------------------------------------------------------------
-    def _setup_bounds(self, null, lowpass, horizon, extrapolation):
+    def _setup_bounds(self, null, lowpass, horizons, omega0, q):
         lim = self.limits
         self._lo = np.array([lim.u1[0], lim.u2[0]])
         self._hi = np.array([lim.u1[1], lim.u2[1]])
@@ -91,38 +132,21 @@ class SaturationHandler:
                                    np.eye(2), null.dt)
         else:
             F = _diag2(lowpass)
-        self._unc = _copy(null)               # N driven by the unconstrained v
-        self._F = F                           # F(u0 + N v)
-        # δ -> N δ. N is itself the 16 Hz low-pass H_v; passing it through F again would add
-        # F's lag and make the near coincidence point uncontrollable (S_h ~ 3e-3 at 5 ms)
-        self._Z = _copy(null)
+        self._unc = _copy(null)          # N driven by the unconstrained v
+        self._F = F                      # F(u0 + N v)
+        self._Z = _copy(null)            # N driven by δ (N is itself the 16 Hz H_v)
+        self._pred = HarmonicPredictor(omega0, null.dt, q)
         Z = self._Z
-        h = 0 if Z.n_states == 0 else max(1, int(horizon))
-        # coincidence points: h (extrapolated prediction), 4h and steady state (held prediction);
-        # one point alone lets the slow u2 channel drift out of bounds after the horizon
-        self._h = h
-        points = [h, 4 * h] if h else [0]
-        P, S = [], []
-        for p in points:
-            Sp = Z.D[:, 0].copy()
+        self._points = []                # (C A^p, S_p, A_model^p)
+        for p in ([] if self._static else horizons):
+            S = Z.D[:, 0].copy()
             Ak = np.eye(Z.n_states)
-            for _ in range(p):
-                Sp = Sp + (Z.C @ Ak @ Z.B)[:, 0]
+            for _ in range(int(p)):
+                S = S + (Z.C @ Ak @ Z.B)[:, 0]
                 Ak = Z.A @ Ak
-            P.append(Z.C @ Ak)
-            S.append(Sp)
-        if h:
-            P.append(np.zeros_like(P[0]))
-            S.append(Z.dcgain()[:, 0])
-        self._Ps, self._Ss = P, S
-        self._S = S[0]
-        self._priority = int(np.argmax(np.abs(S[0])))
-        # extrapolation to k+h from y[k], y[k-h], y[k-2h] (spaced h apart: a difference of
-        # neighbouring samples would amplify the noise by ~h²)
-        self._w = {2: np.array([3.0, -3.0, 1.0]), 1: np.array([2.0, -1.0, 0.0]),
-                   0: np.array([1.0, 0.0, 0.0])}[extrapolation]
-        self._ring = np.zeros((2 * max(h, 1) + 1, 2))
-        self._pos = 0
+            self._points.append((Z.C @ Ak, S, np.linalg.matrix_power(self._pred.A, int(p))))
+        self._S_dc = Z.dcgain()[:, 0]
+        self._priority = 0               # the screw drive's bounds win when infeasible
 
     # -- per sample ------------------------------------------------------------------------------
     def step(self, u0_1: float, u0_2: float, v: float):
@@ -139,29 +163,31 @@ class SaturationHandler:
     def _correction(self, u0_1, u0_2, v):
         du = self._unc.step((v,))
         f = self._F.step((u0_1 + du[0], u0_2 + du[1]))
-        ring, h = self._ring, self._h
-        n = len(ring)
-        self._pos = p = (self._pos + 1) % n
-        ring[p] = f
-        hist = ring[[p, (p - h) % n, (p - 2 * h) % n]]
+        pred = self._pred
+        pred.update(f)
         x = self._Z.x
+        cons = [(b, b, S) for b, S in
+                ((pred.forecast(Am) + P @ x, S) for P, S, Am in self._points)]
+        env_lo, env_hi = pred.envelope()
+        cons.append((env_lo, env_hi, self._S_dc))
         lo_d, hi_d = -np.inf, np.inf
-        prio = (-np.inf, np.inf)
-        for j, (P, S) in enumerate(zip(self._Ps, self._Ss)):
-            base = (self._w @ hist if j == 0 else f) + P @ x
-            for i in range(2):
-                if S[i] == 0.0:
+        prio_lo, prio_hi = -np.inf, np.inf
+        lo, hi = self._lo, self._hi
+        for base_lo, base_hi, S in cons:
+            for i in (0, 1):
+                s = S[i]
+                if s > 0:
+                    a, b = (lo[i] - base_lo[i]) / s, (hi[i] - base_hi[i]) / s
+                elif s < 0:
+                    a, b = (hi[i] - base_hi[i]) / s, (lo[i] - base_lo[i]) / s
+                else:
                     continue
-                a = (self._lo[i] - base[i]) / S[i]
-                b = (self._hi[i] - base[i]) / S[i]
-                if a > b:
-                    a, b = b, a
                 lo_d, hi_d = max(lo_d, a), min(hi_d, b)
                 if i == self._priority:
-                    prio = (max(prio[0], a), min(prio[1], b))
+                    prio_lo, prio_hi = max(prio_lo, a), min(prio_hi, b)
         if lo_d > hi_d:
             self.infeasible_count += 1
-            lo_d, hi_d = prio if prio[0] <= prio[1] else (prio[0], prio[0])
+            lo_d, hi_d = (prio_lo, prio_hi) if prio_lo <= prio_hi else (prio_lo, prio_lo)
         delta = min(max(0.0, lo_d), hi_d)
         if delta != 0.0:
             self.clipped_count += 1
@@ -176,7 +202,6 @@ class SaturationHandler:
             self._unc.reset()
             self._F.reset()
             self._Z.reset()
-            self._ring[:] = 0.0
-            self._pos = 0
+            self._pred.reset()
         self.infeasible_count = 0
         self.clipped_count = 0

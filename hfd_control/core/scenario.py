@@ -52,7 +52,8 @@ class SmbDesign:
 class SaturationConfig:
     force_limit: Optional[float] = None   # [N] symmetric |u1|, |u2| bound; None: unconstrained
     lowpass_hz: float = 16.0              # [Hz] bounds apply to the low-passed forces
-    horizon_s: float = 0.005              # [s] prediction horizon of the bound
+    horizon_s: float = 0.020              # [s] first coincidence point (second at 2x)
+    predictor_q: float = 1e-4             # process noise of the forecast model (> 0)
 
     def __post_init__(self):
         if self.force_limit is not None and not (math.isfinite(self.force_limit)
@@ -61,8 +62,10 @@ class SaturationConfig:
                               f'got {self.force_limit!r}')
         if not (math.isfinite(self.lowpass_hz) and self.lowpass_hz > 0):
             raise ConfigError(f'saturation.lowpass_hz must be > 0 Hz, got {self.lowpass_hz!r}')
-        if not (math.isfinite(self.horizon_s) and self.horizon_s >= 0):
-            raise ConfigError(f'saturation.horizon_s must be >= 0 s, got {self.horizon_s!r}')
+        if not (math.isfinite(self.horizon_s) and self.horizon_s > 0):
+            raise ConfigError(f'saturation.horizon_s must be > 0 s, got {self.horizon_s!r}')
+        if not (math.isfinite(self.predictor_q) and self.predictor_q > 0):
+            raise ConfigError(f'saturation.predictor_q must be > 0, got {self.predictor_q!r}')
 
 
 @dataclass(frozen=True)
@@ -140,7 +143,7 @@ _PB = {'hv_order': ('hv_order', None), 'hv_cutoff_hz': ('hv_cutoff_hz', 1.0),
        'h0_cutoff_hz': ('h0_cutoff_hz', 1.0), 'use_ff': ('use_ff', bool),
        'use_fb': ('use_fb', bool), 'anti_windup': ('anti_windup', bool)}
 _SAT = {'force_limit_N': ('force_limit', 1.0), 'lowpass_hz': ('lowpass_hz', 1.0),
-        'horizon_s': ('horizon_s', 1.0)}
+        'horizon_s': ('horizon_s', 1.0), 'predictor_q': ('predictor_q', 1.0)}
 
 
 def _number(value):

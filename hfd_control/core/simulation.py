@@ -73,8 +73,9 @@ def build_saturation(sc, null) -> SaturationHandler:
     cfg = sc.saturation
     limits = None if cfg.force_limit is None else ForceLimits.symmetric(cfg.force_limit)
     lowpass = lowpass_block(cfg.lowpass_hz, sc.dt) if limits is not None else None
-    horizon = max(1, int(round(cfg.horizon_s * sc.rate_hz)))
-    return SaturationHandler(null, limits, lowpass, horizon)
+    h = max(1, int(round(cfg.horizon_s * sc.rate_hz)))
+    return SaturationHandler(null, limits, lowpass, horizons=(h, 2 * h),
+                             omega0=2 * np.pi * sc.pb.omega0_hz, q=cfg.predictor_q)
 
 
 def build_loop(sc) -> Loop:

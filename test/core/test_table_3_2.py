@@ -59,6 +59,6 @@ def test_pb_constrained_energy(rows):
 
 
 @pytest.mark.xfail(strict=True, reason='known gap (issue 2 open): the low-passed screw force '
-                   'reaches ~130 N at ±100 N (saturation.py "Known limit"; README "Known gaps")')
+                   'reaches ~114 N at ±100 N (saturation.py "Known limit"; README "Known gaps")')
 def test_pb_constrained_lowpass_bound(rows):
     assert rows['pb', 100.0]['max_lowpass_force_N'] <= 105.0
