@@ -24,9 +24,9 @@ class DiscreteStateSpace:
 
     def __init__(self, A, B, C, D, dt: float):
         D = np.atleast_2d(np.asarray(D, dtype=float))
-        A = np.asarray(A, dtype=float).reshape(-1, int(np.sqrt(np.size(A))) or 0) if np.size(A) \
-            else np.zeros((0, 0))
-        n = A.shape[0]
+        A = np.asarray(A, dtype=float)
+        n = int(round(np.sqrt(A.size)))
+        A = A.reshape(n, n)
         B = np.asarray(B, dtype=float).reshape(n, D.shape[1])
         C = np.asarray(C, dtype=float).reshape(D.shape[0], n)
         self.A, self.B, self.C, self.D, self.dt = A, B, C, D, float(dt)
@@ -128,11 +128,6 @@ def _balance_transform(A, B, C):
     M[n, :n] = np.abs(C[0])
     _, (scale, _) = matrix_balance(M, permute=False, separate=True)
     return np.diag(scale[:n] / scale[n])
-
-
-def poly_at(p: np.ndarray, s) -> np.ndarray:
-    """Evaluate polynomial coefficients ``p`` (highest power first) at ``s``."""
-    return np.polyval(p, s)
 
 
 def poly_mirror(p: np.ndarray) -> np.ndarray:

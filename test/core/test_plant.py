@@ -1,5 +1,6 @@
 """Two-mass plant: ZOH discretisation against python-control and scipy; exact null space."""
 import control
+import pytest
 import numpy as np
 from scipy import signal
 
@@ -72,3 +73,12 @@ def test_static_null_space_is_orthonormal():
     A, B, C, D = P.state_space()
     Ad, Bd, *_ = signal.cont2discrete((A, B, C, D), DT, method='zoh')
     np.testing.assert_allclose(TwoMassPlant(P, DT).model.A, Ad, rtol=1e-12)
+
+
+def test_markov_parameters_of_the_null_space_map():
+    # saturation.py: the u2 channel's first non-zero Markov parameter is ~3e-6 at 10 kHz (why a
+    # one-step bound of eq. 3.26 chatters); the u1 channel's is ~1e-2
+    m = dynamic_null_space(TwoMassPlant(P, DT)).markov(3)[:, :, 0]
+    assert np.all(m[0] == 0)
+    assert abs(m[1, 1]) == pytest.approx(3.1e-6, rel=0.05)
+    assert abs(m[1, 0]) == pytest.approx(9.9e-3, rel=0.05)
