@@ -1,0 +1,21 @@
+"""Exceptions of the bag package: one class per thing that can go wrong."""
+
+
+class BagError(Exception):
+    """Base class of every bag error."""
+
+
+class MessageDefinitionError(BagError):
+    """A message type's ``.msg`` definition or type hash cannot be found."""
+
+
+class BagWriteError(BagError):
+    """A bag cannot be created or written (existing path, unknown topic, closed writer)."""
+
+
+class BagReadError(BagError):
+    """A bag directory or its ``.mcap`` file is missing, malformed or not a ROS 2 bag."""
+
+
+class RecoveryError(BagError):
+    """A truncated ``.mcap`` file holds nothing that can be recovered."""

@@ -1,0 +1,65 @@
+"""The run description a bag carries, so a bag alone is enough to analyse or replay a run.
+
+Stored as string key/values (MCAP metadata record ``hfd_run`` at the start of the file, and
+``custom_data`` of ``metadata.yaml``): the scenario file's YAML text, the overrides applied to it
+(allocator, force limit, duration) and ``repr()`` of the resulting core ``Scenario``, which
+:func:`scenario_from_run_data` uses to check that the rebuilt scenario is the same one.
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from hfd_control.bag.errors import BagReadError
+
+PREFIX = 'hfd.'
+
+
+def run_data(scenario: Any, **extra: str) -> dict[str, str]:
+    """String key/values describing a run of core ``Scenario`` ``scenario`` (plus ``extra``)."""
+    source = Path(scenario.source)
+    text = source.read_text() if source.is_file() else ''
+    limit = scenario.saturation.force_limit
+    data = {
+        'scenario_yaml': text,
+        'scenario_source': str(scenario.source),
+        'allocator': scenario.allocator,
+        'force_limit_N': '' if limit is None else repr(float(limit)),
+        'duration_s': '' if scenario.duration_s is None else repr(float(scenario.duration_s)),
+        'rate_hz': repr(float(scenario.rate_hz)),
+        'seed': str(scenario.seed),
+        'n_steps': str(scenario.n_steps),
+        'scenario_repr': repr(scenario),
+    }
+    data.update(extra)
+    return {PREFIX + k: v for k, v in data.items()}
+
+
+def scenario_from_run_data(data: Mapping[str, str]) -> Any:
+    """Rebuild the core ``Scenario`` of a run from its stored description.
+
+    Raises:
+        BagReadError: the bag has no run description, or the rebuilt scenario differs.
+    """
+    from hfd_control.core.scenario import scenario_from_dict
+
+    key = PREFIX + 'scenario_yaml'
+    if key not in data:
+        raise BagReadError('the bag holds no run description (hfd.scenario_yaml); it was not '
+                           'recorded by hfd_sim.run --record')
+    get = lambda name: data.get(PREFIX + name, '')  # noqa: E731
+    sc = scenario_from_dict(yaml.safe_load(get('scenario_yaml')) or {}, get('scenario_source'))
+    sc = sc.replace(allocator=get('allocator'),
+                    duration_s=float(get('duration_s')) if get('duration_s') else None)
+    sc = sc.with_force_limit(float(get('force_limit_N')) if get('force_limit_N') else None)
+    stored = get('scenario_repr')
+    if stored and repr(sc) != stored:
+        fields = [f.name for f in dataclasses.fields(sc)]
+        raise BagReadError(f'the scenario rebuilt from the bag differs from the recorded one '
+                           f'(the core changed since the recording?; fields {fields}); '
+                           f'recorded: {stored}; rebuilt: {sc!r}')
+    return sc

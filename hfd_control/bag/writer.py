@@ -1,0 +1,276 @@
+"""Write a rosbag2 bag directory: ``metadata.yaml`` (version 9, Jazzy) + one ``.mcap`` file.
+
+The ``.mcap`` follows the MCAP ``ros2`` profile as rosbag2's ``mcap`` storage plugin writes it:
+schemas ``pkg/msg/Type`` in ``ros2msg`` encoding with the complete definition, channels with
+``cdr`` encoding and ``offered_qos_profiles`` / ``topic_type_hash`` metadata, and a ``rosbag2``
+metadata record holding the serialized ``metadata.yaml`` content. Crash safety: chunks are small
+and :meth:`BagWriter.write` flushes every ``flush_every`` messages or ``flush_period_s`` seconds,
+so after a SIGKILL only the chunk in memory is lost and ``python -m hfd_control.bag.recover``
+rebuilds the rest. Each message's MCAP ``sequence`` is the publisher's sequence number, from which
+the audit (:mod:`hfd_control.bag.audit`) is rebuilt; it is also stored in ``custom_data``.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from hfd_control.bag.audit import SequenceAudit, TopicAudit
+from hfd_control.bag.errors import BagWriteError
+from hfd_control.bag.msgdefs import full_type, message_definition, type_hash
+
+#: MCAP chunk size [byte]: small, so a crash loses little (rosbag2 default is 768 KiB).
+DEFAULT_CHUNK_SIZE = 128 * 1024
+#: Flush (end the chunk and write it out) after this many messages [1] ...
+DEFAULT_FLUSH_EVERY = 100
+#: ... or after this much wall time since the last flush [s].
+DEFAULT_FLUSH_PERIOD_S = 0.2
+#: ``custom_data`` key of the per-topic audit (JSON), and the MCAP metadata record names.
+AUDIT_KEY = 'hfd.audit'
+RUN_RECORD = 'hfd_run'
+AUDIT_RECORD = 'hfd_audit'
+ROSBAG2_RECORD = 'rosbag2'
+#: Infinite duration as rosbag2 writes it in QoS profiles.
+_INFINITE = {'sec': 2147483647, 'nsec': 4294967295}
+
+#: The recorder's own QoS (RELIABLE, KEEP_ALL, VOLATILE) as a metadata version 9 profile.
+RELIABLE_KEEP_ALL = {
+    'history': 'keep_all', 'depth': 0, 'reliability': 'reliable', 'durability': 'volatile',
+    'deadline': _INFINITE, 'lifespan': _INFINITE, 'liveliness': 'automatic',
+    'liveliness_lease_duration': _INFINITE, 'avoid_ros_namespace_conventions': False,
+}
+
+
+class _NoAliasDumper(yaml.SafeDumper):
+    """Safe YAML dumper that writes repeated values in full (no ``&id001`` anchors)."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def dump_yaml(data: Any) -> str:
+    """YAML text of ``data`` in document order, without anchors or aliases."""
+    return yaml.dump(data, Dumper=_NoAliasDumper, sort_keys=False)
+
+
+class TopicInfo(NamedTuple):
+    """One recorded topic."""
+
+    name: str
+    msgtype: str            # pkg/msg/Type
+    channel_id: int
+    offered_qos_profiles: list[dict[str, Any]]
+    type_hash: str
+
+
+def bag_file_name(path: Path) -> str:
+    """rosbag2's file name for the first (only) storage file of bag directory ``path``."""
+    return f'{path.name}_0.mcap'
+
+
+class BagWriter:
+    """Writer of one bag directory. Not thread-safe: call from one thread (or under a lock).
+
+    Args:
+        path: bag directory to create; must not exist or be empty.
+        chunk_size: MCAP chunk size [byte].
+        flush_every: write the chunk out after this many messages [1].
+        flush_period_s: ... or when this long [s] has passed since the last flush.
+        compression: ``'zstd'``, ``'lz4'`` or ``'none'`` (per chunk).
+        run_data: string key/values describing the run (scenario etc.), stored at once in an
+            MCAP metadata record ``hfd_run`` (survives a crash) and in ``custom_data``.
+        clock: monotonic clock [s] used for ``flush_period_s``.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *,
+                 chunk_size: int = DEFAULT_CHUNK_SIZE,
+                 flush_every: int = DEFAULT_FLUSH_EVERY,
+                 flush_period_s: float = DEFAULT_FLUSH_PERIOD_S,
+                 compression: str = 'zstd',
+                 run_data: Mapping[str, str] | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if chunk_size <= 0 or flush_every <= 0 or flush_period_s <= 0.0:
+            raise BagWriteError(
+                'chunk_size, flush_every and flush_period_s must be > 0, got '
+                f'{chunk_size}, {flush_every}, {flush_period_s}')
+        compressions = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
+                        'none': CompressionType.NONE}
+        if compression not in compressions:
+            raise BagWriteError(f'compression must be one of {sorted(compressions)}, '
+                                f'got {compression!r}')
+        self.path = Path(path)
+        if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
+            raise BagWriteError(f'bag path {self.path} exists and is not an empty directory')
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.mcap_path = self.path / bag_file_name(self.path)
+        self._stream = open(self.mcap_path, 'wb')
+        self._writer = Writer(self._stream, chunk_size=chunk_size,
+                              compression=compressions[compression])
+        self._writer.start(profile='ros2', library='hfd_control.bag (mcap python)')
+        self._compression = compression
+        self._flush_every = flush_every
+        self._flush_period_s = flush_period_s
+        self._clock = clock
+        self._schemas: dict[str, int] = {}
+        self.topics: dict[str, TopicInfo] = {}
+        self._audits: dict[str, SequenceAudit] = {}
+        self._custom_data: dict[str, str] = dict(run_data or {})
+        self._pending = 0
+        self._last_flush = clock()
+        self._t_min: int | None = None
+        self._t_max: int | None = None
+        self.closed = False
+        if run_data:
+            self._writer.add_metadata(RUN_RECORD, dict(run_data))
+        self._stream.flush()
+
+    # -- topics ---------------------------------------------------------------------------
+    def add_topic(self, name: str, msgtype: str,
+                  offered_qos_profiles: Sequence[Mapping[str, Any]] = (RELIABLE_KEEP_ALL,),
+                  ) -> TopicInfo:
+        """Register topic ``name`` of type ``msgtype``; its schema is embedded once per type."""
+        self._check_open()
+        if name in self.topics:
+            raise BagWriteError(f'topic {name} already added')
+        msgtype = full_type(msgtype)
+        rihs01 = type_hash(msgtype)
+        if msgtype not in self._schemas:
+            self._schemas[msgtype] = self._writer.register_schema(
+                name=msgtype, encoding='ros2msg', data=message_definition(msgtype).encode())
+        profiles = [dict(p) for p in offered_qos_profiles]
+        channel_id = self._writer.register_channel(
+            topic=name, message_encoding='cdr', schema_id=self._schemas[msgtype],
+            metadata={'offered_qos_profiles': dump_yaml(profiles),
+                      'topic_type_hash': rihs01})
+        info = TopicInfo(name, msgtype, channel_id, profiles, rihs01)
+        self.topics[name] = info
+        self._audits[name] = SequenceAudit()
+        return info
+
+    # -- messages -------------------------------------------------------------------------
+    def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None,
+              sequence: int = 0) -> None:
+        """Write one CDR-serialized message.
+
+        Args:
+            topic: a topic added with :meth:`add_topic`.
+            data: CDR bytes including the 4-byte encapsulation header (as rclpy ``raw=True``).
+            log_time: receive time [ns].
+            publish_time: publisher's send time [ns]; ``log_time`` if unknown.
+            sequence: publisher's sequence number of the message (0 if unknown).
+        """
+        self._check_open()
+        info = self.topics.get(topic)
+        if info is None:
+            raise BagWriteError(f'topic {topic} was not added; added: {sorted(self.topics)}')
+        self._writer.add_message(channel_id=info.channel_id, log_time=log_time, data=data,
+                                 publish_time=log_time if publish_time is None else publish_time,
+                                 sequence=sequence & 0xFFFFFFFF)
+        self._audits[topic].observe(sequence)
+        if self._t_min is None or log_time < self._t_min:
+            self._t_min = log_time
+        if self._t_max is None or log_time > self._t_max:
+            self._t_max = log_time
+        self._pending += 1
+        if self._pending >= self._flush_every:
+            self.flush()
+        elif self._pending and self._clock() - self._last_flush >= self._flush_period_s:
+            self.flush()
+
+    def flush_if_due(self) -> None:
+        """Flush if messages have waited ``flush_period_s`` or longer (call from a timer)."""
+        if not self.closed and self._pending and \
+                self._clock() - self._last_flush >= self._flush_period_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """End the current chunk and write it, with its index, to the file."""
+        self._check_open()
+        self._writer.flush()
+        self._pending = 0
+        self._last_flush = self._clock()
+
+    # -- results --------------------------------------------------------------------------
+    def audit(self) -> dict[str, TopicAudit]:
+        """Per-topic published/written counts so far."""
+        return {name: a.result() for name, a in self._audits.items()}
+
+    def counts(self) -> dict[str, int]:
+        """Messages written per topic so far."""
+        return {name: a.written for name, a in self._audits.items()}
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Set a ``custom_data`` entry of ``metadata.yaml`` (strings only, as rosbag2)."""
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise BagWriteError(f'custom_data key and value must be str, got {key!r}: {value!r}')
+        self._custom_data[key] = value
+
+    def close(self) -> dict[str, Any]:
+        """Finish the ``.mcap`` (indexes, summary) and write ``metadata.yaml``.
+
+        Returns:
+            The ``rosbag2_bagfile_information`` dict written.
+        """
+        self._check_open()
+        audit = {name: a.as_dict() for name, a in self.audit().items()}
+        self._custom_data[AUDIT_KEY] = json.dumps(audit, sort_keys=True)
+        info = bag_information(
+            self.path, list(self.topics.values()), self.counts(), self._t_min, self._t_max,
+            self._custom_data)
+        self._writer.add_metadata(AUDIT_RECORD, {k: json.dumps(v) for k, v in audit.items()})
+        self._writer.add_metadata(ROSBAG2_RECORD, {
+            'serialized_metadata': dump_yaml(info), 'ROS_DISTRO': 'jazzy'})
+        self._writer.finish()
+        self._stream.flush()
+        os.fsync(self._stream.fileno())
+        self._stream.close()
+        self.closed = True
+        write_metadata_yaml(self.path, info)
+        return info
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise BagWriteError(f'bag {self.path} is already closed')
+
+
+def bag_information(path: Path, topics: Sequence[TopicInfo], counts: Mapping[str, int],
+                    t_min: int | None, t_max: int | None,
+                    custom_data: Mapping[str, str]) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` mapping of metadata.yaml version 9."""
+    start = t_min or 0
+    duration = (t_max - t_min) if t_min is not None and t_max is not None else 0
+    total = sum(counts.values())
+    file_name = bag_file_name(path)
+    return {
+        'version': 9,
+        'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': total,
+        'topics_with_message_count': [
+            {'topic_metadata': {'name': t.name, 'type': t.msgtype, 'serialization_format': 'cdr',
+                                'offered_qos_profiles': t.offered_qos_profiles,
+                                'type_description_hash': t.type_hash},
+             'message_count': counts.get(t.name, 0)}
+            for t in topics],
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [file_name],
+        'files': [{'path': file_name, 'starting_time': {'nanoseconds_since_epoch': start},
+                   'duration': {'nanoseconds': duration}, 'message_count': total}],
+        'custom_data': dict(custom_data),
+        'ros_distro': 'jazzy',
+    }
+
+
+def write_metadata_yaml(path: Path, info: Mapping[str, Any]) -> None:
+    """Write ``path/metadata.yaml`` atomically (temporary file + rename)."""
+    tmp = path / 'metadata.yaml.tmp'
+    tmp.write_text(dump_yaml({'rosbag2_bagfile_information': dict(info)}))
+    tmp.replace(path / 'metadata.yaml')

@@ -1,0 +1,56 @@
+"""Bag writer, audit and message definitions on their own (no ROS graph)."""
+import json
+
+import pytest
+import yaml
+
+from hfd_control.bag.audit import SequenceAudit, TopicAudit
+from hfd_control.bag.errors import BagWriteError, MessageDefinitionError
+from hfd_control.bag.msgdefs import message_definition, type_hash
+from hfd_control.bag.writer import AUDIT_KEY, BagWriter
+
+
+def audit_of(seqs):
+    a = SequenceAudit()
+    for s in seqs:
+        a.observe(s)
+    return a.result()
+
+
+def test_audit_one_writer_counts_gaps_as_lost():
+    assert audit_of([1, 2, 3]) == TopicAudit(published=3, written=3, writers=1)
+    assert audit_of([1, 2, 5]).lost == 2          # 3 and 4 never arrived
+    assert audit_of([4, 5]).lost == 3             # joined late: 1..3 published before
+
+
+def test_audit_separates_interleaved_writers():
+    # two writers, each numbering 1, 2, 3 (e.g. /hfd/diagnostics from two nodes)
+    assert audit_of([1, 1, 2, 2, 3, 3]) == TopicAudit(published=6, written=6, writers=2)
+    assert audit_of([1, 1, 2, 3, 3]).lost == 1
+
+
+def test_message_definition_is_complete_ros2msg():
+    text = message_definition('diagnostic_msgs/msg/DiagnosticArray')
+    # top-level text first, then each dependency once after 80 '=' and 'MSG: pkg/Type'
+    for dep in ('std_msgs/Header', 'builtin_interfaces/Time', 'diagnostic_msgs/DiagnosticStatus',
+                'diagnostic_msgs/KeyValue'):
+        assert text.count('=' * 80 + f'\nMSG: {dep}\n') == 1
+    assert type_hash('sensor_msgs/msg/JointState').startswith('RIHS01_')
+    with pytest.raises(MessageDefinitionError, match='not found'):
+        message_definition('nope_msgs/msg/Nothing')
+
+
+def test_metadata_yaml_version_9_with_audit(tmp_path):
+    writer = BagWriter(tmp_path / 'b', run_data={'hfd.x': '1'})
+    writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    with pytest.raises(BagWriteError, match='was not added'):
+        writer.write('/nope', b'', 0)
+    writer.close()
+    info = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())
+    info = info['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
+    assert info['relative_file_paths'] == ['b_0.mcap']
+    assert json.loads(info['custom_data'][AUDIT_KEY])['/clock']['written'] == 0
+    assert '&id' not in (tmp_path / 'b' / 'metadata.yaml').read_text()
+    with pytest.raises(BagWriteError, match='not an empty directory'):
+        BagWriter(tmp_path / 'b')
