@@ -15,14 +15,16 @@ $(STAMP): requirements.txt setup.py
 	$(PY) -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
+# main job: Table 3.2 through the ROS 2 node graph (lock-step), one MCAP bag per row in bags/
 run: setup
-	$(PY) -m hfd_sim.run
+	$(PY) -m hfd_sim.run --backend ros --record bags/run_$$(date +%Y%m%d_%H%M%S)
 
 test: setup
 	$(PY) -m pytest -q test
 
 bench: setup
-	$(PY) -m pytest -q -s test/bench/bench_*.py
+	$(PY) test/bench/bench_offline.py
+	$(PY) test/bench/bench_ros_rtf.py
 
 clean:
 	rm -rf $(VENV) build install log

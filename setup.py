@@ -24,6 +24,14 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'trajectory = hfd_control.nodes.trajectory:main',
+            'controller = hfd_control.nodes.controller:main',
+            'allocator = hfd_control.nodes.allocator:main',
+            'saturation = hfd_control.nodes.saturation:main',
+            'plant_sim = hfd_sim.plant_node:main',
+            'cia402_driver = hfd_control.nodes.cia402_driver:main',
+            'recorder = hfd_control.bag.recorder:main',
+            'player = hfd_control.bag.player:main',
         ],
     },
 )

@@ -1,5 +1,6 @@
 """Run the reference scenario: ``python -m hfd_sim.run [--scenario FILE] [--allocator none|smb|pb]
-[--force-limit N] [--json] [--backend offline|ros] [--processes] [--record DIR]``.
+[--force-limit N] [--json] [--backend offline|ros] [--processes] [--record DIR]
+[--plant sim|cia402] [--rate 1000|2000|10000]``.
 
 Without ``--allocator`` all four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N).
 """
@@ -46,10 +47,24 @@ def format_table(results) -> str:
             f'{m["P_total_W"] / m["P_opt_W"]:8.1f} {m["max_lowpass_force_N"]:7.1f}   '
             + (f'{ref[4]:.3f}' if ref else '-'))
     first = results[0]
-    foot = (f'\nrate {first["rate_hz"]:g} Hz, seed {first["seed"]}, duration {first["duration_s"]:.3f} s'
-            f', {first["steps"]} samples; P_opt = non-causal energy floor of the same table motion;'
-            f' LP |u| = largest 16 Hz low-passed force')
+    backend = first.get('backend', 'offline')
+    if 'rtf' in first:
+        backend += ' (rtf ' + ', '.join(f'{m["rtf"]:.2f}' for m in results) + ')'
+    foot = (f'\nbackend {backend}; rate {first["rate_hz"]:g} Hz, seed {first["seed"]}, duration '
+            f'{first["duration_s"]:.3f} s, {first["steps"]} samples\nP_opt = non-causal energy '
+            f'floor of the same table motion; LP |u| = largest 16 Hz low-passed force')
     return head + '\n'.join(lines) + foot
+
+
+#: ``--rate`` presets [Hz] -> scenario file next to thesis_table_3_2.yaml
+RATE_PRESETS = {1000.0: 'cia402_1khz.yaml', 2000.0: 'cia402_2khz.yaml',
+                10000.0: 'thesis_table_3_2.yaml'}
+
+
+def preset_scenario(rate_hz: float) -> str:
+    """Path of the scenario preset for ``rate_hz`` (same directory as the default scenario)."""
+    from pathlib import Path
+    return str(Path(str(load_scenario().source)).parent / RATE_PRESETS[float(rate_hz)])
 
 
 def main(argv=None) -> int:
@@ -69,7 +84,19 @@ def main(argv=None) -> int:
                     help='with --backend ros: one process per node')
     ap.add_argument('--record', metavar='DIR', help='with --backend ros: record an MCAP bag')
     ap.add_argument('--duration', type=float, metavar='S', help='override the run length [s]')
+    ap.add_argument('--plant', choices=['sim', 'cia402'], default='sim',
+                    help='with --backend ros: plant_sim, or the cia402_driver node with '
+                    'simulated CANopen CiA 402 drives (python-can virtual bus)')
+    ap.add_argument('--rate', type=float, choices=sorted(RATE_PRESETS), metavar='HZ',
+                    help='scenario preset of this rate: 1000 or 2000 (cia402 PID presets, '
+                    'config/scenarios/cia402_*.yaml) or 10000 (Table 3.2)')
     args = ap.parse_args(argv)
+    if args.rate is not None and args.scenario:
+        ap.error('--rate picks a preset scenario; give --rate or --scenario, not both')
+    if args.plant != 'sim' and args.backend != 'ros':
+        ap.error('--plant cia402 needs --backend ros')
+    if args.rate is not None:
+        args.scenario = preset_scenario(args.rate)
     if args.force_limit is not None and not args.force_limit > 0:
         ap.error(f'--force-limit must be > 0 N, got {args.force_limit}')
     if args.backend == 'offline' and (args.processes or args.record):
@@ -89,7 +116,7 @@ def main(argv=None) -> int:
                 if args.record:
                     record = args.record if len(rows) == 1 else \
                         f'{args.record.rstrip("/")}/{allocator}' + (f'_{limit:g}N' if limit else '')
-                m = run_ros(sc, processes=args.processes, record=record)
+                m = run_ros(sc, processes=args.processes, record=record, plant=args.plant)
             m['backend'] = args.backend
             results.append(m)
             if not args.json:

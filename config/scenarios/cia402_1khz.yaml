@@ -3,8 +3,8 @@
 # too few at 2 kHz). Same structure as thesis_table_3_2.yaml; only description, rate_hz and
 # controller differ. Design and margins: hfd_control/cia402/pid_design.py
 #   (python -m hfd_control.cia402.pid_design), ZOH plant, Tustin PID:
-#   f_c 82 Hz: PM 67.9 deg, upper GM 14.0 dB, min|1+L| 0.37; with one extra sample of
-#   delay (a real drive) PM 38.4 deg, GM 5.8 dB.
+#   high crossover 84 Hz: PM 61.7 deg, upper GM 13.6 dB, min|1+L| 0.32; with one extra sample
+#   of delay (a real drive) PM 31.3 deg, GM 5.1 dB.
 # Run: python -m hfd_sim.run --scenario config/scenarios/cia402_1khz.yaml
 #      python -m hfd_sim.run --backend ros --plant cia402 --rate 1000
 # Units are in the key names. Floats are written as floats. Every field is optional; a missing
@@ -45,9 +45,10 @@ disturbance:            # eq. (3.35)-(3.36), on the table, only inside [t_on_s, 
   t_on_s: 1.0
   t_off_s: 4.5
 
-controller:             # nominal PID on u2 (eq. 3.38), 1 kHz preset (not Table 3.1), Tustin; RB FF eq. (3.37)
-  kp_N_per_m: 2.30e+6
-  ki_N_per_m_s: 1.27e+6
+controller:             # nominal PID on u2 (eq. 3.38), 1 kHz preset (not Table 3.1), Tustin;
+                        # rigid-body feedforward eq. (3.37)
+  kp_N_per_m: 3.30e+6
+  ki_N_per_m_s: 3.30e+6
   kd_N_s_per_m: 1.75e+4
   tf_s: 4.4e-4
 

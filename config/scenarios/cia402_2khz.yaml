@@ -3,8 +3,8 @@
 # too few at 2 kHz). Same structure as thesis_table_3_2.yaml; only description, rate_hz and
 # controller differ. Design and margins: hfd_control/cia402/pid_design.py
 #   (python -m hfd_control.cia402.pid_design), ZOH plant, Tustin PID:
-#   f_c 141 Hz: PM 59.7 deg, upper GM 13.8 dB, min|1+L| 0.54; with one extra sample of
-#   delay PM 34.3 deg, GM 5.7 dB.
+#   high crossover 163 Hz: PM 64.9 deg, upper GM 12.4 dB, min|1+L| 0.58; with one extra sample
+#   of delay PM 35.5 deg, GM 4.8 dB.
 # Run: python -m hfd_sim.run --scenario config/scenarios/cia402_2khz.yaml
 #      python -m hfd_sim.run --backend ros --plant cia402 --rate 2000
 # Units are in the key names. Floats are written as floats. Every field is optional; a missing
@@ -45,11 +45,12 @@ disturbance:            # eq. (3.35)-(3.36), on the table, only inside [t_on_s, 
   t_on_s: 1.0
   t_off_s: 4.5
 
-controller:             # nominal PID on u2 (eq. 3.38), 2 kHz preset (not Table 3.1), Tustin; RB FF eq. (3.37)
-  kp_N_per_m: 9.20e+6
-  ki_N_per_m_s: 5.10e+6
-  kd_N_s_per_m: 3.50e+4
-  tf_s: 2.2e-4
+controller:             # nominal PID on u2 (eq. 3.38), 2 kHz preset (not Table 3.1), Tustin;
+                        # rigid-body feedforward eq. (3.37)
+  kp_N_per_m: 6.20e+6
+  ki_N_per_m_s: 6.20e+6
+  kd_N_s_per_m: 4.36e+4
+  tf_s: 1.77e-4
 
 allocator:
   kind: pb              # none | smb | pb   (python -m hfd_sim.run --allocator overrides)

@@ -47,7 +47,7 @@ CONTRACT_TOPICS: dict[str, str] = {
     m.TOPIC_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 #: The recorder's subscriptions lose nothing: RELIABLE, KEEP_ALL, VOLATILE.
-RECORDER_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
+RECORDER_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
 DISCOVERY_PERIOD_S = 1.0

@@ -1,6 +1,6 @@
 """Benchmark: offline PB run of the reference scenario; prints wall time / simulated time.
 
-Run: ``make bench`` (or ``.venv/bin/python -m pytest -s test/bench/bench_offline.py``).
+Run: ``make bench`` (or ``.venv/bin/python test/bench/bench_offline.py``).
 Goal (issue 2): ratio < 0.25. Figures, not a timed assertion: machines are shared and noisy.
 """
 from hfd_control.core.scenario import load_scenario
@@ -14,3 +14,7 @@ def test_offline_pb_wall_ratio():
     print(f'\noffline PB, {sc.n_steps} samples at {sc.rate_hz:g} Hz: wall {walls[0]:.3f} s '
           f'(best of 3), simulated {sim:.2f} s, wall/simulated = {walls[0] / sim:.3f} '
           f'(goal < 0.25), {1e6 * walls[0] / sc.n_steps:.1f} µs/sample')
+
+
+if __name__ == '__main__':
+    test_offline_pb_wall_ratio()

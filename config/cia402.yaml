@@ -1,0 +1,51 @@
+# CANopen CiA 402 drive units and limits of the hybrid feed drive (read by
+# hfd_control.cia402.units.load_config and by the cia402_driver node, parameter `units_file`).
+#
+# Bus side, CiA 402 units:  0x6071 target torque / 0x6077 torque actual  [per mille of 0x6076]
+#                           0x6064 position actual [encoder counts], 0x606C velocity [counts/s]
+# Our side, SI units:       /hfd/force_cmd effort [N], /hfd/joint_states position [m] and
+#                           velocity [m/s]
+#
+# Conversions (hfd_control/cia402/units.py):
+#   screw drive  (rotary):  u1 [N] = T [N m] * 2*pi / lead,  z1 [m] = counts * lead / counts/rev
+#   linear motor (linear):  u2 [N] = F [N],                  z2 [m] = counts * resolution_m
+#   1 per mille of 0x6071 = rated/1000, i.e. the force quantum of each drive:
+#     screw drive  2.7 N m / 1000 * 2*pi / 0.005 m = 3.393 N
+#     linear motor 120 N / 1000                    = 0.120 N
+#
+# Values marked (thesis) are from Duan, §2.3.1; values marked (EXAMPLE) must be replaced with the
+# data of YOUR motors and amplifiers before a real drive is enabled (check 0x6076 on the drive:
+# the driver reads it at start-up and refuses to run when it differs from `rated_*` here).
+# Floats are written with a decimal point (YAML 1.1 reads 5e-3 as a string).
+
+bus:
+  interface: virtual        # python-can interface: socketcan | pcan | kvaser | ixxat | virtual
+  channel: hfd_can0         # socketcan: can0; pcan: PCAN_USBBUS1; virtual: any name
+  bitrate: 1000000          # [bit/s] (ignored by socketcan: set with `ip link`)
+  eds_file: ''              # '' = built-in CiA 402 dictionary; else the drive's EDS file
+  sdo_timeout_s: 0.5        # [s] per SDO transfer at start-up
+  tpdo_timeout_s: 0.05      # [s] wall time to wait for all TPDOs after a SYNC
+  heartbeat_ms: 0           # drive producer heartbeat 0x1017 [ms]; 0 = off
+
+axes:
+  screw_drive:              # u1, z1: Kollmorgen AKM33H on the Roh'lix traction screw (thesis)
+    node_id: 1              # CANopen node id (EXAMPLE: set on the amplifier)
+    kind: rotary
+    rated_torque_Nm: 2.7    # [N m] motor rated torque = 0x6076 / 1000 (EXAMPLE)
+    lead_m: 0.005           # [m/rev] screw lead l = 5 mm (thesis)
+    counts_per_rev: 40000   # [counts/rev] 157 µrad resolution = 2*pi/40000 (thesis)
+    polarity: 1             # +1 or -1: sign so that +u1 and +counts move the table along +z
+    force_limit_N: 444.0    # [N] Roh'lix nut thrust without slip (thesis); also sets 0x6072
+  linear_motor:             # u2, z2: Kollmorgen IL18-100A3 air-core linear motor (thesis)
+    node_id: 2              # CANopen node id (EXAMPLE)
+    kind: linear
+    rated_force_N: 120.0    # [N] motor rated force = 0x6076 / 1000 (EXAMPLE)
+    resolution_m: 0.00000008  # [m/count] 0.08 µm table-mounted linear encoder (thesis)
+    polarity: 1
+    force_limit_N: 400.0    # [N] (EXAMPLE: below the motor's peak force); also sets 0x6072
+
+safety:
+  watchdog_cycles: 5        # cycles without a valid /hfd/force_cmd -> zero torque, latched fault
+  following_error_m: 0.0002 # [m] |y_d - z2| above 200 µm -> quick stop, latched fault
+  reject_factor: 1.5        # |u| above 1.5 x force_limit_N -> command rejected, latched fault
+  max_missed_tpdo: 3        # consecutive cycles without drive feedback -> latched fault

@@ -1,0 +1,125 @@
+"""The hardware driver's cycle without ROS: CANopen master + safety supervisor + units.
+
+:class:`Cia402Driver` is what the ``cia402_driver`` node wraps; tests drive it directly against
+:class:`~hfd_control.cia402.sim_drive.SimulatedDrivePair`. One call of :meth:`step` is one SYNC
+cycle: supervisor decision on the newest feedback and command → controlword + target torque to
+each drive → SYNC → feedback of the next sample.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple, Optional, Tuple
+
+from .errors import StateMachineError
+from .master import Cia402Master, DriveFeedback
+from .safety import CycleOutput, SafetySupervisor
+from .state_machine import (CW_DISABLE_VOLTAGE, CW_FAULT_RESET, DriveState,
+                            controlword_towards, decode_statusword, is_fault)
+from .units import Cia402Config
+
+
+class Feedback(NamedTuple):
+    """Drive feedback of sample ``k`` in SI units (positions relative to the enable point)."""
+
+    k: int
+    position_m: Tuple[float, float]      # (z1, z2) [m]
+    velocity_m_s: Tuple[float, float]    # (ż1, ż2) [m/s]
+    force_N: Tuple[float, float]         # (u1, u2) [N] torque actual 0x6077, as applied
+    states: Tuple[DriveState, DriveState]
+    statuswords: Tuple[int, int]
+
+    @property
+    def fault(self) -> bool:
+        return any(is_fault(sw) for sw in self.statuswords)
+
+
+class Cia402Driver:
+    """Start the drives, then one :meth:`step` per cycle. ``k`` counts samples since enable."""
+
+    def __init__(self, config: Cia402Config, rate_hz: float, interface: Optional[str] = None,
+                 channel: Optional[str] = None):
+        self.config = config
+        self.rate_hz = float(rate_hz)
+        self.master = Cia402Master(config, interface, channel, rate_hz)
+        self.supervisor = SafetySupervisor(
+            config.safety, (config.screw_drive.force_limit_N, config.linear_motor.force_limit_N))
+        self.k = -1
+        self.feedback: Optional[Feedback] = None
+        self.last_output: Optional[CycleOutput] = None
+        self.last_controlwords: Tuple[int, int] = (CW_DISABLE_VOLTAGE, CW_DISABLE_VOLTAGE)
+        self.last_torques: Tuple[int, int] = (0, 0)
+        self.missed_feedback = 0
+        self._zero: Optional[Tuple[int, int]] = None
+        self._states = (DriveState.NOT_READY_TO_SWITCH_ON,) * 2
+
+    def _decode(self, raw, k: int) -> Feedback:
+        a1, a2 = self.config.axes
+        z = self._zero
+        return Feedback(
+            k=k,
+            position_m=(a1.position_from_drive(raw[0].position - z[0]),
+                        a2.position_from_drive(raw[1].position - z[1])),
+            velocity_m_s=(a1.velocity_from_drive(raw[0].velocity),
+                          a2.velocity_from_drive(raw[1].velocity)),
+            force_N=(a1.force_from_drive(raw[0].torque), a2.force_from_drive(raw[1].torque)),
+            states=tuple(decode_statusword(r.statusword) for r in raw),
+            statuswords=tuple(r.statusword for r in raw))
+
+    def _exchange(self, cws, torques, timeout_s=None) -> Optional[list[DriveFeedback]]:
+        self.last_controlwords, self.last_torques = tuple(cws), tuple(torques)
+        return self.master.exchange(cws, torques, timeout_s)
+
+    def start(self, max_cycles: int = 20) -> Feedback:
+        """Configure the drives and walk both to *operation enabled*; returns sample 0.
+
+        A drive found in *fault* gets one fault reset (a fault present at power-up is common
+        after an e-stop); a fault that survives it stops the start-up.
+        """
+        self.master.configure()
+        raw = self._exchange((CW_DISABLE_VOLTAGE,) * 2, (0, 0))
+        reset_sent = False
+        for _ in range(max_cycles):
+            if raw is None:
+                raise StateMachineError('no TPDO answer from the drives during start-up')
+            states = [decode_statusword(r.statusword) for r in raw]
+            if all(s is DriveState.OPERATION_ENABLED for s in states):
+                self._zero = (raw[0].position, raw[1].position)
+                self.k = 0
+                self._states = tuple(states)
+                self.feedback = self._decode(raw, 0)
+                self.supervisor.arm()
+                return self.feedback
+            if any(s is DriveState.FAULT for s in states) and reset_sent:
+                raise StateMachineError(f'drive fault persists after a fault reset: {states}')
+            cws = []
+            for s in states:
+                if s is DriveState.FAULT and not reset_sent:
+                    cws.append(CW_FAULT_RESET)
+                else:
+                    cws.append(controlword_towards(s, True))
+            reset_sent = reset_sent or CW_FAULT_RESET in cws
+            raw = self._exchange(cws, (0, 0))
+        raise StateMachineError(f'drives not in operation enabled after {max_cycles} cycles')
+
+    def step(self, feedback_timeout_s: Optional[float] = None) -> Optional[Feedback]:
+        """One cycle: decide on sample ``k``, send, SYNC; returns sample ``k + 1`` (or None
+        when the TPDOs did not come within ``feedback_timeout_s``, default the bus's)."""
+        fb = self.feedback
+        z2 = fb.position_m[1] if fb is not None else None
+        out = self.supervisor.cycle(self.k, z2, fb.fault if fb is not None else False)
+        self.last_output = out
+        cws = []
+        for s in self._states:
+            cws.append(controlword_towards(s, out.enable, fault_reset=out.fault_reset))
+        torques = [axis.force_to_drive(f) for axis, f in zip(self.config.axes, out.force_N)]
+        raw = self._exchange(cws, torques, feedback_timeout_s)
+        self.k += 1
+        if raw is None:
+            self.missed_feedback += 1
+            self.feedback = None
+            return None
+        self.feedback = self._decode(raw, self.k)
+        self._states = self.feedback.states
+        return self.feedback
+
+    def shutdown(self) -> None:
+        self.master.shutdown()

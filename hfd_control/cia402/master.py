@@ -1,0 +1,213 @@
+"""CANopen master for the two CiA 402 drives of the HFD (ROS-free; canopen + python-can).
+
+Start-up (:meth:`Cia402Master.configure`), per drive, in NMT pre-operational:
+
+1. SDO: device type 0x1000 must be a CiA 402 drive; motor rated torque 0x6076 must equal the
+   units file (else the force scaling would be wrong: refuse to run);
+2. SDO: modes of operation 0x6060 = 10 (cyclic synchronous torque), max torque 0x6072 from the
+   force limit, communication cycle period 0x1006 and interpolation time period 0x60C2;
+3. PDO mapping (CiA 301 sequence via :meth:`canopen.pdo.PdoMap.save`): RPDO1 = controlword
+   0x6040 + target torque 0x6071; TPDO1 = statusword 0x6041 + position actual 0x6064; TPDO2 =
+   velocity actual 0x606C + torque actual 0x6077; all synchronous (transmission type 1);
+4. NMT start (operational).
+
+One cycle (:meth:`Cia402Master.exchange`): send RPDO1 of every drive, send SYNC, wait (bounded)
+for TPDO1 and TPDO2 of every drive. The SYNC is produced here, so the driver owns the cycle.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
+
+import canopen
+
+from . import od as objects
+from .errors import BusError
+from .units import Cia402Config
+
+logger = logging.getLogger(__name__)
+
+
+def interpolation_period(period_us: int) -> Tuple[int, int]:
+    """0x60C2 ``(value, exponent)`` with ``value · 10^exponent s`` = the cycle, value ≤ 255."""
+    exponent, value = -6, int(period_us)
+    while value > 255 and value % 10 == 0:
+        value //= 10
+        exponent += 1
+    if value > 255:
+        raise BusError(f'cycle period {period_us} us cannot be coded in 0x60C2')
+    return value, exponent
+
+
+class DriveFeedback(NamedTuple):
+    """Raw TPDO contents of one drive for one SYNC, in drive units."""
+
+    statusword: int
+    position: int            # 0x6064 [counts]
+    velocity: int            # 0x606C [counts/s]
+    torque: int              # 0x6077 [per mille]
+
+
+def _map_pdo(pdo_map, entries, trans_type: int) -> None:
+    pdo_map.clear()
+    for index, subindex, _bits in entries:
+        pdo_map.add_variable(index, subindex)
+    pdo_map.trans_type = trans_type
+    pdo_map.enabled = True
+
+
+class Cia402Master:
+    """Owns the ``canopen.Network`` and one ``RemoteNode`` per axis."""
+
+    def __init__(self, config: Cia402Config, interface: Optional[str] = None,
+                 channel: Optional[str] = None, rate_hz: float = 1000.0):
+        self.config = config
+        self.interface = interface or config.bus.interface
+        self.channel = channel or config.bus.channel
+        self.rate_hz = float(rate_hz)
+        self.network = canopen.Network()
+        self.network.NOTIFIER_CYCLE = 0.05      # [s] bounds the wait of disconnect()
+        self.nodes: List[canopen.RemoteNode] = []
+        self._cond = threading.Condition()
+        self._pending: Dict[Tuple[int, int], bytes] = {}
+        self._expected = 0
+        self._rpdo = []
+        self.connected = False
+
+    # -- start-up ---------------------------------------------------------------------------
+    def connect(self) -> None:
+        kw = dict(interface=self.interface, channel=self.channel)
+        if self.interface not in ('virtual', 'socketcan'):
+            kw['bitrate'] = self.config.bus.bitrate
+        self.network.connect(**kw)
+        self.connected = True
+        eds = self.config.bus.eds_file
+        for axis in self.config.axes:
+            dictionary = eds if eds else objects.build_object_dictionary()
+            node = canopen.RemoteNode(axis.node_id, dictionary)
+            node.sdo.RESPONSE_TIMEOUT = self.config.bus.sdo_timeout_s
+            self.network.add_node(node)
+            self.nodes.append(node)
+
+    def _sdo_write(self, node, index: int, value: int) -> None:
+        try:
+            node.sdo[index].raw = value
+        except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+            raise BusError(f'node {node.id}: SDO write 0x{index:04X} = {value} '
+                           f'failed: {exc}') from None
+
+    def _sdo_read(self, node, index: int) -> int:
+        try:
+            return node.sdo[index].raw
+        except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+            raise BusError(f'node {node.id}: SDO read 0x{index:04X} failed: {exc}') from None
+
+    def configure(self) -> None:
+        """NMT pre-operational → SDO checks and settings → PDO mapping → NMT operational."""
+        if not self.connected:
+            self.connect()
+        self.network.nmt.state = 'PRE-OPERATIONAL'
+        period_us = int(round(1e6 / self.rate_hz))
+        for axis, node in zip(self.config.axes, self.nodes):
+            device_type = self._sdo_read(node, objects.DEVICE_TYPE)
+            if device_type & 0xFFFF != 402:
+                raise BusError(f'node {node.id} ({axis.name}): device type 0x{device_type:08X} '
+                               f'is not a CiA 402 drive (low word must be 402)')
+            rated = self._sdo_read(node, objects.MOTOR_RATED_TORQUE)
+            if rated != axis.rated_drive_units:
+                raise BusError(f'node {node.id} ({axis.name}): motor rated torque 0x6076 = '
+                               f'{rated} but the units file says {axis.rated_drive_units}; '
+                               f'fix config/cia402.yaml (rated_*) before enabling')
+            self._sdo_write(node, objects.MODES_OF_OPERATION,
+                            objects.MODE_CYCLIC_SYNC_TORQUE)
+            self._sdo_write(node, objects.MAX_TORQUE, axis.max_torque_per_mille)
+            self._sdo_write(node, objects.COMM_CYCLE_PERIOD, period_us)
+            self._sdo_write(node, objects.PRODUCER_HEARTBEAT, self.config.bus.heartbeat_ms)
+            value, exponent = interpolation_period(period_us)
+            ip = node.sdo[objects.INTERPOLATION_TIME_PERIOD]
+            try:
+                ip[1].raw, ip[2].raw = value, exponent
+            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+                # optional in cyclic synchronous torque mode on many drives
+                logger.warning('node %d: 0x60C2 not written (%s)', node.id, exc)
+            self._configure_pdos(node)
+        self._expected = 2 * len(self.nodes)
+        self.network.nmt.state = 'OPERATIONAL'
+
+    def _configure_pdos(self, node) -> None:
+        try:
+            node.rpdo.read()
+            node.tpdo.read()
+        except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+            raise BusError(f'node {node.id}: reading the PDO configuration failed: {exc}') \
+                from None
+        for n in (2, 3, 4):
+            node.rpdo[n].enabled = False
+        for n in (3, 4):
+            node.tpdo[n].enabled = False
+        _map_pdo(node.rpdo[1], objects.RPDO1_OBJECTS, objects.SYNC_TRANSMISSION_TYPE)
+        _map_pdo(node.tpdo[1], objects.TPDO1_OBJECTS, objects.SYNC_TRANSMISSION_TYPE)
+        _map_pdo(node.tpdo[2], objects.TPDO2_OBJECTS, objects.SYNC_TRANSMISSION_TYPE)
+        for pdo_map, base in ((node.rpdo[1], 0x200), (node.tpdo[1], 0x180),
+                              (node.tpdo[2], 0x280)):
+            pdo_map.cob_id = base + node.id
+        try:
+            node.rpdo.save()
+            node.tpdo.save()
+        except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+            raise BusError(f'node {node.id}: writing the PDO mapping failed: {exc}') from None
+        for tpdo_no in (1, 2):
+            node.tpdo[tpdo_no].add_callback(self._on_tpdo)
+        self._rpdo.append(node.rpdo[1])
+
+    # -- cycle ------------------------------------------------------------------------------
+    def _on_tpdo(self, pdo_map) -> None:
+        with self._cond:
+            self._pending[(pdo_map.cob_id & 0x7F, pdo_map.cob_id & 0xF80)] = bytes(pdo_map.data)
+            if len(self._pending) >= self._expected:
+                self._cond.notify_all()
+
+    def exchange(self, controlwords: Sequence[int], torques: Sequence[int],
+                 timeout_s: Optional[float] = None) -> Optional[List[DriveFeedback]]:
+        """RPDO1 to every drive, SYNC, then the TPDOs answering it (None on timeout).
+
+        ``timeout_s`` [s] wall time to wait for the TPDOs; default ``bus.tpdo_timeout_s``.
+        A TPDO that arrives after its cycle timed out is taken for the next cycle's (TPDOs
+        carry no SYNC counter): keep the timeout well above the bus round trip."""
+        with self._cond:
+            self._pending.clear()
+        for rpdo, cw, torque in zip(self._rpdo, controlwords, torques):
+            rpdo.data[0:4] = (int(cw) & 0xFFFF).to_bytes(2, 'little') + \
+                int(torque).to_bytes(2, 'little', signed=True)
+            rpdo.transmit()
+        self.network.sync.transmit()
+        with self._cond:
+            ok = self._cond.wait_for(lambda: len(self._pending) >= self._expected,
+                                     timeout=timeout_s or self.config.bus.tpdo_timeout_s)
+            if not ok:
+                return None
+            frames = dict(self._pending)
+        out = []
+        for node in self.nodes:
+            t1, t2 = frames[(node.id, 0x180)], frames[(node.id, 0x280)]
+            out.append(DriveFeedback(
+                statusword=int.from_bytes(t1[0:2], 'little'),
+                position=int.from_bytes(t1[2:6], 'little', signed=True),
+                velocity=int.from_bytes(t2[0:4], 'little', signed=True),
+                torque=int.from_bytes(t2[4:6], 'little', signed=True)))
+        return out
+
+    def shutdown(self) -> None:
+        """Disable voltage on every drive (best effort), NMT pre-operational, disconnect."""
+        if not self.connected:
+            return
+        try:
+            if self._rpdo:
+                self.exchange([0] * len(self._rpdo), [0] * len(self._rpdo))
+            self.network.nmt.state = 'PRE-OPERATIONAL'
+        except Exception:  # noqa: BLE001 - the bus may already be gone
+            pass
+        self.network.disconnect()
+        self.connected = False
+

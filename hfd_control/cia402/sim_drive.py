@@ -1,0 +1,250 @@
+"""A simulated CiA 402 drive pair on a python-can bus, backed by the two-mass plant.
+
+Two :class:`canopen.LocalNode` slaves (screw drive and linear motor, node ids from the units
+file) share one :class:`~hfd_control.core.plant.TwoMassPlant`. They answer what the master in
+:mod:`hfd_control.cia402.master` uses and nothing more:
+
+* NMT (boot-up, pre-operational, operational) and SDO expedited/segmented transfers (the
+  canopen SDO server) for the objects of :mod:`hfd_control.cia402.od`; 0x6041, 0x6064, 0x606C,
+  0x6077 and 0x6061 read live values;
+* any PDO mapping the master writes to 0x1400/0x1600 (RPDO) and 0x1800/0x1A00 (TPDO), decoded
+  from the mapping entries; PDOs are processed only in NMT operational;
+* SYNC-driven cycles, one per SYNC (CiA 301 synchronous PDOs):
+
+  1. the controlword and target torque received since the previous SYNC take effect (one
+     CiA 402 transition per SYNC; torque only in *operation enabled* and mode 10, clipped to
+     0x6072);
+  2. the plant is integrated over one sample ``dt`` with these forces (ZOH) and the cutting
+     disturbance ``d[n]``, but only once both drives have been enabled: sample ``n = 0`` is the
+     first SYNC that finds both in *operation enabled* (before that the machine is at rest);
+  3. each synchronous TPDO is sent with the new statusword, encoder counts and velocity.
+
+So the torque computed from the TPDOs of SYNC ``n`` acts over ``[n dt, (n + 1) dt)`` exactly as
+in the lock-step simulation (zero computation delay). A real drive applies a synchronous target
+at the next SYNC and so adds up to one cycle of delay; the 1 kHz / 2 kHz presets keep their
+margins with it (see ``config/scenarios/cia402_*.yaml``).
+
+Measurements are quantised as the encoders are (floor of position / resolution), forces as the
+drive is (per mille of the rated torque): that is the only difference from ``plant_sim``.
+"""
+from __future__ import annotations
+
+import threading
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import canopen
+import numpy as np
+
+from . import od as objects
+from .state_machine import DriveStateMachine
+from .units import AxisUnits, Cia402Config
+
+INJECTED_ERROR_CODE = 0x2310        # CiA 402 EMCY code "continuous over-current", for tests
+
+_LIVE = (objects.STATUSWORD, objects.POSITION_ACTUAL, objects.VELOCITY_ACTUAL,
+         objects.TORQUE_ACTUAL, objects.MODES_OF_OPERATION_DISPLAY, objects.ERROR_CODE)
+
+
+class SimulatedDrive:
+    """One CiA 402 slave: object dictionary, SDO server, NMT, the drive state machine."""
+
+    def __init__(self, axis: AxisUnits, initial_counts: int = 0):
+        self.axis = axis
+        self.node = canopen.LocalNode(axis.node_id, objects.build_object_dictionary())
+        self.machine = DriveStateMachine()
+        self.offset_counts = int(initial_counts)
+        self.position_counts = int(initial_counts)
+        self.velocity_counts = 0
+        self.torque_per_mille = 0
+        self.error_code = 0
+        self.pdo_dirty = True
+        self.rpdo: Dict[int, List[Tuple[int, int, int]]] = {}
+        self.tpdo: List[Tuple[int, int, List[Tuple[int, int, int]]]] = []
+        store = self.node.data_store
+        store.setdefault(objects.MOTOR_RATED_TORQUE, {})[0] = \
+            axis.rated_drive_units.to_bytes(4, 'little')
+        self.node.add_read_callback(self._on_read)
+        self.node.add_write_callback(self._on_write)
+
+    # -- object dictionary hooks --------------------------------------------------------------
+    def _on_read(self, index, subindex, od):
+        if index not in _LIVE:
+            return None
+        return {objects.STATUSWORD: self.machine.statusword,
+                objects.POSITION_ACTUAL: self.position_counts,
+                objects.VELOCITY_ACTUAL: self.velocity_counts,
+                objects.TORQUE_ACTUAL: self.torque_per_mille,
+                objects.MODES_OF_OPERATION_DISPLAY: self.mode,
+                objects.ERROR_CODE: self.error_code}[index]
+
+    def _on_write(self, index, subindex, od, data):
+        if 0x1400 <= index <= 0x1BFF:
+            self.pdo_dirty = True
+
+    def _int(self, index: int, subindex: int = 0, signed: bool = False) -> int:
+        return int.from_bytes(self.node.get_data(index, subindex), 'little', signed=signed)
+
+    @property
+    def mode(self) -> int:
+        return self._int(objects.MODES_OF_OPERATION, signed=True)
+
+    @property
+    def nmt_operational(self) -> bool:
+        return self.node.nmt.state == 'OPERATIONAL'
+
+    def parse_pdos(self) -> None:
+        """Decode the PDO communication and mapping parameters the master wrote."""
+        def entries(map_index):
+            out = []
+            for sub in range(1, self._int(map_index, 0) + 1):
+                raw = self._int(map_index, sub)
+                out.append((raw >> 16, (raw >> 8) & 0xFF, raw & 0xFF))
+            return out
+        self.rpdo, self.tpdo = {}, []
+        for n in range(4):
+            cob = self._int(objects.RPDO_COMM + n, 1)
+            if not cob & 0x80000000:
+                self.rpdo[cob & 0x7FF] = entries(objects.RPDO_MAP + n)
+            cob = self._int(objects.TPDO_COMM + n, 1)
+            if not cob & 0x80000000:
+                self.tpdo.append((cob & 0x7FF, self._int(objects.TPDO_COMM + n, 2),
+                                  entries(objects.TPDO_MAP + n)))
+        self.pdo_dirty = False
+
+    def receive_rpdo(self, cob_id: int, data: bytes) -> None:
+        offset = 0
+        for index, subindex, bits in self.rpdo.get(cob_id, ()):
+            size = bits // 8
+            self.node.set_data(index, subindex, bytes(data[offset:offset + size]))
+            offset += size
+
+    def tpdo_frames(self, sync_count: int) -> List[Tuple[int, bytes]]:
+        frames = []
+        for cob_id, trans_type, mapped in self.tpdo:
+            if not 1 <= trans_type <= 240 or sync_count % trans_type:
+                continue
+            data = b''.join(self.node.get_data(i, s)[:bits // 8] for i, s, bits in mapped)
+            frames.append((cob_id, data))
+        return frames
+
+    # -- one SYNC -------------------------------------------------------------------------
+    def on_sync(self) -> None:
+        """Let the latched controlword act; set the torque applied until the next SYNC."""
+        self.machine.tick()
+        self.machine.apply(self._int(objects.CONTROLWORD))
+        if self.machine.torque_enabled and self.mode == objects.MODE_CYCLIC_SYNC_TORQUE:
+            limit = self._int(objects.MAX_TORQUE)
+            target = self._int(objects.TARGET_TORQUE, signed=True)
+            self.torque_per_mille = max(-limit, min(limit, target))
+        else:
+            self.torque_per_mille = 0
+
+    @property
+    def force_N(self) -> float:
+        """[N] force this drive applies until the next SYNC."""
+        return self.axis.force_from_drive(self.torque_per_mille)
+
+    def measure(self, position_m: float, velocity_m_s: float) -> None:
+        self.position_counts = self.offset_counts + self.axis.position_to_drive(position_m)
+        self.velocity_counts = self.axis.velocity_to_drive(velocity_m_s)
+
+    def inject_fault(self, error_code: int = INJECTED_ERROR_CODE) -> None:
+        self.error_code = error_code
+        self.machine.raise_fault()
+
+
+class SimulatedDrivePair:
+    """Screw drive + linear motor slaves on one bus, moving one :class:`TwoMassPlant`.
+
+    ``disturbance[n]`` [N] acts on the table at sample ``n`` (zero if None). With a
+    disturbance array the simulated run ends after ``len(disturbance)`` samples: the plant then
+    holds its state (the lock-step runner reads exactly that many samples).
+    """
+
+    def __init__(self, config: Cia402Config, plant, disturbance: Optional[Sequence[float]] = None,
+                 interface: str = 'virtual', channel: Optional[str] = None,
+                 initial_counts: Tuple[int, int] = (123456, -654321)):
+        self.config = config
+        self.plant = plant
+        self.disturbance = None if disturbance is None else np.asarray(disturbance, float)
+        self.interface = interface
+        self.channel = channel or config.bus.channel
+        self.drives = [SimulatedDrive(config.screw_drive, initial_counts[0]),
+                       SimulatedDrive(config.linear_motor, initial_counts[1])]
+        self.network = canopen.Network()
+        self.network.NOTIFIER_CYCLE = 0.05      # [s] bounds the wait of disconnect()
+        self.n = 0                      # samples integrated since both drives were enabled
+        self.running = False
+        self.sync_count = 0
+        self.forces_N: List[Tuple[float, float]] = []   # force applied over each sample n
+        self.lock = threading.Lock()
+        self.record = True
+        self._last_z = (0.0, 0.0, 0.0, 0.0)
+
+    def start(self) -> 'SimulatedDrivePair':
+        self.network.connect(interface=self.interface, channel=self.channel)
+        for drive in self.drives:
+            self.network.add_node(drive.node)
+            drive.node.nmt.send_command(0x81)     # boot-up message (0x700 + id)
+            drive.node.nmt.send_command(0x80)     # → pre-operational
+            drive.machine.tick()                  # not ready → switch on disabled
+            for n in range(4):
+                self.network.subscribe(0x200 + 0x100 * n + drive.node.id, self._on_rpdo)
+        self.network.subscribe(0x80, self._on_sync)
+        return self
+
+    def stop(self) -> None:
+        self.network.disconnect()
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+
+    def drive(self, name: str) -> SimulatedDrive:
+        return {d.axis.name: d for d in self.drives}[name]
+
+    def inject_fault(self, name: str, error_code: int = INJECTED_ERROR_CODE) -> None:
+        """Make drive ``name`` enter its fault reaction at the next SYNC (as an over-current)."""
+        with self.lock:
+            self.drive(name).inject_fault(error_code)
+
+    # -- bus callbacks (canopen notifier thread) ---------------------------------------------
+    def _on_rpdo(self, can_id, data, timestamp) -> None:
+        for drive in self.drives:
+            if not drive.nmt_operational:
+                continue
+            if drive.pdo_dirty:
+                drive.parse_pdos()
+            if can_id in drive.rpdo:
+                drive.receive_rpdo(can_id, data)
+
+    def _on_sync(self, can_id, data, timestamp) -> None:
+        with self.lock:
+            active = [d for d in self.drives if d.nmt_operational]
+            if not active:
+                return
+            self.sync_count += 1
+            for drive in active:
+                if drive.pdo_dirty:
+                    drive.parse_pdos()
+                drive.on_sync()
+            f1, f2 = self.drives[0].force_N, self.drives[1].force_N
+            d = self.disturbance
+            if self.running and (d is None or self.n < len(d)):
+                self.plant.update(f1, f2, 0.0 if d is None else float(d[self.n]))
+                if self.record:
+                    self.forces_N.append((f1, f2))
+                self.n += 1
+            elif not self.running and all(dr.machine.torque_enabled for dr in self.drives):
+                self.running = True
+            if d is not None and self.n >= len(d):
+                z1, z2, dz1, dz2 = self._last_z
+            else:
+                z1, z2, dz1, dz2 = self._last_z = self.plant.output()
+            self.drives[0].measure(z1, dz1)
+            self.drives[1].measure(z2, dz2)
+            frames = [f for drive in active for f in drive.tpdo_frames(self.sync_count)]
+        for cob_id, payload in frames:
+            self.network.send_message(cob_id, payload)

@@ -1,0 +1,118 @@
+"""Allocator node: publishes ``v[k]``; updates on ``u0[k]``, ``u[k]``, ``v̂[k]``.
+
+``v[k]`` depends only on the allocator state after sample k-1 (its filters are strictly proper),
+so it is published as soon as the update with sample k-1 is done; ``v`` of the first sample goes
+out when the first nominal force arrives.
+"""
+from collections import deque
+from typing import Any, Deque, Optional, Tuple
+
+from sensor_msgs.msg import JointState
+
+from hfd_control.nodes import messages as m
+from hfd_control.nodes.base import HfdNode, node_main
+
+U0_QUEUE = 64   # nominal forces waiting for their u and v_applied (lock-step: at most 2)
+
+SUMMARY = ('Control allocator of the scenario (allocator:=pb proxy-based, smb, none). Publishes '
+           'the null-space command v[k] [N] as soon as it has updated with sample k-1; updates '
+           'its proxy u_D0, u_D [sqrt(W)] and filters once u0[k], u[k] and v_applied[k] are in.')
+SUBSCRIBES = [(m.TOPIC_NOMINAL_FORCE, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
+               'effort u0 [N]'),
+              (m.TOPIC_FORCE_CMD, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
+               'effort u [N]'),
+              (m.TOPIC_ALLOCATION_APPLIED, 'sensor_msgs/JointState [v_applied]: effort [N]')]
+PUBLISHES = [(m.TOPIC_ALLOCATION, 'sensor_msgs/JointState [v]: effort v [N]'),
+             (m.TOPIC_PROXY, 'sensor_msgs/JointState [u_D0, u_D]: effort [sqrt(W)]'),
+             (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray')]
+
+
+class AllocatorNode(HfdNode):
+    """Moves values between the three inputs of sample k and ``allocator.update``."""
+
+    def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
+        super().__init__('allocator', loop=loop, **kwargs)
+        self.allocator = self.loop.allocator
+        self._pub_v = self.sampled_publisher(m.TOPIC_ALLOCATION)
+        self._pub_proxy = self.sampled_publisher(m.TOPIC_PROXY)
+        self._gate_u0 = self.gate()
+        self._gate_u = self.gate()
+        self._gate_va = self.gate()
+        self._next_ns: Optional[int] = None   # stamp of the sample whose v is out
+        # u0[k+1] can arrive before u[k] and v_applied[k] (other publishers, other paths):
+        # nominal forces wait in a short queue of (stamp, (u0_1, u0_2) [N])
+        self._u0_queue: Deque[Tuple[int, Tuple[float, float]]] = deque(maxlen=U0_QUEUE)
+        self._u_ns = self._va_ns = None
+        self._u = (0.0, 0.0)                  # [N]
+        self._va = 0.0                        # [N]
+        self.create_subscription(JointState, m.TOPIC_NOMINAL_FORCE, self._on_nominal,
+                                 m.SAMPLED_QOS, raw=True)
+        self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_force_cmd,
+                                 m.SAMPLED_QOS, raw=True)
+        self.create_subscription(JointState, m.TOPIC_ALLOCATION_APPLIED, self._on_applied,
+                                 m.SAMPLED_QOS, raw=True)
+        self.counters.state = 'running'
+
+    def _publish_v(self, t_ns: int) -> None:
+        self._next_ns = t_ns
+        self._pub_v.publish(m.ALLOCATION.encode(t_ns, self.allocator.output()))
+
+    def _on_nominal(self, data: bytes) -> None:
+        reason, t_ns, u0 = m.FORCE.decode(data)
+        reason = reason or self._gate_u0.check(t_ns)
+        if reason:
+            self.reject(m.TOPIC_NOMINAL_FORCE, reason, t_ns)
+            return
+        self.count(m.TOPIC_NOMINAL_FORCE)
+        self._u0_queue.append((t_ns, u0))
+        if self._next_ns is None or (not self.lockstep and t_ns > self._next_ns):
+            self._publish_v(t_ns)
+        self._try_update()
+
+    def _on_force_cmd(self, data: bytes) -> None:
+        reason, t_ns, u = m.FORCE.decode(data)
+        reason = reason or self._gate_u.check(t_ns)
+        if reason:
+            self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
+            return
+        self.count(m.TOPIC_FORCE_CMD)
+        self._u_ns = t_ns
+        self._u = u
+        self._try_update()
+
+    def _on_applied(self, data: bytes) -> None:
+        reason, t_ns, va = m.APPLIED.decode(data)
+        reason = reason or self._gate_va.check(t_ns)
+        if reason:
+            self.reject(m.TOPIC_ALLOCATION_APPLIED, reason, t_ns)
+            return
+        self.count(m.TOPIC_ALLOCATION_APPLIED)
+        self._va_ns = t_ns
+        self._va = va[0]
+        self._try_update()
+
+    def _try_update(self) -> None:
+        queue = self._u0_queue
+        t_ns = self._u_ns
+        if t_ns is None or t_ns != self._va_ns:
+            return
+        while queue and queue[0][0] < t_ns:   # free-running: a u0 whose u never came
+            queue.popleft()
+        if not queue or queue[0][0] != t_ns:
+            return
+        (u0_1, u0_2) = queue.popleft()[1]
+        u1, u2 = self._u
+        self.allocator.update(u0_1, u0_2, u1, u2, self._va)
+        self._publish_v(t_ns + self.dt_ns)
+        if self._pub_proxy.get_subscription_count():
+            u_d0, u_d = self.allocator.proxy
+            self._pub_proxy.publish(m.PROXY.encode(t_ns, u_d0, u_d))
+
+
+def main(args=None) -> int:
+    """Entry point of ``allocator``."""
+    return node_main(AllocatorNode, 'allocator', SUMMARY, SUBSCRIBES, PUBLISHES, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

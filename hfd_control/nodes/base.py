@@ -1,0 +1,206 @@
+"""Common machinery of the hfd nodes: parameters, scenario, stamp gates, counters, ``main``.
+
+A node is thin: declare parameters -> build the scenario and its core block in one place ->
+subscription callbacks validate, convert and call the block. No node uses a timer to drive the
+simulation; the only timer is the wall-clock diagnostics publisher.
+"""
+import sys
+import time
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import JointState
+
+from hfd_control.nodes import messages as m
+from hfd_control.nodes.diagnostics import Counters, diagnostic_array
+from hfd_control.nodes.params import COMMON, Param, check_value, descriptor, help_text
+from hfd_control.nodes.params import scenario_from_params
+
+
+#: Diagnostics period [s] until a node's first input arrives (start-up handshake).
+STARTUP_DIAGNOSTICS_PERIOD_S = 0.1
+
+
+class HfdNode(Node):
+    """Base class: declares :data:`COMMON` + ``params``, builds ``self.scenario``.
+
+    ``loop`` (optional) is a core ``Loop`` built by the caller (the in-process runner builds one
+    and each node takes its own block from it); then ``loop.scenario`` is the scenario and the
+    scenario parameters only document it. Without it the node builds the loop of the scenario
+    its parameters select.
+    """
+
+    PARAMS: List[Param] = []
+
+    def __init__(self, name: str, *, loop: Any = None, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self._params: Dict[str, Param] = {}
+        for p in COMMON + self.PARAMS:
+            self._params[p.name] = p
+            self.declare_parameter(p.name, p.default, descriptor(p))
+            reason = check_value(p, self.get_parameter(p.name).value)
+            if reason:
+                raise ValueError(reason)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.values: Dict[str, Any] = {n: self.get_parameter(n).value for n in self._params}
+        if loop is None:
+            from hfd_control.core.simulation import build_loop
+            loop = build_loop(scenario_from_params(self.values))
+        self.loop = loop
+        self.scenario = loop.scenario
+        self.dt_ns = m.dt_to_ns(self.scenario.dt)
+        self.lockstep = bool(self.values['lockstep'])
+        self.time = m.NodeTime(self.values['max_stamp_age_s'], self.values['max_stamp_lead_s'])
+        self.counters = Counters()
+        self._last_log: Dict[Tuple[str, str], float] = {}
+        self._diag_pub = self.create_publisher(DiagnosticArray, m.TOPIC_DIAGNOSTICS,
+                                               m.DIAGNOSTICS_QOS)
+        self._sampled_pubs: List[Tuple[str, Any]] = []
+        # fast diagnostics until the first input arrives: plant_sim waits for every node to
+        # report its publishers matched (matched/<topic>) before it starts sample 0
+        self._diag_fast = self.values['diagnostics_period_s'] > STARTUP_DIAGNOSTICS_PERIOD_S
+        self._diag_timer = self.create_timer(
+            STARTUP_DIAGNOSTICS_PERIOD_S if self._diag_fast else self.values['diagnostics_period_s'],
+            self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # ---- parameters ----
+    def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
+        for prm in params:
+            p = self._params.get(prm.name)
+            if p is None:
+                continue
+            if p.read_only:
+                return SetParametersResult(
+                    successful=False, reason=f'{prm.name} is read-only (fixed at start-up)')
+            reason = check_value(p, prm.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        for prm in params:
+            if prm.name in self._params:
+                self.values[prm.name] = prm.value
+        self.time.set_limits(self.values['max_stamp_age_s'], self.values['max_stamp_lead_s'])
+        if any(prm.name == 'diagnostics_period_s' for prm in params):
+            self._diag_timer.timer_period_ns = round(self.values['diagnostics_period_s'] * 1e9)
+            self._diag_timer.reset()
+        return SetParametersResult(successful=True)
+
+    # ---- validation ----
+    def gate(self) -> m.StampGate:
+        """A stamp gate for one subscription (on the sample grid in lock-step)."""
+        return m.StampGate(self.time, self.dt_ns if self.lockstep else 0)
+
+    def reject(self, topic: str, reason: str, t_ns: Optional[int] = None) -> None:
+        """Count a dropped message; log the reason at most once per period per (topic, reason)."""
+        n = self.counters.reject(topic, reason)
+        key = (topic, reason)
+        now = time.monotonic()
+        last = self._last_log.get(key)
+        if last is None or now - last >= self.values['reject_log_period_s']:
+            self._last_log[key] = now
+            stamp = '' if t_ns is None else f' stamped {t_ns / 1e9:.6f} s'
+            self.get_logger().warning(
+                f'dropped message on {topic}{stamp}: {reason} ({n} so far)')
+
+    def sampled_publisher(self, topic: str) -> Any:
+        """Publisher of a sampled ``JointState`` topic; its matched subscriber count is reported
+        as ``matched/<topic>`` on /hfd/diagnostics."""
+        pub = self.create_publisher(JointState, topic, m.SAMPLED_QOS)
+        self._sampled_pubs.append((topic, pub))
+        return pub
+
+    def publish_diagnostics(self) -> None:
+        """Publish the counters (and the matched subscribers of each publisher) on
+        /hfd/diagnostics."""
+        if self._diag_fast and self.counters.accepted:
+            self._diag_fast = False
+            self._diag_timer.timer_period_ns = round(self.values['diagnostics_period_s'] * 1e9)
+            self._diag_timer.reset()
+        status = self.counters.status(self.get_name())
+        values = [(f'matched/{t}', p.get_subscription_count()) for t, p in self._sampled_pubs]
+        values += self.diagnostic_values()
+        status.values += [KeyValue(key=k, value=str(v)) for k, v in values]
+        self._diag_pub.publish(diagnostic_array([status], self.get_clock().now().to_msg()))
+
+    def diagnostic_values(self) -> List[Tuple[str, Any]]:
+        """Node-specific ``(key, value)`` pairs added to the diagnostics status."""
+        return []
+
+    def count(self, topic: str) -> None:
+        """Count an accepted message."""
+        acc = self.counters.accepted
+        acc[topic] = acc.get(topic, 0) + 1
+
+
+def spin_until_done(executor: Any, future: Future, step_s: float = 0.5) -> None:
+    """Spin until ``future`` is done or the context shuts down (SIGINT).
+
+    On the EventsExecutor of rclpy 7.1.6, ``spin()`` and ``spin_until_future_complete`` without a
+    timeout did not run callbacks or return here; with a timeout they do.
+    """
+    context = executor.context
+    while not future.done() and context.ok():
+        executor.spin_until_future_complete(future, timeout_sec=step_s)
+
+
+def spin_for(executor: Any, seconds: float) -> None:
+    """Run callbacks for ``seconds`` [s] (wall).
+
+    Use this, not ``spin_once``, on the EventsExecutor: in our runs ``spin_once`` lost messages
+    (an event that stands for several queued messages took only one of them).
+    """
+    executor.spin_until_future_complete(Future(), timeout_sec=seconds)
+
+
+def spin_forever(executor: Any, context: Any) -> None:
+    """Spin until the context shuts down (SIGINT, SIGTERM)."""
+    spin_until_done(executor, Future())
+
+
+def node_main(node_cls: Callable[..., Node], executable: str, summary: str,
+              subscribes: Sequence[Tuple[str, str]], publishes: Sequence[Tuple[str, str]],
+              args: Optional[List[str]] = None, run: Optional[Callable[[Node, Any], int]] = None
+              ) -> int:
+    """Jazzy ``main()`` idiom around an EventsExecutor; ``--help`` prints parameters and topics.
+
+    ``run(node, executor)`` (optional) spins and returns the exit code; default: spin forever.
+    """
+    argv = list(sys.argv if args is None else args)
+    user_args = rclpy.utilities.remove_ros_args(argv)[1:]
+    if '-h' in user_args or '--help' in user_args:
+        print(help_text(executable, summary, COMMON + list(getattr(node_cls, 'PARAMS', [])),
+                        subscribes, publishes))
+        return 0
+    if user_args:
+        print(f'{executable}: unknown argument(s) {user_args}; see --help', file=sys.stderr)
+        return 2
+    from rclpy.experimental import EventsExecutor
+    rclpy.init(args=argv)
+    node = executor = None
+    code = 0
+    try:
+        node = node_cls()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        if run is None:
+            spin_forever(executor, node.context)
+        else:
+            code = run(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:  # noqa: BLE001 - report start-up errors as one clear line
+        print(f'{executable}: {type(exc).__name__}: {exc}', file=sys.stderr)
+        code = 1
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,368 @@
+"""Hardware driver node for the HFD's two CANopen CiA 402 drives: a drop-in for ``plant_sim``.
+
+Topic contract of ``plant_sim`` (SPEC §4): publishes ``/clock`` and ``/hfd/joint_states`` of
+sample k (k = SYNC cycles since both drives were enabled, stamp k·dt), applies
+``/hfd/force_cmd``; also reads ``/hfd/reference`` for the following-error check. Safety
+(:mod:`hfd_control.cia402.safety`): command watchdog, force limits, NaN/out-of-range rejection,
+following-error limit, drive fault bit, e-stop — each latches a fault that only ``/hfd/reset``
+clears. State and fault reasons on ``/hfd/diagnostics`` (ERROR level while faulted).
+
+* ``lockstep: true`` (simulation): the cycle of sample k runs when ``/hfd/force_cmd`` stamped k
+  arrives, or after ``step_timeout_s`` without it (then the watchdog counts the missing command).
+* ``lockstep: false`` (hardware): a steady-clock timer at the scenario rate runs the cycle with
+  the newest valid command (SPEC §4: the hardware driver does not wait).
+
+``simulate_drives: true`` starts :class:`~hfd_control.cia402.sim_drive.SimulatedDrivePair` on
+the bus in this process (python-can ``virtual`` interface) to try the driver without hardware.
+E-stop: service ``/hfd/estop`` (std_srvs/Trigger) and topic ``/hfd/estop`` (std_msgs/Bool, True =
+pressed, False = released); reset: service ``/hfd/reset`` (std_srvs/Trigger; refused while the
+e-stop topic holds True).
+"""
+import math
+import time
+from typing import Any, List, Optional
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+
+from hfd_control.cia402.driver import Cia402Driver
+from hfd_control.cia402.units import load_config
+from hfd_control.nodes import messages as m
+from hfd_control.nodes.base import HfdNode, node_main
+from hfd_control.nodes.diagnostics import diagnostic_array
+from hfd_control.nodes.params import Param
+
+TOPIC_ESTOP = '/hfd/estop'
+SERVICE_ESTOP = '/hfd/estop'
+SERVICE_RESET = '/hfd/reset'
+
+SUMMARY = ('CANopen CiA 402 driver for the screw drive and the linear motor (cyclic synchronous '
+           'torque, SYNC-driven): replaces plant_sim. Publishes /clock and /hfd/joint_states, '
+           'applies /hfd/force_cmd with a command watchdog, force limits, NaN/out-of-range '
+           'rejection, a following-error limit on y_d - z2 and e-stop; faults latch until '
+           '/hfd/reset. Units and limits from config/cia402.yaml.')
+SUBSCRIBES = [(m.TOPIC_FORCE_CMD, 'sensor_msgs/JointState [screw_drive, linear_motor]: effort '
+               'u [N]'),
+              (m.TOPIC_REFERENCE, 'sensor_msgs/JointState [table]: position y_d [m] '
+               '(following-error check)'),
+              (TOPIC_ESTOP, 'std_msgs/Bool: True = e-stop pressed, False = released')]
+PUBLISHES = [(m.TOPIC_CLOCK, 'rosgraph_msgs/Clock: sample time k*dt'),
+             (m.TOPIC_JOINT_STATES, 'sensor_msgs/JointState [screw, table]: position [m], '
+              'velocity [m/s]'),
+             (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray: drive states, faults')]
+
+
+class Cia402DriverNode(HfdNode):
+    """The driver. ``finished`` completes (lock-step) after the scenario's ``n_steps``."""
+
+    PARAMS = [
+        Param('units_file', '', 'drive units and limits YAML; empty = config/cia402.yaml',
+              read_only=True),
+        Param('interface', '', 'python-can interface (socketcan, pcan, virtual, ...); empty = '
+              'the units file\'s', read_only=True),
+        Param('channel', '', 'python-can channel (can0, PCAN_USBBUS1, any name for virtual); '
+              'empty = the units file\'s', read_only=True),
+        Param('simulate_drives', False, 'start simulated CiA 402 drives on the bus in this '
+              'process (virtual interface; for trying without hardware)', read_only=True),
+        Param('step_timeout_s', 0.5, 'lock-step: run the cycle without a command after this '
+              'wall time [s] (the watchdog then counts it)', lo=0.001, hi=3600.0),
+        Param('stall_timeout_s', 5.0, 'lock-step: end the run with an error when no valid '
+              'command came for this wall time [s] (the graph stalled), as plant_sim does',
+              lo=0.01, hi=3600.0),
+        Param('start_timeout_s', 60.0, 'give up if the graph is not complete within this wall '
+              'time [s]', lo=0.1, hi=3600.0),
+        Param('settle_s', 0.3, 'the graph must be complete this long [s] before the drives are '
+              'enabled', lo=0.0, hi=60.0),
+        Param('wait_for_graph', 'lockstep', 'before enabling, wait for every endpoint of the '
+              'lock-step graph (lockstep) or only for a /hfd/force_cmd publisher and a '
+              '/hfd/joint_states subscriber (own)', choices=('lockstep', 'own'), read_only=True),
+        Param('extra_subscribers', 0, 'additional subscribers of /hfd/joint_states to wait for',
+              lo=0, hi=100, read_only=True),
+        Param('autostart', True, 'enable the drives by itself once the graph is complete',
+              read_only=True),
+    ]
+
+    def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
+        super().__init__('cia402_driver', loop=loop, **kwargs)
+        v = self.values
+        self.config = load_config(v['units_file'] or None)
+        self.rate_hz = float(self.scenario.rate_hz)
+        self.n_steps = int(self.scenario.n_steps)
+        self.driver = Cia402Driver(self.config, self.rate_hz, v['interface'] or None,
+                                   v['channel'] or None)
+        self.sim = None
+        if v['simulate_drives']:
+            from hfd_control.cia402.sim_drive import SimulatedDrivePair
+            self.sim = SimulatedDrivePair(
+                self.config, self.loop.plant, self.loop.disturbance[:self.n_steps],
+                interface=self.driver.master.interface, channel=self.driver.master.channel)
+            self.sim.start()
+        self.supervisor = self.driver.supervisor
+        self._clock_codec = m.ClockCodec()
+        self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.SAMPLED_QOS)
+        self._pub_js = self.create_publisher(JointState, m.TOPIC_JOINT_STATES, m.SAMPLED_QOS)
+        self._sub_cmd = self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_cmd,
+                                                 m.SAMPLED_QOS, raw=True)
+        self._sub_ref = self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref,
+                                                 m.SAMPLED_QOS, raw=True)
+        self.create_subscription(Bool, TOPIC_ESTOP, self._on_estop_topic, 10)
+        self.create_service(Trigger, SERVICE_ESTOP, self._on_estop_service)
+        self.create_service(Trigger, SERVICE_RESET, self._on_reset_service)
+        self._last_cmd_ns: Optional[int] = None
+        self._faults_seen = 0
+        self.k = 0
+        self.running = False
+        self.error: Optional[str] = None
+        self.finished = Future()
+        self.t_start = self.t_end = 0.0
+        self._waiting_since = time.monotonic()
+        self._last_cmd_wall = time.monotonic()
+        self._ready_since: Optional[float] = None
+        self._created = time.monotonic()
+        steady = RosClock(clock_type=ClockType.STEADY_TIME)
+        self._watchdog = self.create_timer(0.01, self._on_watchdog, clock=steady)
+        self._cycle_timer = None
+        self.counters.state = 'waiting for the graph'
+
+    # ---- start-up ----
+    def graph_missing(self) -> List[str]:
+        """What the graph still lacks before the drives may be enabled (empty when complete).
+
+        Lock-step needs every endpoint of the graph matched (the list plant_sim checks): a
+        sample published before a subscription matches is lost and the run stalls."""
+        missing = []
+        if self.lockstep and self.values['wait_for_graph'] == 'lockstep':
+            from hfd_sim.plant_node import GRAPH_TOPICS
+            for topic, n_pub, n_sub, who in GRAPH_TOPICS:
+                if topic in (m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_FORCE_CMD):
+                    continue            # checked below against this node's own endpoints
+                if self.count_publishers(topic) < n_pub:
+                    missing.append(f'a publisher of {topic} ({who})')
+                if self.count_subscribers(topic) < n_sub:
+                    missing.append(f'{n_sub} subscriber(s) of {topic} ({who})')
+        if self._sub_cmd.get_publisher_count() < 1:
+            missing.append(f'a publisher of {m.TOPIC_FORCE_CMD}')
+        if self._pub_js.get_subscription_count() < 1 + self.values['extra_subscribers']:
+            missing.append(f'subscriber(s) of {m.TOPIC_JOINT_STATES}')
+        if self.lockstep and self._pub_clock.get_subscription_count() < 1:
+            missing.append(f'a subscriber of {m.TOPIC_CLOCK}')
+        return missing
+
+    def start(self) -> None:
+        """Configure and enable the drives (sample 0), then run the cycle."""
+        try:
+            fb = self.driver.start()
+        except Exception as exc:  # noqa: BLE001 - bus / drive errors end the run with a reason
+            self._finish(f'cia402_driver: start-up failed: {exc}')
+            return
+        self.running = True
+        self.counters.state = 'running'
+        self.t_start = time.perf_counter()
+        self._last_cmd_wall = time.monotonic()
+        self._publish(fb)
+        if not self.lockstep:
+            steady = RosClock(clock_type=ClockType.STEADY_TIME)
+            self._cycle_timer = self.create_timer(1.0 / self.rate_hz, self._cycle, clock=steady)
+
+    def _publish(self, fb) -> None:
+        self.k = fb.k if fb is not None else self.driver.k
+        t_ns = self.k * self.dt_ns
+        self._pub_clock.publish(self._clock_codec.encode(t_ns))
+        if fb is not None:
+            self._pub_js.publish(m.JOINT_STATES.encode(t_ns, *fb.position_m, *fb.velocity_m_s))
+        self._waiting_since = time.monotonic()
+
+    # ---- inputs ----
+    def _on_cmd(self, data: bytes) -> None:
+        reason, t_ns, u = m.FORCE.decode(data)
+        if reason == 'non_finite':
+            self.supervisor.submit_command(math.nan, math.nan)
+            self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
+            self._on_fault_change()
+            if self.lockstep and t_ns == self.k * self.dt_ns:
+                self._cycle()
+            return
+        if reason is None and self.running:
+            now_ns = self.k * self.dt_ns
+            if self._last_cmd_ns is not None and t_ns <= self._last_cmd_ns:
+                reason = 'out_of_order'
+            elif t_ns > now_ns:
+                reason = 'future'
+            elif self.lockstep and t_ns < now_ns:
+                reason = 'stale'
+            elif now_ns - t_ns > self.config.safety.watchdog_cycles * self.dt_ns:
+                reason = 'stale'
+        elif reason is None:
+            reason = 'stale' if self.finished.done() else 'future'
+        if reason:
+            self.supervisor.reject_command(reason)
+            self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
+            return
+        self._last_cmd_ns = t_ns
+        self._last_cmd_wall = time.monotonic()
+        refused = self.supervisor.submit_command(u[0], u[1])
+        if refused and not self.supervisor.faulted:
+            self.reject(m.TOPIC_FORCE_CMD, 'out_of_range', t_ns)
+        else:
+            self.count(m.TOPIC_FORCE_CMD)
+        self._on_fault_change()
+        if self.lockstep:
+            self._cycle()
+
+    def _on_ref(self, data: bytes) -> None:
+        reason, t_ns, values = m.REFERENCE.decode(data)
+        if reason == 'non_finite':
+            self.supervisor.submit_reference(math.nan)
+            self._on_fault_change()
+        if reason:
+            self.reject(m.TOPIC_REFERENCE, reason, t_ns)
+            return
+        self.count(m.TOPIC_REFERENCE)
+        self.supervisor.submit_reference(values[0])
+
+    def _on_estop_topic(self, msg: Bool) -> None:
+        self.supervisor.set_estop_input(bool(msg.data), 'topic ' + TOPIC_ESTOP)
+        self._on_fault_change()
+
+    def _on_estop_service(self, request, response):
+        self.supervisor.estop('service')
+        self._on_fault_change()
+        response.success = True
+        response.message = 'e-stop latched: torque zero, quick stop; call /hfd/reset to clear'
+        return response
+
+    def _on_reset_service(self, request, response):
+        ok, text = self.supervisor.request_reset()
+        response.success, response.message = ok, text
+        self.get_logger().warning(f'reset requested: {text}')
+        return response
+
+    # ---- the cycle ----
+    def _cycle(self) -> None:
+        if not self.running:
+            return
+        # lock-step must lose no sample: wait for the (simulated) drives as long as for a
+        # command; a missing joint state would stall the graph
+        fb = self.driver.step(self.values['step_timeout_s'] if self.lockstep else None)
+        self._on_fault_change()
+        if fb is None and self.lockstep:
+            self._finish(f'cia402_driver: no TPDO from the drives within '
+                         f'{self.values["step_timeout_s"]} s at sample {self.driver.k}')
+            return
+        if self.lockstep and self.driver.k >= self.n_steps:
+            self.k = self.driver.k
+            faults = self.supervisor.faults
+            # like plant_sim, sample n_steps is not published; a run that latched a fault
+            # is a failed run (its metrics are those of a stopped machine)
+            self._finish('cia402_driver: the run ended with a latched fault: ' + '; '.join(
+                f'{f.name}: {r}' for f, r in faults.items()) if faults else None)
+            return
+        self._publish(fb)
+
+    def _on_fault_change(self) -> None:
+        n = len(self.supervisor.faults)
+        if n != self._faults_seen:
+            self._faults_seen = n
+            if n:
+                self.get_logger().error('FAULT latched: ' + '; '.join(
+                    f'{f.name}: {r}' for f, r in self.supervisor.faults.items()))
+            self.publish_diagnostics()
+
+    def _finish(self, error: Optional[str]) -> None:
+        self.running = False
+        self.t_end = time.perf_counter()
+        self.error = error
+        self.counters.state = 'failed: ' + error if error else 'done'
+        if self._cycle_timer is not None:
+            self._cycle_timer.cancel()
+        self._watchdog.cancel()
+        if error:
+            self.get_logger().error(error)
+        self.publish_diagnostics()
+        if not self.finished.done():
+            self.finished.set_result(error is None)
+
+    def _on_watchdog(self) -> None:
+        now = time.monotonic()
+        if self.running:
+            if self.lockstep and now - self._last_cmd_wall > self.values['stall_timeout_s']:
+                self._finish(f'cia402_driver: no valid {m.TOPIC_FORCE_CMD} for '
+                             f'{self.values["stall_timeout_s"]} s at sample {self.k} (the graph '
+                             f'stalled); faults: ' + (', '.join(
+                                 f.name for f in self.supervisor.faults) or 'none'))
+            elif self.lockstep and now - self._waiting_since > self.values['step_timeout_s']:
+                self._cycle()          # no command within step_timeout_s: the watchdog counts
+            return
+        if self.finished.done() or not self.values['autostart']:
+            return
+        missing = self.graph_missing()
+        if missing:
+            self._ready_since = None
+            if now - self._created > self.values['start_timeout_s']:
+                self._finish('cia402_driver: the graph was not complete after '
+                             f'{self.values["start_timeout_s"]} s; missing: ' + '; '.join(missing))
+        elif self._ready_since is None:
+            self._ready_since = now
+        elif now - self._ready_since >= self.values['settle_s']:
+            self.start()
+
+    # ---- diagnostics ----
+    def publish_diagnostics(self) -> None:
+        st = self.counters.status(self.get_name())
+        sup = self.supervisor
+        if sup.faulted:
+            st.level = DiagnosticStatus.ERROR
+            st.message = 'FAULT latched (reset required): ' + '; '.join(
+                f'{f.name}: {r}' for f, r in sup.faults.items())
+        st.values += [KeyValue(key=k, value=str(val)) for k, val in self.diagnostic_values()]
+        self._diag_pub.publish(diagnostic_array([st], self.get_clock().now().to_msg()))
+
+    def diagnostic_values(self):
+        sup, drv = self.supervisor, self.driver
+        fb = drv.feedback
+        vals = [('sample', self.k), ('n_steps', self.n_steps), ('supervisor', sup.state),
+                ('faults', ','.join(f.name for f in sup.faults) or 'none'),
+                ('missed_feedback', drv.missed_feedback),
+                ('controlwords', ' '.join(f'0x{c:04X}' for c in drv.last_controlwords)),
+                ('target_torque_per_mille', ' '.join(str(t) for t in drv.last_torques))]
+        vals += [(f'fault/{f.name}', r) for f, r in sup.faults.items()]
+        vals += [(f'safety/{k}', n) for k, n in sup.counters.items()]
+        if fb is not None:
+            for axis, state, sw in zip(self.config.axes, fb.states, fb.statuswords):
+                vals += [(f'{axis.name}/state', state.value), (f'{axis.name}/statusword',
+                                                               f'0x{sw:04X}')]
+        return vals
+
+    @property
+    def wall_s(self) -> float:
+        end = self.t_end if not self.running else time.perf_counter()
+        return end - self.t_start
+
+    def destroy_node(self) -> None:
+        try:
+            self.driver.shutdown()
+        finally:
+            if self.sim is not None:
+                self.sim.stop()
+            super().destroy_node()
+
+
+def _run(node: Cia402DriverNode, executor: Any) -> int:
+    executor.spin_until_future_complete(node.finished)
+    return 1 if node.error else 0
+
+
+def main(args=None) -> int:
+    """Entry point of ``cia402_driver``."""
+    return node_main(Cia402DriverNode, 'cia402_driver', SUMMARY, SUBSCRIBES, PUBLISHES, args,
+                     run=_run)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,56 @@
+"""Counters of accepted and rejected messages, and their ``diagnostic_msgs`` form."""
+from typing import Dict, Tuple
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+
+class Counters:
+    """Accepted messages per topic and rejected messages per (topic, reason)."""
+
+    __slots__ = ('accepted', 'rejected', 'state')
+
+    def __init__(self) -> None:
+        self.accepted: Dict[str, int] = {}
+        self.rejected: Dict[Tuple[str, str], int] = {}
+        self.state = 'starting'
+
+    def reject(self, topic: str, reason: str) -> int:
+        """Count one rejected message; returns the new count of ``(topic, reason)``."""
+        key = (topic, reason)
+        n = self.rejected.get(key, 0) + 1
+        self.rejected[key] = n
+        return n
+
+    def rejected_total(self) -> int:
+        """All rejected messages."""
+        return sum(self.rejected.values())
+
+    def status(self, node_name: str, hardware_id: str = 'hfd') -> DiagnosticStatus:
+        """One ``DiagnosticStatus``: WARN when anything was rejected, keys ``rejected/<topic>/
+        <reason>``, ``accepted/<topic>`` and ``state``."""
+        total = self.rejected_total()
+        st = DiagnosticStatus()
+        st.name = f'hfd/{node_name}'
+        st.hardware_id = hardware_id
+        st.level = DiagnosticStatus.WARN if total else DiagnosticStatus.OK
+        st.message = f'{self.state}; rejected {total} message(s)'
+        values = [KeyValue(key='state', value=self.state)]
+        values += [KeyValue(key=f'accepted/{t}', value=str(n))
+                   for t, n in sorted(self.accepted.items())]
+        values += [KeyValue(key=f'rejected/{t}/{r}', value=str(n))
+                   for (t, r), n in sorted(self.rejected.items())]
+        st.values = values
+        return st
+
+
+def diagnostic_array(statuses, stamp) -> DiagnosticArray:
+    """``DiagnosticArray`` of ``statuses`` stamped ``stamp``."""
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    arr.status = list(statuses)
+    return arr
+
+
+def parse_status(status: DiagnosticStatus) -> Dict[str, str]:
+    """``KeyValue`` list of a status as a dict (for tests and tools)."""
+    return {kv.key: kv.value for kv in status.values}

@@ -1,0 +1,93 @@
+"""Saturation handler node: ``(u1, u2, v̂) = saturation.step(u0_1, u0_2, v)`` for sample k.
+
+It owns the null-space realisation ``u = u0 + C x_v`` and holds the force limits on every sample
+(thesis §3.3.3, eq. 3.22-3.27).
+"""
+from typing import Any, Optional
+
+from sensor_msgs.msg import JointState
+
+from hfd_control.nodes import messages as m
+from hfd_control.nodes.base import HfdNode, node_main
+
+SUMMARY = ('Saturation handler: once the nominal force u0[k] and the allocator command v[k] of '
+           'sample k are in (lock-step), it bounds v, adds the null-space re-assignment and '
+           'publishes the drive forces u[k] [N] and the applied v_applied[k] [N]. Free-running '
+           '(lockstep:=false) it steps on each u0 with the newest v (0 N if none is recent).')
+SUBSCRIBES = [(m.TOPIC_NOMINAL_FORCE, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
+               'effort u0 [N]'),
+              (m.TOPIC_ALLOCATION, 'sensor_msgs/JointState [v]: effort v [N]')]
+PUBLISHES = [(m.TOPIC_FORCE_CMD, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
+              'effort u [N]'),
+             (m.TOPIC_ALLOCATION_APPLIED, 'sensor_msgs/JointState [v_applied]: effort [N]'),
+             (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray')]
+
+
+class SaturationNode(HfdNode):
+    """Pairs ``u0[k]`` with ``v[k]`` and calls the saturation handler."""
+
+    def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
+        super().__init__('saturation', loop=loop, **kwargs)
+        self.saturation = self.loop.saturation
+        self._pub_u = self.sampled_publisher(m.TOPIC_FORCE_CMD)
+        self._pub_va = self.sampled_publisher(m.TOPIC_ALLOCATION_APPLIED)
+        self._gate_u0 = self.gate()
+        self._gate_v = self.gate()
+        self._u0_ns: Optional[int] = None
+        self._u0 = (0.0, 0.0)                 # [N]
+        self._v_ns: Optional[int] = None
+        self._v = 0.0                         # [N]
+        self.create_subscription(JointState, m.TOPIC_NOMINAL_FORCE, self._on_nominal,
+                                 m.SAMPLED_QOS, raw=True)
+        self.create_subscription(JointState, m.TOPIC_ALLOCATION, self._on_allocation,
+                                 m.SAMPLED_QOS, raw=True)
+        self.counters.state = 'running'
+
+    def _on_nominal(self, data: bytes) -> None:
+        reason, t_ns, u0 = m.FORCE.decode(data)
+        reason = reason or self._gate_u0.check(t_ns)
+        if reason:
+            self.reject(m.TOPIC_NOMINAL_FORCE, reason, t_ns)
+            return
+        self.count(m.TOPIC_NOMINAL_FORCE)
+        self._u0_ns = t_ns
+        self._u0 = u0
+        if self._v_ns == t_ns:
+            self._step()
+        elif not self.lockstep:
+            if self._v_ns is None or t_ns - self._v_ns > self.time.max_age_ns:
+                self._v = 0.0
+            self._step()
+
+    def _on_allocation(self, data: bytes) -> None:
+        reason, t_ns, v = m.ALLOCATION.decode(data)
+        reason = reason or self._gate_v.check(t_ns)
+        if reason:
+            self.reject(m.TOPIC_ALLOCATION, reason, t_ns)
+            return
+        self.count(m.TOPIC_ALLOCATION)
+        self._v_ns = t_ns
+        self._v = v[0]
+        if self.lockstep and self._u0_ns == t_ns:
+            self._step()
+
+    def diagnostic_values(self):
+        """Samples where the force bounds could not all be met (core counter)."""
+        return [('infeasible_samples', self.saturation.infeasible_count)]
+
+    def _step(self) -> None:
+        t_ns = self._u0_ns
+        self._u0_ns = None
+        u0_1, u0_2 = self._u0
+        u1, u2, v_applied = self.saturation.step(u0_1, u0_2, self._v)
+        self._pub_u.publish(m.FORCE.encode(t_ns, u1, u2))
+        self._pub_va.publish(m.APPLIED.encode(t_ns, v_applied))
+
+
+def main(args=None) -> int:
+    """Entry point of ``saturation``."""
+    return node_main(SaturationNode, 'saturation', SUMMARY, SUBSCRIBES, PUBLISHES, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,12 @@
+"""The CiA 402 stack (master, supervisor, simulated drives) imports with rclpy unavailable."""
+import subprocess
+import sys
+
+
+def test_cia402_imports_without_rclpy():
+    code = ('import sys; sys.modules["rclpy"] = None\n'
+            'import hfd_control.cia402.driver, hfd_control.cia402.sim_drive\n'
+            'import hfd_control.cia402.safety, hfd_control.cia402.units\n'
+            'loaded = {m for m in sys.modules if sys.modules[m] is not None}\n'
+            'assert not any(m.split(".")[0] in ("rclpy", "rosidl_runtime_py") for m in loaded)\n')
+    subprocess.run([sys.executable, '-c', code], check=True, timeout=60)

@@ -1,0 +1,46 @@
+"""The lock-step ROS graph reproduces the offline core bit for bit (issue 3, "Must show").
+
+Same blocks, same calls in the same order, float64 on the wire: every metric is *equal* to the
+offline run's (the issue asks for P_total_W within 1e-9 relative and the errors within 1e-6 µm;
+equality is the stronger check and holds). Short runs keep the suite fast; the full 5.62 s run
+is ``test/bench/bench_ros_rtf.py``.
+"""
+import pytest
+
+from hfd_control.core.simulation import run_offline
+from hfd_sim.graph import run_inprocess, run_processes
+from node_helpers import short_scenario
+
+RUN_KEYS_ONLY = {'wall_s', 'rtf', 'backend', 'exit_codes', 'unclean_exit'}
+
+
+def assert_same(ros, off):
+    assert set(off) - set(ros) == set()
+    for key, value in off.items():
+        if key not in RUN_KEYS_ONLY:
+            assert ros[key] == value, key
+    # the tolerances the issue states, explicitly
+    assert abs(ros['P_total_W'] - off['P_total_W']) <= 1e-9 * abs(off['P_total_W'])
+    assert abs(ros['max_err_um'] - off['max_err_um']) <= 1e-6
+    assert abs(ros['rms_err_um'] - off['rms_err_um']) <= 1e-6
+    assert ros['rtf'] > 0
+
+
+@pytest.mark.parametrize('allocator,limit', [('none', None), ('smb', None), ('pb', None),
+                                             ('pb', 100.0)])
+def test_in_process_equals_offline(ros, allocator, limit):
+    # 0.3 s = 3000 samples at 10 kHz: the PB filters and the saturation bound are active
+    sc = short_scenario(allocator, 0.3).with_force_limit(limit)
+    off = run_offline(sc).metrics
+    out = run_inprocess(sc, domain_id=ros.domain_id)
+    assert out['steps'] == 3000
+    assert_same(out, off)
+
+
+@pytest.mark.parametrize('allocator', ['none', 'smb', 'pb'])
+def test_processes_equal_offline(ros, allocator):
+    sc = short_scenario(allocator, 0.05)
+    off = run_offline(sc).metrics
+    out = run_processes(sc, domain_id=ros.domain_id, timeout_s=180.0)
+    assert_same(out, off)
+    assert 'unclean_exit' not in out, out['exit_codes']
