@@ -6,7 +6,6 @@ Each test injects one fault through the ROS interface (service, topic, bad comma
 and checks: applied torque zero, fault on /hfd/diagnostics (ERROR), no torque after new
 commands, torque back after /hfd/reset.
 """
-import itertools
 import math
 import os
 import time
@@ -25,14 +24,14 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from hfd_control.nodes import messages as m  # noqa: E402
 
-_DOMAINS = itertools.count()
 SCENARIO = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'scenarios',
                         'cia402_1khz.yaml')
 U = (20.0, 10.0)
 
 
 def next_domain() -> int:
-    return 20 + (os.getpid() * 7 + next(_DOMAINS)) % 20
+    from ros_support import next_domain as _next
+    return _next('cia402')
 
 
 class Harness:

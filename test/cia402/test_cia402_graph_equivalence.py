@@ -11,7 +11,6 @@
 Allocator 'none': at 1 kHz the PB allocator of the 10 kHz design commands |u1| up to 2.8 kN,
 beyond the screw drive's 444 N, which the driver rightly rejects (OUT_OF_RANGE).
 """
-import itertools
 import os
 
 import numpy as np
@@ -28,11 +27,11 @@ pytest.importorskip('rclpy')
 SCENARIO = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'scenarios',
                         'cia402_1khz.yaml')
 KEYS = ('max_err_um', 'rms_err_um', 'P1_W', 'P2_W', 'P_total_W')
-_DOMAINS = itertools.count()
 
 
 def next_domain() -> int:
-    return 40 + (os.getpid() * 7 + next(_DOMAINS)) % 20
+    from ros_support import next_domain as _next
+    return _next('cia402')
 
 
 class _QuantisedController:

@@ -1,23 +1,22 @@
-"""Fixtures of the bag tests: a private rclpy Context on a unique ROS domain per test."""
-from typing import NamedTuple
+"""Fixtures shared by every suite: ``ros`` gives a private rclpy Context on a private domain."""
+import os
+import sys
 
 import pytest
 
-from bag_helpers import next_domain
+sys.path.insert(0, os.path.dirname(__file__))
 
-
-class RosEnv(NamedTuple):
-    context: object
-    domain_id: int
+from ros_support import DOMAIN_BASE, RosEnv, next_domain  # noqa: E402
 
 
 @pytest.fixture
-def ros(monkeypatch):
+def ros(monkeypatch, request):
     """rclpy initialised on a private Context and domain; subprocesses inherit the domain."""
     import rclpy
     from rclpy.context import Context
 
-    domain = next_domain()
+    suite = request.path.parent.name
+    domain = next_domain(suite if suite in DOMAIN_BASE else 'nodes')
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
@@ -26,4 +25,4 @@ def ros(monkeypatch):
     try:
         yield RosEnv(ctx, domain)
     finally:
-        rclpy.shutdown(context=ctx)
+        rclpy.try_shutdown(context=ctx)

@@ -1,0 +1,38 @@
+"""Shared support of the tests that start ROS nodes (a plain module, imported by name).
+
+Every test gets its own ``rclpy`` Context on a private ROS domain; waits are bounded.
+"""
+import itertools
+import os
+import time
+from typing import Callable, NamedTuple
+
+#: Domain ID ranges per suite (inside 0..101, the range safe for Fast DDS ports on Linux),
+#: offset by the pid so that concurrent test runs on one machine rarely share a domain.
+DOMAIN_BASE = {'nodes': 20, 'cia402': 40, 'bag': 60}
+DOMAIN_SPAN = 20
+_DOMAINS = itertools.count()
+
+
+def next_domain(suite: str = 'nodes') -> int:
+    """A ROS domain ID for the next test of ``suite`` (nodes, cia402, bag)."""
+    return DOMAIN_BASE[suite] + (os.getpid() * 7 + next(_DOMAINS)) % DOMAIN_SPAN
+
+
+def spin_until(executor, done: Callable[[], bool], timeout_s: float, step_s: float = 0.02) -> bool:
+    """Spin ``executor`` until ``done()`` or ``timeout_s`` [s] (wall) have passed.
+
+    ``spin_for``, not ``spin_once``: see :func:`hfd_control.nodes.base.spin_for`.
+    """
+    from hfd_control.nodes.base import spin_for
+    deadline = time.monotonic() + timeout_s
+    while not done():
+        if time.monotonic() > deadline:
+            return False
+        spin_for(executor, step_s)
+    return True
+
+
+class RosEnv(NamedTuple):
+    context: object
+    domain_id: int
