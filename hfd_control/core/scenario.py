@@ -198,7 +198,7 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
     if not isinstance(data, dict):
         raise ConfigError(f'{source}: a scenario must be a mapping, got {type(data).__name__}')
     top = {'rate_hz', 'seed', 'duration_s', 'plant', 'motors', 'trajectory', 'disturbance',
-           'controller', 'allocator', 'saturation', 'description'}
+           'controller', 'allocator', 'saturation', 'description', 'base'}
     unknown = sorted(set(data) - top)
     if unknown:
         raise ConfigError(f'{source}: unknown key(s) {", ".join(unknown)}; allowed: '
@@ -242,6 +242,37 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
     return Scenario(**kw)
 
 
+def _merge(base: Dict[str, Any], over: Dict[str, Any]) -> Dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _read_with_base(p: Path, chain) -> Dict[str, Any]:
+    """The mapping of file ``p``; a ``base: FILE`` key (relative to ``p``) is read first and
+    overridden key by key (mappings merge, lists and scalars replace)."""
+    if not p.exists():
+        raise ConfigError(f'scenario file not found: {p}')
+    if p.resolve() in chain:
+        raise ConfigError(f'{p}: circular base: ' + ' -> '.join(str(c) for c in chain))
+    try:
+        data = yaml.safe_load(p.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{p}: not valid YAML: {exc}') from None
+    if not isinstance(data, dict):
+        raise ConfigError(f'{p}: a scenario must be a mapping, got {type(data).__name__}')
+    base = data.pop('base', None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise ConfigError(f'{p}: base must be a file name, got {base!r}')
+    return _merge(_read_with_base(p.parent / base, chain + (p.resolve(),)), data)
+
+
 def load_scenario(path=None, allocator: Optional[str] = None,
                   force_limit: Optional[float] = None, **overrides) -> Scenario:
     """Load a scenario file (default ``config/scenarios/thesis_table_3_2.yaml``).
@@ -250,13 +281,7 @@ def load_scenario(path=None, allocator: Optional[str] = None,
     top-level fields (``rate_hz``, ``seed``, ``duration_s``).
     """
     p = Path(path) if path is not None else _find_default()
-    if not p.exists():
-        raise ConfigError(f'scenario file not found: {p}')
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f'{p}: not valid YAML: {exc}') from None
-    sc = scenario_from_dict(data or {}, str(p))
+    sc = scenario_from_dict(_read_with_base(p, ()), str(p))
     if allocator is not None:
         sc = sc.replace(allocator=allocator)
     if force_limit is not None:

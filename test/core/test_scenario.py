@@ -33,3 +33,20 @@ def test_bad_values_name_the_field(data, fragment):
 def test_missing_file(tmp_path):
     with pytest.raises(ConfigError, match='scenario file not found'):
         load_scenario(tmp_path / 'nope.yaml')
+
+
+def test_base_file_is_merged_key_by_key(tmp_path):
+    (tmp_path / 'child.yaml').write_text(
+        'base: ' + str(load_scenario().source) + '\nrate_hz: 2000.0\n'
+        'allocator:\n  pb:\n    h0_cutoff_hz: 75.0\n')
+    sc = load_scenario(tmp_path / 'child.yaml')
+    assert sc.rate_hz == 2000.0 and sc.pb.h0_cutoff_hz == 75.0
+    assert sc.pb.hv_cutoff_hz == 16.0 and sc.allocator == 'pb'      # from the base file
+    assert sc.controller.kp == pytest.approx(7.46e6)
+
+
+def test_circular_base_is_refused(tmp_path):
+    (tmp_path / 'a.yaml').write_text('base: b.yaml\n')
+    (tmp_path / 'b.yaml').write_text('base: a.yaml\n')
+    with pytest.raises(ConfigError, match='circular base'):
+        load_scenario(tmp_path / 'a.yaml')
