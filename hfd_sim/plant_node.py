@@ -98,8 +98,7 @@ class PlantSimNode(HfdNode):
         self.finished = Future()
         self.t_start = self.t_end = 0.0
         self._progress = time.monotonic()
-        self._ready_since: Optional[float] = None
-        self._created = time.monotonic()
+        self.init_startup()
         steady = RosClock(clock_type=ClockType.STEADY_TIME)
         self._watchdog = self.create_timer(0.05, self._on_watchdog, clock=steady)
         self.counters.state = 'waiting for the graph'
@@ -196,16 +195,7 @@ class PlantSimNode(HfdNode):
             return
         if self.finished.done() or not self.values['autostart']:
             return
-        missing = self.graph_missing()
-        if missing:
-            self._ready_since = None
-            if now - self._created > self.values['start_timeout_s']:
-                self._finish(f'plant_sim: the lock-step graph was not complete after '
-                             f'{self.values["start_timeout_s"]} s; missing: ' + '; '.join(missing))
-        elif self._ready_since is None:
-            self._ready_since = now
-        elif now - self._ready_since >= self.values['settle_s']:
-            self.start()
+        self.startup_tick(now)
 
     def _timeout_message(self) -> str:
         try:

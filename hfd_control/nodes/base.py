@@ -132,6 +132,27 @@ class HfdNode(Node):
         """Node-specific ``(key, value)`` pairs added to the diagnostics status."""
         return []
 
+    # ---- start-up handshake of the nodes that own time (plant_sim, hardware drivers) ----
+    def init_startup(self) -> None:
+        """Start the clock of :meth:`startup_tick`."""
+        self._ready_since: Optional[float] = None
+        self._created = time.monotonic()
+
+    def startup_tick(self, now: float) -> None:
+        """Call ``self.start()`` once ``self.graph_missing()`` has been empty for ``settle_s``;
+        after ``start_timeout_s`` with something missing, ``self._finish`` with what is missing.
+        ``now`` is steady time [s]."""
+        missing = self.graph_missing()
+        if missing:
+            self._ready_since = None
+            if now - self._created > self.values['start_timeout_s']:
+                self._finish(f'{self.get_name()}: the graph was not complete after '
+                             f'{self.values["start_timeout_s"]} s; missing: ' + '; '.join(missing))
+        elif self._ready_since is None:
+            self._ready_since = now
+        elif now - self._ready_since >= self.values['settle_s']:
+            self.start()
+
     def count(self, topic: str) -> None:
         """Count an accepted message."""
         acc = self.counters.accepted

@@ -123,8 +123,7 @@ class Cia402DriverNode(HfdNode):
         self.t_start = self.t_end = 0.0
         self._waiting_since = time.monotonic()
         self._last_cmd_wall = time.monotonic()
-        self._ready_since: Optional[float] = None
-        self._created = time.monotonic()
+        self.init_startup()
         steady = RosClock(clock_type=ClockType.STEADY_TIME)
         self._watchdog = self.create_timer(0.01, self._on_watchdog, clock=steady)
         self._cycle_timer = None
@@ -301,16 +300,7 @@ class Cia402DriverNode(HfdNode):
             return
         if self.finished.done() or not self.values['autostart']:
             return
-        missing = self.graph_missing()
-        if missing:
-            self._ready_since = None
-            if now - self._created > self.values['start_timeout_s']:
-                self._finish('cia402_driver: the graph was not complete after '
-                             f'{self.values["start_timeout_s"]} s; missing: ' + '; '.join(missing))
-        elif self._ready_since is None:
-            self._ready_since = now
-        elif now - self._ready_since >= self.values['settle_s']:
-            self.start()
+        self.startup_tick(now)
 
     # ---- diagnostics ----
     def publish_diagnostics(self) -> None:
