@@ -27,13 +27,8 @@ SUMMARY = ('Two-mass plant simulator (thesis eq. 2.9-2.11, ZOH at the scenario r
            'and integrates to k+1 only when /hfd/force_cmd stamped k has arrived. Waits for the '
            'whole graph before sample 0; stops with an error naming the missing topic if a '
            'command does not come within step_timeout_s. Exits when the scenario is done.')
-SUBSCRIBES = [(m.TOPIC_FORCE_CMD, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
-               'effort u [N]')]
-PUBLISHES = [(m.TOPIC_CLOCK, 'rosgraph_msgs/Clock: simulated time k*dt'),
-             (m.TOPIC_JOINT_STATES, 'sensor_msgs/JointState [screw, table]: position [m], '
-              'velocity [m/s]'),
-             (m.TOPIC_DISTURBANCE, 'sensor_msgs/JointState [table]: effort d [N] (cut force)'),
-             (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray')]
+SUBSCRIBES = m.topic_docs(m.TOPIC_FORCE_CMD)
+PUBLISHES = m.topic_docs(m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_DISTURBANCE, m.TOPIC_DIAGNOSTICS)
 
 #: Nodes of the lock-step graph and what the plant needs from each.
 GRAPH_NODES = ('trajectory', 'controller', 'allocator', 'saturation')

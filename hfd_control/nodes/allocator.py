@@ -17,14 +17,8 @@ U0_QUEUE = 64   # nominal forces waiting for their u and v_applied (lock-step: a
 SUMMARY = ('Control allocator of the scenario (allocator:=pb proxy-based, smb, none). Publishes '
            'the null-space command v[k] [N] as soon as it has updated with sample k-1; updates '
            'its proxy u_D0, u_D [sqrt(W)] and filters once u0[k], u[k] and v_applied[k] are in.')
-SUBSCRIBES = [(m.TOPIC_NOMINAL_FORCE, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
-               'effort u0 [N]'),
-              (m.TOPIC_FORCE_CMD, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
-               'effort u [N]'),
-              (m.TOPIC_ALLOCATION_APPLIED, 'sensor_msgs/JointState [v_applied]: effort [N]')]
-PUBLISHES = [(m.TOPIC_ALLOCATION, 'sensor_msgs/JointState [v]: effort v [N]'),
-             (m.TOPIC_PROXY, 'sensor_msgs/JointState [u_D0, u_D]: effort [sqrt(W)]'),
-             (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray')]
+SUBSCRIBES = m.topic_docs(m.TOPIC_NOMINAL_FORCE, m.TOPIC_FORCE_CMD, m.TOPIC_ALLOCATION_APPLIED)
+PUBLISHES = m.topic_docs(m.TOPIC_ALLOCATION, m.TOPIC_PROXY, m.TOPIC_DIAGNOSTICS)
 
 
 class AllocatorNode(HfdNode):
@@ -58,35 +52,29 @@ class AllocatorNode(HfdNode):
         self._pub_v.publish(m.ALLOCATION.encode(t_ns, self.allocator.output()))
 
     def _on_nominal(self, data: bytes) -> None:
-        reason, t_ns, u0 = m.FORCE.decode(data)
-        reason = reason or self._gate_u0.check(t_ns)
-        if reason:
-            self.reject(m.TOPIC_NOMINAL_FORCE, reason, t_ns)
+        got = self.receive(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._gate_u0, data)
+        if got is None:
             return
-        self.count(m.TOPIC_NOMINAL_FORCE)
+        t_ns, u0 = got
         self._u0_queue.append((t_ns, u0))
         if self._next_ns is None or (not self.lockstep and t_ns > self._next_ns):
             self._publish_v(t_ns)
         self._try_update()
 
     def _on_force_cmd(self, data: bytes) -> None:
-        reason, t_ns, u = m.FORCE.decode(data)
-        reason = reason or self._gate_u.check(t_ns)
-        if reason:
-            self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
+        got = self.receive(m.TOPIC_FORCE_CMD, m.FORCE, self._gate_u, data)
+        if got is None:
             return
-        self.count(m.TOPIC_FORCE_CMD)
+        t_ns, u = got
         self._u_ns = t_ns
         self._u = u
         self._try_update()
 
     def _on_applied(self, data: bytes) -> None:
-        reason, t_ns, va = m.APPLIED.decode(data)
-        reason = reason or self._gate_va.check(t_ns)
-        if reason:
-            self.reject(m.TOPIC_ALLOCATION_APPLIED, reason, t_ns)
+        got = self.receive(m.TOPIC_ALLOCATION_APPLIED, m.APPLIED, self._gate_va, data)
+        if got is None:
             return
-        self.count(m.TOPIC_ALLOCATION_APPLIED)
+        t_ns, va = got
         self._va_ns = t_ns
         self._va = va[0]
         self._try_update()

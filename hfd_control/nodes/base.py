@@ -153,6 +153,17 @@ class HfdNode(Node):
         elif now - self._ready_since >= self.values['settle_s']:
             self.start()
 
+    def receive(self, topic: str, codec: Any, gate: 'm.StampGate', data: bytes):
+        """Decode and check one message: ``(t_ns, values)``, or None after rejecting it
+        (logged, counted) for its content or its stamp."""
+        reason, t_ns, values = codec.decode(data)
+        reason = reason or gate.check(t_ns)
+        if reason:
+            self.reject(topic, reason, t_ns)
+            return None
+        self.count(topic)
+        return t_ns, values
+
     def count(self, topic: str) -> None:
         """Count an accepted message."""
         acc = self.counters.accepted

@@ -10,12 +10,8 @@ SUMMARY = ('Nominal controller (rigid-body feedforward + PID on the table error,
            'eq. 3.37-3.38). In lock-step it steps once both /hfd/joint_states and /hfd/reference '
            'of sample k are in and publishes the nominal forces u0[k] [N] stamped k; free-running '
            '(lockstep:=false) it steps on each joint state with the newest reference.')
-SUBSCRIBES = [(m.TOPIC_JOINT_STATES, 'sensor_msgs/JointState [screw, table]: position [m], '
-               'velocity [m/s]'),
-              (m.TOPIC_REFERENCE, 'sensor_msgs/JointState [table]: y_d, v_d, a_d')]
-PUBLISHES = [(m.TOPIC_NOMINAL_FORCE, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
-              'effort u0 [N]'),
-             (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray')]
+SUBSCRIBES = m.topic_docs(m.TOPIC_JOINT_STATES, m.TOPIC_REFERENCE)
+PUBLISHES = m.topic_docs(m.TOPIC_NOMINAL_FORCE, m.TOPIC_DIAGNOSTICS)
 
 
 class ControllerNode(HfdNode):
@@ -38,24 +34,20 @@ class ControllerNode(HfdNode):
         self.counters.state = 'running'
 
     def _on_joint_states(self, data: bytes) -> None:
-        reason, t_ns, z = m.JOINT_STATES.decode(data)
-        reason = reason or self._gate_z.check(t_ns)
-        if reason:
-            self.reject(m.TOPIC_JOINT_STATES, reason, t_ns)
+        got = self.receive(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._gate_z, data)
+        if got is None:
             return
-        self.count(m.TOPIC_JOINT_STATES)
+        t_ns, z = got
         self._z_ns = t_ns
         self._z2 = z[1]
         if self._r_ns == t_ns or (not self.lockstep and self._r_ns is not None):
             self._step()
 
     def _on_reference(self, data: bytes) -> None:
-        reason, t_ns, ref = m.REFERENCE.decode(data)
-        reason = reason or self._gate_r.check(t_ns)
-        if reason:
-            self.reject(m.TOPIC_REFERENCE, reason, t_ns)
+        got = self.receive(m.TOPIC_REFERENCE, m.REFERENCE, self._gate_r, data)
+        if got is None:
             return
-        self.count(m.TOPIC_REFERENCE)
+        t_ns, ref = got
         self._r_ns = t_ns
         self._ref = ref
         if self.lockstep and self._z_ns == t_ns:

@@ -31,6 +31,26 @@ TOPIC_PROXY = '/hfd/proxy'
 TOPIC_DISTURBANCE = '/hfd/disturbance'
 TOPIC_DIAGNOSTICS = '/hfd/diagnostics'
 
+#: One description per topic (type, channels, units) for the nodes' ``--help``.
+TOPIC_DOCS = {
+    TOPIC_CLOCK: 'rosgraph_msgs/Clock: simulated time k*dt',
+    TOPIC_JOINT_STATES: 'sensor_msgs/JointState [screw, table]: position [m], velocity [m/s]',
+    TOPIC_REFERENCE: 'sensor_msgs/JointState [table]: position y_d [m], velocity v_d [m/s], '
+                     'effort a_d [m/s^2]',
+    TOPIC_NOMINAL_FORCE: 'sensor_msgs/JointState [screw_drive, linear_motor]: effort u0 [N]',
+    TOPIC_ALLOCATION: 'sensor_msgs/JointState [v]: effort v [N]',
+    TOPIC_FORCE_CMD: 'sensor_msgs/JointState [screw_drive, linear_motor]: effort u [N]',
+    TOPIC_ALLOCATION_APPLIED: 'sensor_msgs/JointState [v_applied]: effort [N]',
+    TOPIC_PROXY: 'sensor_msgs/JointState [u_D0, u_D]: effort [sqrt(W)]',
+    TOPIC_DISTURBANCE: 'sensor_msgs/JointState [table]: effort d [N] (simulated cut force)',
+    TOPIC_DIAGNOSTICS: 'diagnostic_msgs/DiagnosticArray',
+}
+
+
+def topic_docs(*topics: str):
+    """``[(topic, description)]`` for ``--help``."""
+    return [(t, TOPIC_DOCS[t]) for t in topics]
+
 # ---- channel names of each topic ----
 JOINT_NAMES = ['screw', 'table']                  # position [z1, z2] [m], velocity [m/s]
 REFERENCE_NAMES = ['table']                       # y_d [m], v_d [m/s], effort = a_d [m/s^2]

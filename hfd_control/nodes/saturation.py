@@ -14,13 +14,8 @@ SUMMARY = ('Saturation handler: once the nominal force u0[k] and the allocator c
            'sample k are in (lock-step), it bounds v, adds the null-space re-assignment and '
            'publishes the drive forces u[k] [N] and the applied v_applied[k] [N]. Free-running '
            '(lockstep:=false) it steps on each u0 with the newest v (0 N if none is recent).')
-SUBSCRIBES = [(m.TOPIC_NOMINAL_FORCE, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
-               'effort u0 [N]'),
-              (m.TOPIC_ALLOCATION, 'sensor_msgs/JointState [v]: effort v [N]')]
-PUBLISHES = [(m.TOPIC_FORCE_CMD, 'sensor_msgs/JointState [screw_drive, linear_motor]: '
-              'effort u [N]'),
-             (m.TOPIC_ALLOCATION_APPLIED, 'sensor_msgs/JointState [v_applied]: effort [N]'),
-             (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray')]
+SUBSCRIBES = m.topic_docs(m.TOPIC_NOMINAL_FORCE, m.TOPIC_ALLOCATION)
+PUBLISHES = m.topic_docs(m.TOPIC_FORCE_CMD, m.TOPIC_ALLOCATION_APPLIED, m.TOPIC_DIAGNOSTICS)
 
 
 class SaturationNode(HfdNode):
@@ -44,12 +39,10 @@ class SaturationNode(HfdNode):
         self.counters.state = 'running'
 
     def _on_nominal(self, data: bytes) -> None:
-        reason, t_ns, u0 = m.FORCE.decode(data)
-        reason = reason or self._gate_u0.check(t_ns)
-        if reason:
-            self.reject(m.TOPIC_NOMINAL_FORCE, reason, t_ns)
+        got = self.receive(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._gate_u0, data)
+        if got is None:
             return
-        self.count(m.TOPIC_NOMINAL_FORCE)
+        t_ns, u0 = got
         self._u0_ns = t_ns
         self._u0 = u0
         if self._v_ns == t_ns:
@@ -60,12 +53,10 @@ class SaturationNode(HfdNode):
             self._step()
 
     def _on_allocation(self, data: bytes) -> None:
-        reason, t_ns, v = m.ALLOCATION.decode(data)
-        reason = reason or self._gate_v.check(t_ns)
-        if reason:
-            self.reject(m.TOPIC_ALLOCATION, reason, t_ns)
+        got = self.receive(m.TOPIC_ALLOCATION, m.ALLOCATION, self._gate_v, data)
+        if got is None:
             return
-        self.count(m.TOPIC_ALLOCATION)
+        t_ns, v = got
         self._v_ns = t_ns
         self._v = v[0]
         if self.lockstep and self._u0_ns == t_ns:
