@@ -83,6 +83,9 @@ def main(argv=None) -> int:
     ap.add_argument('--processes', action='store_true',
                     help='with --backend ros: one process per node')
     ap.add_argument('--record', metavar='DIR', help='with --backend ros: record an MCAP bag')
+    ap.add_argument('--domain-id', type=int, metavar='N',
+                    help='with --backend ros: ROS domain of the graph, 0..101 (default: '
+                         '$ROS_DOMAIN_ID or 0); give concurrent runs different domains')
     ap.add_argument('--duration', type=float, metavar='S', help='override the run length [s]')
     ap.add_argument('--plant', choices=['sim', 'cia402'], default='sim',
                     help='with --backend ros: plant_sim, or the cia402_driver node with '
@@ -99,8 +102,11 @@ def main(argv=None) -> int:
         args.scenario = preset_scenario(args.rate)
     if args.force_limit is not None and not args.force_limit > 0:
         ap.error(f'--force-limit must be > 0 N, got {args.force_limit}')
-    if args.backend == 'offline' and (args.processes or args.record):
-        ap.error('--processes and --record need --backend ros')
+    if args.backend == 'offline' and (args.processes or args.record or
+                                      args.domain_id is not None):
+        ap.error('--processes, --record and --domain-id need --backend ros')
+    if args.domain_id is not None and not 0 <= args.domain_id <= 101:
+        ap.error(f'--domain-id must be in 0..101 (Fast DDS ports), got {args.domain_id}')
     rows = ROWS if args.allocator is None else [(args.allocator, args.force_limit)]
     results = []
     try:
@@ -116,7 +122,8 @@ def main(argv=None) -> int:
                 if args.record:
                     record = args.record if len(rows) == 1 else \
                         f'{args.record.rstrip("/")}/{allocator}' + (f'_{limit:g}N' if limit else '')
-                m = run_ros(sc, processes=args.processes, record=record, plant=args.plant)
+                m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
+                            domain_id=args.domain_id)
             m['backend'] = args.backend
             results.append(m)
             if not args.json:
