@@ -23,6 +23,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- bags: mcap, mcap-ros2-support (pip, pinned in requirements.txt; no rosdep keys);
+       design tools: control (python-control, pip) -->
 
   <test_depend>python3-pytest</test_depend>
 
