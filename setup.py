@@ -19,7 +19,8 @@ setup(
     zip_safe=True,
     maintainer='hfd_control developers',
     maintainer_email='hfd-control@example.org',
-    description='Proxy-based energy-optimal control allocation for an over-actuated hybrid feed drive',
+    description=('Proxy-based energy-optimal control allocation for an over-actuated hybrid '
+                 'feed drive'),
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

@@ -28,7 +28,8 @@ SUMMARY = ('Two-mass plant simulator (thesis eq. 2.9-2.11, ZOH at the scenario r
            'whole graph before sample 0; stops with an error naming the missing topic if a '
            'command does not come within step_timeout_s. Exits when the scenario is done.')
 SUBSCRIBES = m.topic_docs(m.TOPIC_FORCE_CMD)
-PUBLISHES = m.topic_docs(m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_DISTURBANCE, m.TOPIC_DIAGNOSTICS)
+PUBLISHES = m.topic_docs(m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_DISTURBANCE,
+                         m.TOPIC_DIAGNOSTICS)
 
 #: Nodes of the lock-step graph and what the plant needs from each.
 GRAPH_NODES = ('trajectory', 'controller', 'allocator', 'saturation')

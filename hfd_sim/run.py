@@ -120,8 +120,9 @@ def main(argv=None) -> int:
                 from hfd_sim.graph import run_ros
                 record = None
                 if args.record:
+                    suffix = f'_{limit:g}N' if limit else ''
                     record = args.record if len(rows) == 1 else \
-                        f'{args.record.rstrip("/")}/{allocator}' + (f'_{limit:g}N' if limit else '')
+                        f'{args.record.rstrip("/")}/{allocator}{suffix}'
                 m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
                             domain_id=args.domain_id)
             m['backend'] = args.backend

@@ -210,4 +210,3 @@ class Cia402Master:
             pass
         self.network.disconnect()
         self.connected = False
-

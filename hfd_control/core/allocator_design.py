@@ -7,7 +7,8 @@
   (eq. 3.20 with eq. 3.10): the critical gain ``K_crit`` where a root crosses into the right half
   plane is found by bisection, and ``K_AL = K_crit / gain_margin``. The printed 270 is above
   ``K_crit`` for this normalisation (a root at +0.48 ± 55j).
-* ``H_ff = ψ(s) D_d(s) H0(s)/ψ(0)²`` (eq. 3.43), ``H0`` a 6th-order Butterworth at ``h0_cutoff_hz``.
+* ``H_ff = ψ(s) D_d(s) H0(s)/ψ(0)²`` (eq. 3.43), ``H0`` a 6th-order Butterworth at
+  ``h0_cutoff_hz``.
 * ``β1, β2`` of eq. (3.3) discretised with ZOH: forces are held between samples, so the sampled
   proxy is the continuous one at the sampling instants.
 """

@@ -36,7 +36,8 @@ class DisturbanceConfig:
 
     def __post_init__(self):
         if not (self.noise_sigma >= 0 and np.isfinite(self.noise_sigma)):
-            raise ConfigError(f'disturbance.noise_sigma_N must be >= 0 N, got {self.noise_sigma!r}')
+            raise ConfigError('disturbance.noise_sigma_N must be >= 0 N, '
+                              f'got {self.noise_sigma!r}')
         if not (self.noise_cutoff > 0 and np.isfinite(self.noise_cutoff)):
             raise ConfigError('disturbance.noise_cutoff_hz must be > 0 Hz, '
                               f'got {self.noise_cutoff!r}')

@@ -1,4 +1,6 @@
-"""Two-mass model of the hybrid feed drive (thesis §2.3.2, eq. (2.9)-(2.11); §3.4.1 eq. (3.28)-(3.30)).
+"""Two-mass model of the hybrid feed drive.
+
+Thesis §2.3.2, eq. (2.9)-(2.11); §3.4.1, eq. (3.28)-(3.30).
 
 States ``x = [z1, z2, ż1, ż2]`` [m, m, m/s, m/s]; inputs ``[u1, u2, d]`` [N]: the screw-drive
 force on the rotating mass ``m1``, the linear-motor force and the cutting disturbance on the table

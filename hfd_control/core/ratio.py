@@ -134,7 +134,7 @@ def feedforward_zeros(plant: PlantParams, motors: MotorParams, kff: float = 0.0)
 
 
 def kff_min(plant: PlantParams, motors: MotorParams, hi: float = 1e4, tol: float = 1e-6) -> float:
-    """Smallest ``K_ff`` making ``G_ff-neo⁻¹`` stable (thesis: 30.3), by bisection on eq. (2.28)."""
+    """Smallest ``K_ff`` making ``G_ff-neo⁻¹`` stable (thesis: 30.3); bisection on eq. (2.28)."""
     def stable(kff):
         return bool(np.all(feedforward_zeros(plant, motors, kff).real < 0))
 

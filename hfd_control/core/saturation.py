@@ -1,4 +1,4 @@
-"""Saturation handler (thesis §3.3.3, eq. 3.22-3.27), re-designed so that it works in discrete time.
+"""Saturation handler (thesis §3.3.3, eq. 3.22-3.27), re-designed to work in discrete time.
 
 It owns the null-space map ``N(z)`` (``u = u0 + N(z) v̂``) and adds to the allocator's ``v`` a
 correction ``δ`` (``v̂ = v + δ``) that keeps the low-frequency forces inside ``U⁻ ≤ u ≤ U⁺``.

@@ -216,7 +216,8 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
     alloc = dict(data.get('allocator') or {})
     unknown = sorted(set(alloc) - {'kind', 'smb', 'pb'})
     if unknown:
-        raise ConfigError(f'allocator: unknown key(s) {", ".join(unknown)}; allowed: kind, pb, smb')
+        raise ConfigError(f'allocator: unknown key(s) {", ".join(unknown)}; '
+                          'allowed: kind, pb, smb')
     kw: Dict[str, Any] = dict(
         plant=_section(data.get('plant'), 'plant', _PLANT, PlantParams),
         motors=_section(data.get('motors'), 'motors', _MOTORS, MotorParams),

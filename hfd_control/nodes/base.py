@@ -67,7 +67,8 @@ class HfdNode(Node):
         # report its publishers matched (matched/<topic>) before it starts sample 0
         self._diag_fast = self.values['diagnostics_period_s'] > STARTUP_DIAGNOSTICS_PERIOD_S
         self._diag_timer = self.create_timer(
-            STARTUP_DIAGNOSTICS_PERIOD_S if self._diag_fast else self.values['diagnostics_period_s'],
+            STARTUP_DIAGNOSTICS_PERIOD_S if self._diag_fast
+            else self.values['diagnostics_period_s'],
             self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ---- parameters ----

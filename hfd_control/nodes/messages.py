@@ -51,6 +51,7 @@ def topic_docs(*topics: str):
     """``[(topic, description)]`` for ``--help``."""
     return [(t, TOPIC_DOCS[t]) for t in topics]
 
+
 # ---- channel names of each topic ----
 JOINT_NAMES = ['screw', 'table']                  # position [z1, z2] [m], velocity [m/s]
 REFERENCE_NAMES = ['table']                       # y_d [m], v_d [m/s], effort = a_d [m/s^2]

@@ -21,7 +21,8 @@ def test_trajectory_limits_and_timing():
     jerk = np.diff(a) / 1e-4
     assert np.abs(jerk).max() <= 0.200 * (1 + 1e-6)
     cruise = t[v >= 0.010 * (1 - 1e-12)]
-    assert cruise[0] == pytest.approx(0.62, abs=2e-4) and cruise[-1] == pytest.approx(5.0, abs=2e-4)
+    assert cruise[0] == pytest.approx(0.62, abs=2e-4)
+    assert cruise[-1] == pytest.approx(5.0, abs=2e-4)
     # analytic derivatives agree with numerical differentiation of the position
     np.testing.assert_allclose(np.gradient(p, t), v, atol=1e-8)
 

@@ -87,6 +87,7 @@ def test_bad_force_cmd_never_reaches_the_plant(plant_rig, effort, names, reason)
     assert spin_until(ex, lambda: rejected(plant, reason) == 1, 10.0)
     assert spy.calls == [] and plant.k == 0
     # the count is on /hfd/diagnostics
+
     def counted():
         for arr in diags:
             for st in arr.status:
