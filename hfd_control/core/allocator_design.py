@@ -58,7 +58,7 @@ class PbDesign:
             if getattr(self, name) not in range(1, 11):
                 raise ConfigError(f'allocator.pb.{name} must be an integer in 1..10, '
                                   f'got {getattr(self, name)!r}')
-        if self.h0_order + 0 < 2 + self.hv_order:
+        if self.h0_order < 2 + self.hv_order:
             raise ConfigError('allocator.pb.h0_order must be >= 2 + hv_order so that H_ff is '
                               f'strictly proper, got h0_order={self.h0_order}, '
                               f'hv_order={self.hv_order}')

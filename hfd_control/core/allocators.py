@@ -125,7 +125,7 @@ class ProxyAllocator:
         Dp = np.zeros((2, 5))
         Dp[0, 0:2] = Db[0]
         Dp[1, 2:4] = Db[0]
-        self._A, self._B, self._Cv, self._Cp, self._Dp = A, B, Cv, Cp, Dp
+        self._Cv = Cv
         self._M = np.block([[A, B], [Cp, Dp]])        # one product per update
         self._n = n
         self._xU = np.zeros(n + 5)

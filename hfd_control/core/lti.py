@@ -58,6 +58,10 @@ class DiscreteStateSpace:
         A, B, C, D = tf_to_ss(num, den)
         return cls(A, B, C, D, dt)
 
+    def copy(self) -> 'DiscreteStateSpace':
+        """A fresh block with the same matrices and a zero state."""
+        return DiscreteStateSpace(self.A, self.B, self.C, self.D, self.dt)
+
     # -- per-sample interface -------------------------------------------------------------
     def output(self, u) -> np.ndarray:
         """Output ``y[k]`` for input ``u[k]``; the state does not change."""

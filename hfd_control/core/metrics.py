@@ -35,7 +35,7 @@ def energy_floor(u: np.ndarray, plant: TwoMassPlant, motors: MotorParams) -> flo
 
 
 def compute_metrics(scenario, t: np.ndarray, y_d: np.ndarray, z2: np.ndarray, u: np.ndarray,
-                    u0: Optional[np.ndarray] = None, proxy: Optional[np.ndarray] = None,
+                    proxy: Optional[np.ndarray] = None,
                     plant: Optional[TwoMassPlant] = None) -> Dict[str, float]:
     """Metrics of one run from its sampled signals (SI units; ``u`` is N×2 [N])."""
     dt = scenario.dt

@@ -47,10 +47,6 @@ class ForceLimits:
         return cls((-limit, limit), (-limit, limit))
 
 
-def _copy(b: DiscreteStateSpace) -> DiscreteStateSpace:
-    return DiscreteStateSpace(b.A, b.B, b.C, b.D, b.dt)
-
-
 def _diag2(f: DiscreteStateSpace) -> DiscreteStateSpace:
     """Two independent copies of a SISO block as one 2-input 2-output block."""
     n = f.n_states
@@ -85,9 +81,9 @@ class HarmonicPredictor:
         self.x = np.zeros((2, 4))
 
     def update(self, f) -> None:
-        for i in range(2):
-            x = self.x[i]
-            self.x[i] = self.A @ x + self.L * (f[i] - self.C @ x)
+        """One observer step for both channels (rows of ``x``) with the measurement ``f``."""
+        x = self.x
+        self.x = x @ self.A.T + np.outer(f - x @ self.C, self.L)
 
     def forecast(self, Ap: np.ndarray) -> np.ndarray:
         """``C A^p x̂`` for both channels; ``Ap = A^p`` precomputed."""
@@ -132,9 +128,9 @@ class SaturationHandler:
                                    np.eye(2), null.dt)
         else:
             F = _diag2(lowpass)
-        self._unc = _copy(null)          # N driven by the unconstrained v
+        # u = u0 + N v + N δ: ``null`` carries the unconstrained v, ``_Z`` the correction δ
         self._F = F                      # F(u0 + N v)
-        self._Z = _copy(null)            # N driven by δ (N is itself the 16 Hz H_v)
+        self._Z = null.copy()            # N driven by δ (N is itself the 16 Hz H_v)
         self._pred = HarmonicPredictor(omega0, null.dt, q)
         Z = self._Z
         self._points = []                # (C A^p, S_p, A_model^p)
@@ -150,19 +146,22 @@ class SaturationHandler:
 
     # -- per sample ------------------------------------------------------------------------------
     def step(self, u0_1: float, u0_2: float, v: float):
-        if self.limits is not None:
-            v_hat = v + self._correction(u0_1, u0_2, v)
-        else:
-            v_hat = v
         if self._static:
             d = self._D
+            v_hat = v if self.limits is None else \
+                v + self._correction(u0_1 + d[0] * v, u0_2 + d[1] * v)
             return u0_1 + d[0] * v_hat, u0_2 + d[1] * v_hat, v_hat
-        out = self.null.step((v_hat,))        # output before update: C x[k] (D = 0)
-        return u0_1 + float(out[0]), u0_2 + float(out[1]), v_hat
+        out = self.null.step((v,))            # output before update: C x[k] (D = 0)
+        u1, u2 = u0_1 + float(out[0]), u0_2 + float(out[1])
+        if self.limits is None:
+            return u1, u2, v
+        dz = self._Z.C @ self._Z.x            # N δ of the past corrections, sample k
+        delta = self._correction(u1, u2)
+        return u1 + float(dz[0]), u2 + float(dz[1]), v + delta
 
-    def _correction(self, u0_1, u0_2, v):
-        du = self._unc.step((v,))
-        f = self._F.step((u0_1 + du[0], u0_2 + du[1]))
+    def _correction(self, uu_1, uu_2):
+        """``δ[k]`` from the unconstrained forces ``uu = u0 + N v`` [N]; advances ``_Z``."""
+        f = self._F.step((uu_1, uu_2))
         pred = self._pred
         pred.update(f)
         x = self._Z.x
@@ -199,7 +198,6 @@ class SaturationHandler:
         self.null.reset()
         self.delta = 0.0
         if self.limits is not None:
-            self._unc.reset()
             self._F.reset()
             self._Z.reset()
             self._pred.reset()

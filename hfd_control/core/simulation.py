@@ -64,9 +64,7 @@ def build_allocator(sc, plant: TwoMassPlant):
     alloc = ProxyAllocator(blocks['beta'], blocks['hff'], blocks['hfb'], blocks['null'],
                            anti_windup=sc.pb.anti_windup and bounded)
     # the saturation handler owns its own copy of the null-space map
-    null = type(blocks['null'])(blocks['null'].A, blocks['null'].B, blocks['null'].C,
-                                blocks['null'].D, sc.dt)
-    return alloc, null, design
+    return alloc, blocks['null'].copy(), design
 
 
 def build_saturation(sc, null) -> SaturationHandler:
@@ -143,7 +141,7 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
 
 def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:
     """The run's JSON metrics (without ``wall_s``)."""
-    m = compute_metrics(sc, log.t, log.y_d, log.z[:, 1], log.u, log.u0,
+    m = compute_metrics(sc, log.t, log.y_d, log.z[:, 1], log.u,
                         proxy=log.proxy[:, 1] if sc.allocator == 'pb' else None, plant=plant)
     head = {'allocator': sc.allocator, 'force_limit_N': sc.saturation.force_limit,
             'rate_hz': sc.rate_hz, 'seed': sc.seed, 'steps': len(log.t)}
