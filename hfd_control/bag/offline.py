@@ -7,8 +7,8 @@ Per sample k, in the order the graph publishes them: ``/clock``, ``/hfd/joint_st
 ``/hfd/force_cmd``, ``/hfd/allocation_applied``, ``/hfd/proxy`` (PB only), each stamped
 ``k * dt`` with channel names of the topic contract; MCAP ``sequence`` = k + 1 (as the recorder's
 ``stamp`` sequence source) and receive time = ``k * dt`` (there is no wall clock offline). The CDR
-bytes come from ``rosbags``' serializer (exact; rclpy's ``serialize_message`` appends padding).
-Used to make the reference bag without ROS, and by the tests.
+bytes come from the nodes' codecs (:mod:`hfd_control.nodes.messages`), as the graph publishes
+them. Used to make the reference bag without a running graph, and by the tests.
 """
 from __future__ import annotations
 
@@ -17,8 +17,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hfd_control.bag.run_data import run_data
 from hfd_control.bag.writer import BagWriter
 
@@ -26,28 +24,19 @@ JS = 'sensor_msgs/msg/JointState'
 
 
 def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> dict[str, Any]:
-    """Run scenario ``sc`` offline and write its bag to ``path``; returns the run's metrics."""
-    from rosbags.typesys import Stores, get_typestore
+    """Run scenario ``sc`` offline and write its bag to ``path``; returns the run's metrics.
 
-    from hfd_control.core.simulation import build_loop, run_offline
+    The messages are serialized with the nodes' own codecs, so they are the bytes the graph
+    would publish for the same samples.
+    """
+    from hfd_control.core.simulation import run_offline
+    from hfd_control.core.trajectory import TrajectoryGenerator
     from hfd_control.nodes import messages as m
 
     res = run_offline(sc)
-    trajectory = build_loop(sc).trajectory
     log = res.log
-    store = get_typestore(Stores.ROS2_JAZZY)
-    types = store.types
-    joint_state, header, stamp_t = (types[JS], types['std_msgs/msg/Header'],
-                                    types['builtin_interfaces/msg/Time'])
-    clock_t = types['rosgraph_msgs/msg/Clock']
-    empty = np.zeros(0)
-
-    def js(stamp: Any, names: list[str], position=empty, velocity=empty, effort=empty) -> bytes:
-        msg = joint_state(header=header(stamp=stamp, frame_id=''), name=names,
-                          position=np.asarray(position, float),
-                          velocity=np.asarray(velocity, float), effort=np.asarray(effort, float))
-        return bytes(store.serialize_cdr(msg, JS))
-
+    trajectory = TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps)
+    clock = m.ClockCodec()
     pb = sc.allocator == 'pb'
     topics = [m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_DISTURBANCE, m.TOPIC_REFERENCE,
               m.TOPIC_NOMINAL_FORCE, m.TOPIC_ALLOCATION, m.TOPIC_FORCE_CMD,
@@ -59,18 +48,16 @@ def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> d
     dt_ns = m.dt_to_ns(sc.dt)
     for k in range(len(log.t)):
         t_ns = k * dt_ns
-        stamp = stamp_t(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
-        reference = trajectory.sample(k)   # (y_d, v_d, a_d)
         data = [
-            bytes(store.serialize_cdr(clock_t(clock=stamp), 'rosgraph_msgs/msg/Clock')),
-            js(stamp, m.JOINT_NAMES, log.z[k, :2], log.z[k, 2:]),
-            js(stamp, m.DISTURBANCE_NAMES, effort=[log.d[k]]),
-            js(stamp, m.REFERENCE_NAMES, [reference[0]], [reference[1]], [reference[2]]),
-            js(stamp, m.FORCE_NAMES, effort=log.u0[k]),
-            js(stamp, m.ALLOCATION_NAMES, effort=[log.v[k, 0]]),
-            js(stamp, m.FORCE_NAMES, effort=log.u[k]),
-            js(stamp, m.APPLIED_NAMES, effort=[log.v[k, 1]]),
-        ] + ([js(stamp, m.PROXY_NAMES, effort=log.proxy[k])] if pb else [])
+            clock.encode(t_ns),
+            m.JOINT_STATES.encode(t_ns, *log.z[k]),
+            m.DISTURBANCE.encode(t_ns, log.d[k]),
+            m.REFERENCE.encode(t_ns, *trajectory.sample(k)),
+            m.FORCE.encode(t_ns, *log.u0[k]),
+            m.ALLOCATION.encode(t_ns, log.v[k, 0]),
+            m.FORCE.encode(t_ns, *log.u[k]),
+            m.APPLIED.encode(t_ns, log.v[k, 1]),
+        ] + ([m.PROXY.encode(t_ns, *log.proxy[k])] if pb else [])
         for topic, payload in zip(topics, data):
             writer.write(topic, payload, t_ns, t_ns, k + 1)
     writer.close()
