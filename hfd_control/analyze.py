@@ -120,10 +120,27 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
             if progress else None
         u_times: list[int] = []
         infeasible = None
+        fast = _fast_decoders()
         for i, raw in enumerate(bag.messages(wanted)):
             if bar is not None and i % 2000 == 0:
                 bar.update(i)
-            msg = deserialize(raw)
+            if raw.topic in fast:                  # the nodes' codec: no message objects
+                codec, name, col = fast[raw.topic]
+                reason, stamp, values = codec.decode(raw.data)
+                if reason is None:
+                    k, rest = divmod(stamp, dt_ns)
+                    if rest or not 0 <= k < n:
+                        continue
+                    target = arrays[name]
+                    if target.ndim == 1:
+                        target[k] = values[0]
+                    else:
+                        target[k, col:col + len(values)] = values
+                    if raw.topic == '/hfd/force_cmd':
+                        u_times.append(raw.log_time)
+                    counts[raw.topic][k] += 1
+                    continue
+            msg = deserialize(raw)                 # anything the codec does not take as is
             if raw.topic == '/hfd/diagnostics':
                 for status in msg.status:
                     if status.name == 'hfd/saturation':
@@ -161,15 +178,29 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
     return BagRun(Path(path), sc, log, wall, infeasible)
 
 
+def _fast_decoders() -> dict[str, tuple[Any, str, int]]:
+    """topic -> (node codec, SampleLog array, first column) for the signals of the contract."""
+    from hfd_control.nodes import messages as m
+    return {m.TOPIC_REFERENCE: (m.REFERENCE, 'y_d', 0),
+            m.TOPIC_JOINT_STATES: (m.JOINT_STATES, 'z', 0),
+            m.TOPIC_NOMINAL_FORCE: (m.FORCE, 'u0', 0),
+            m.TOPIC_FORCE_CMD: (m.FORCE, 'u', 0),
+            m.TOPIC_ALLOCATION: (m.ALLOCATION, 'v', 0),
+            m.TOPIC_ALLOCATION_APPLIED: (m.APPLIED, 'v', 1),
+            m.TOPIC_PROXY: (m.PROXY, 'proxy', 0),
+            m.TOPIC_DISTURBANCE: (m.DISTURBANCE, 'd', 0)}
+
+
 def run_metrics(run: BagRun) -> dict[str, Any]:
     """The run's JSON metrics from its bag (same keys as ``hfd_sim.run``'s JSON)."""
-    from hfd_control.core.simulation import build_loop, result_metrics
+    from hfd_control.core.allocator_design import design_pb
+    from hfd_control.core.simulation import result_metrics
 
-    out = result_metrics(run.scenario, run.log)
+    sc = run.scenario
+    out = result_metrics(sc, run.log)
     out['wall_s'] = run.wall_s
-    design = build_loop(run.scenario).design
-    if design is not None:
-        out['K_AL'] = design.k_al
+    if sc.allocator == 'pb':
+        out['K_AL'] = design_pb(sc.plant, sc.motors, sc.pb).k_al
     out['infeasible_samples'] = run.infeasible_samples
     return out
 
