@@ -65,5 +65,8 @@ allocator:
 saturation:             # constraint handler (§3.3.3), PB only
   force_limit_N: null   # symmetric bound on |u1| and |u2|; null = none (--force-limit overrides)
   lowpass_hz: 16.0      # bounds act on the forces low-passed at this cutoff (> 0)
-  horizon_s: 0.020      # first coincidence point of the bound (> 0); also at 2x and at steady state
-  predictor_q: 1.0e-4   # process noise of the forecast model (DC + ramp + the omega0_hz harmonic)
+  horizon_s: 0.040      # receding horizon of the correction (> 0)
+  solve_period_s: 0.001 # time between two solves (> 0, <= horizon_s / 2; at least one sample)
+  margin_N: 1.5         # bounds tightened by this much for the forecast error (>= 0)
+  objective: bound      # bound: least heat of the correction; energy: of the whole low-passed force
+  calibration_seed_offset: 1000  # forecast fitted on an unconstrained run with seed + this (!= 0)

@@ -3,36 +3,42 @@
 It owns the null-space map ``N(z)`` (``u = u0 + N(z) v̂``) and adds to the allocator's ``v`` a
 correction ``δ`` (``v̂ = v + δ``) that keeps the low-frequency forces inside ``U⁻ ≤ u ≤ U⁺``.
 As in the thesis (§3.3.3 end, §3.4.3.2) only the low-frequency part is bounded: the forces after
-``F``, the 16 Hz Butterworth. What the printed method glosses over, and what is done instead:
+``F``, the 16 Hz Butterworth. The printed method bounds ``v`` one sample ahead through the first
+Markov parameters of ``H_v G_i`` (eq. 3.24-3.26). At 10 kHz those are ~3e-6 for ``u2``, so the
+one-step bound lets ``v`` jump by 1e5 N per sample and chatters (measured: 9-17 W at ±100 N),
+and any bound that acts later than ~10 ms is too late for a force that ``F`` smooths over
+~30 ms. What is done instead — a small receding-horizon problem every ``period`` samples:
 
-* **Tiny Markov parameters.** At 10 kHz the first non-zero Markov parameter of the ``u2``
-  channel is ~3e-6, so a one-step-ahead bound (eq. 3.24-3.26) lets ``v`` jump by 1e5 N per
-  sample and chatters (measured: 9-17 W at ±100 N). Here a held ``δ`` is bounded at coincidence
-  points ``horizons`` samples ahead (20 ms and 40 ms by default), where its step response through
-  ``N`` is of order one, and at steady state — a receding-horizon bound with one decision.
-* **Noisy v.** ``v`` carries broadband feedforward that ``N`` filters out; bounding ``v`` itself
-  clips that noise and biases the low-frequency forces. So only ``δ`` is bounded.
-* **Prediction.** The low-passed unconstrained forces ``F(u0 + N v)`` are forecast with an
-  internal model of the disturbance the allocator is designed for (DC + ramp + the ω0 harmonic
-  of ``W_d``), tracked by a steady-state Kalman observer (:class:`HarmonicPredictor`). At steady
-  state the bound uses the model's envelope (level ± harmonic amplitude): shifting the mean
-  re-assignment costs far less than clipping each 10 Hz peak — at 10 Hz, 1 N less on the screw
-  drive needs ~4 N more on the linear motor (|G1/G2|), at DC only 1 N.
-* **Infeasible bounds**: the screw drive's bounds win; such samples are counted.
-* **Wind-up** is handled in the allocator (model recovery from ``v − v̂ = −δ``).
+* **Forecast** ``F(u0 + N v)`` at the points ``k + grid`` over the horizon
+  (:class:`~hfd_control.core.forecast.PipelineForecaster`: exact free response of the ``N`` and
+  ``F`` states plus a least-squares predictor of the inputs still to come, calibrated once on an
+  unconstrained run with an independent noise seed).
+* **Decide** ``δ`` as held moves of lengths ``blocks`` (short first, longer later) minimising
+  the Joule heat of the correction ``N δ`` (``objective='bound'``; ``'energy'`` minimises the
+  heat of the whole low-passed force, i.e. it also re-assigns when no bound is near) subject to
+  ``U⁻ + margin ≤ F(u0 + N v) + F(N δ) ≤ U⁺ − margin`` at every grid point; the bounds are soft
+  (quadratic penalty ``penalty`` per N²), so an infeasible forecast gives the least violation
+  instead of no answer; such solves are counted (``infeasible_count``).
+* **Apply** the first move, re-solve ``period`` samples later with the new forecast.
 
-``δ = 0`` whenever every forecast is inside the limits, so without limits ``v̂ = v`` exactly.
-Known limit: the broadband part of the forces (30 Hz noise leaking below 16 Hz) is not
-predictable, so the bound is exceeded by about that amplitude (~14 N at ±100 N; README).
+The cost weights are the motors' ``R = diag(K_m1⁻², K_m2⁻²)`` (eq. 3.31) and the correction's
+high-frequency part (``N δ − F N δ``) is charged too, so the optimiser does not buy the bound with
+broadband force. **Wind-up** is handled in the allocator (model recovery from ``v − v̂ = −δ``).
+``δ = 0`` exactly while no forecast reaches a bound (``'bound'``), and without limits
+``v̂ = v`` exactly.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
+from .errors import ConfigError
+from .forecast import PipelineForecaster, null_and_lowpass
 from .lti import DiscreteStateSpace
+
+OBJECTIVES = ('bound', 'energy')
 
 
 @dataclass(frozen=True)
@@ -47,7 +53,7 @@ class ForceLimits:
         return cls((-limit, limit), (-limit, limit))
 
 
-def _diag2(f: DiscreteStateSpace) -> DiscreteStateSpace:
+def diag2(f: DiscreteStateSpace) -> DiscreteStateSpace:
     """Two independent copies of a SISO block as one 2-input 2-output block."""
     n = f.n_states
     A = np.zeros((2 * n, 2 * n))
@@ -60,146 +66,199 @@ def _diag2(f: DiscreteStateSpace) -> DiscreteStateSpace:
     return DiscreteStateSpace(A, B, C, D, f.dt)
 
 
-class HarmonicPredictor:
-    """Observer of ``f = level + slope·t + a cos ω0 t + b sin ω0 t`` per channel (the internal
-    model W_d already assumes: DC plus the dominant harmonic ω0), used to forecast the
-    low-passed unconstrained forces ``p`` samples ahead and their steady-state envelope.
+@dataclass(frozen=True)
+class RecedingHorizon:
+    """The correction's decision structure [samples] and its cost."""
 
-    A steady-state Kalman gain (process noise ``q``, measurement noise 1) fixes how fast the
-    model follows; forecasts are ``C A^p x̂``.
+    blocks: Tuple[int, ...]            # lengths of the held moves of δ, first first
+    period: int                        # samples between two solves
+    grid_step: int                     # spacing of the forecast / bound / cost points
+    margin: float = 1.5                # [N] the bounds are tightened by this much
+    objective: str = 'bound'
+    penalty: float = 1e3               # per N² of bound violation, relative to the u2 heat
+    hf_weight: float = 1.0             # weight of the correction's part above F
+    lags: Tuple[int, ...] = (0,)       # input lags of the forecast's features
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ConfigError(f'saturation.objective must be one of {OBJECTIVES}, '
+                              f'got {self.objective!r}')
+        if not self.blocks or min(self.blocks) < 1 or self.period < 1 or self.grid_step < 1:
+            raise ConfigError('saturation horizon: blocks, period and grid step must be '
+                              f'>= 1 sample, got {self.blocks}, {self.period}, {self.grid_step}')
+        if not (np.isfinite(self.margin) and self.margin >= 0):
+            raise ConfigError(f'saturation.margin_N must be >= 0 N, got {self.margin!r}')
+
+    @property
+    def length(self) -> int:
+        return int(sum(self.blocks))
+
+    @classmethod
+    def from_seconds(cls, dt: float, horizon_s: float = 0.04, period_s: float = 1e-3,
+                     margin: float = 1.5, objective: str = 'bound',
+                     lags_s: Sequence[float] = (0.0,)) -> 'RecedingHorizon':
+        """Moves of 2p, 2p, 4p, 8p, ... samples (p = solve period) up to the horizon."""
+        p = max(1, int(round(period_s / dt)))
+        total = max(2 * p, int(round(horizon_s / dt)))
+        blocks, b = [], 2 * p
+        while sum(blocks) < total:
+            blocks.append(min(b, total - sum(blocks)))
+            if len(blocks) > 1:
+                b *= 2
+        lags = tuple(sorted({int(round(x / dt)) for x in lags_s}))
+        return cls(tuple(blocks), p, p, margin, objective, lags=lags)
+
+
+def penalised_qp(H: np.ndarray, q: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                 rho: float, max_iter: int = 50):
+    """``min ½θᵀHθ + qᵀθ + ρ Σ (max(0, Aθ − hi)² + max(0, lo − Aθ)²)``; ``(θ, max violation)``.
+
+    The objective is convex and piecewise quadratic with a continuous gradient. Each iteration
+    minimises the quadratic of the current violated set exactly (a Newton step); if that
+    minimiser violates exactly the same set it is the global minimum, otherwise a backtracking
+    (Armijo) line search along the step keeps the descent global. ``H`` must be positive
+    definite.
     """
+    def parts(theta):
+        r = A @ theta
+        eu, ed = np.maximum(r - hi, 0.0), np.maximum(lo - r, 0.0)
+        f = 0.5 * theta @ H @ theta + q @ theta + rho * (eu @ eu + ed @ ed)
+        return f, eu > 0, ed > 0, eu, ed
 
-    def __init__(self, omega0: float, dt: float, q: float = 1e-4):
-        from scipy.linalg import solve_discrete_are
-        c, s_ = np.cos(omega0 * dt), np.sin(omega0 * dt)
-        A = np.array([[1.0, dt, 0, 0], [0, 1.0, 0, 0], [0, 0, c, s_], [0, 0, -s_, c]])
-        C = np.array([[1.0, 0, 1.0, 0]])
-        Q = np.diag([q, q / dt ** 2 * 1e-4, q, q])
-        P = solve_discrete_are(A.T, C.T, Q, np.eye(1))
-        self.L = (A @ P @ C.T @ np.linalg.inv(C @ P @ C.T + 1.0))[:, 0]
-        self.A, self.C = A, C[0]
-        self.x = np.zeros((2, 4))
-
-    def update(self, f) -> None:
-        """One observer step for both channels (rows of ``x``) with the measurement ``f``."""
-        x = self.x
-        self.x = x @ self.A.T + np.outer(f - x @ self.C, self.L)
-
-    def forecast(self, Ap: np.ndarray) -> np.ndarray:
-        """``C A^p x̂`` for both channels; ``Ap = A^p`` precomputed."""
-        return self.x @ Ap.T @ self.C
-
-    def envelope(self):
-        """Steady state ``(low, high)`` per channel: level ∓ harmonic amplitude (slope ignored)."""
-        amp = np.hypot(self.x[:, 2], self.x[:, 3])
-        return self.x[:, 0] - amp, self.x[:, 0] + amp
-
-    def reset(self) -> None:
-        self.x[:] = 0.0
+    theta = np.linalg.solve(H, -q)
+    f, up, dn, eu, ed = parts(theta)
+    for _ in range(max_iter):
+        if not (up.any() or dn.any()):
+            break
+        Au, Ad = A[up], A[dn]
+        M = H + 2 * rho * (Au.T @ Au + Ad.T @ Ad)
+        new = np.linalg.solve(M, -q + 2 * rho * (Au.T @ hi[up] + Ad.T @ lo[dn]))
+        fn, upn, dnn, eun, edn = parts(new)
+        if np.array_equal(upn, up) and np.array_equal(dnn, dn):
+            theta, f, eu, ed = new, fn, eun, edn
+            break
+        step = new - theta
+        slope = (H @ theta + q + 2 * rho * (A.T @ (eu - ed))) @ step
+        alpha = 1.0
+        while fn > f + 1e-4 * alpha * slope and alpha > 1e-8:
+            alpha *= 0.5
+            fn, upn, dnn, eun, edn = parts(theta + alpha * step)
+        theta, f, up, dn, eu, ed = theta + alpha * step, fn, upn, dnn, eun, edn
+    viol = float(max(0.0, np.max(eu, initial=0.0), np.max(ed, initial=0.0)))
+    return theta, viol
 
 
 class SaturationHandler:
     """``step(u0_1, u0_2, v) -> (u1, u2, v̂)``: forces for sample k and the applied ``v̂[k]``.
 
     ``limits`` None: ``v̂ = v``. ``lowpass``: the SISO filter ``F`` whose output is bounded;
-    ``horizons``: coincidence points [samples]; ``omega0``: harmonic of the internal model
-    [rad/s]; ``q``: its process noise (how fast the forecast follows).
+    ``horizon``: the receding-horizon settings (required with limits); ``weights``: the heat
+    per N² of each motor (``R``'s diagonal). With limits, :attr:`forecaster` must be fitted on
+    an unconstrained run before the first step (``simulation.build_saturation`` does it).
     """
 
     def __init__(self, null: DiscreteStateSpace, limits: Optional[ForceLimits] = None,
-                 lowpass: Optional[DiscreteStateSpace] = None, horizons=(200, 400),
-                 omega0: float = 20 * np.pi, q: float = 1e-4):
+                 lowpass: Optional[DiscreteStateSpace] = None,
+                 horizon: Optional[RecedingHorizon] = None, weights=(1.0, 1.0)):
         self.null = null
         self.limits = limits
         self.infeasible_count = 0
-        self.clipped_count = 0
+        self.active_count = 0
         self.delta = 0.0
         self._static = null.n_states == 0
         self._D = null.D[:, 0]
+        self.forecaster: Optional[PipelineForecaster] = None
         if limits is not None:
-            self._setup_bounds(null, lowpass, horizons, omega0, q)
+            if horizon is None:
+                raise ConfigError('force limits need a receding horizon (RecedingHorizon)')
+            self._setup(lowpass, horizon, np.asarray(weights, dtype=float))
 
-    def _setup_bounds(self, null, lowpass, horizons, omega0, q):
-        lim = self.limits
-        self._lo = np.array([lim.u1[0], lim.u2[0]])
-        self._hi = np.array([lim.u1[1], lim.u2[1]])
+    def _setup(self, lowpass, hz: RecedingHorizon, weights):
+        null, lim = self.null, self.limits
+        self.horizon = hz
         if lowpass is None:
             F = DiscreteStateSpace(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)),
                                    np.eye(2), null.dt)
         else:
-            F = _diag2(lowpass)
-        # u = u0 + N v + N δ: ``null`` carries the unconstrained v, ``_Z`` the correction δ
-        self._F = F                      # F(u0 + N v)
-        self._Z = null.copy()            # N driven by δ (N is itself the 16 Hz H_v)
-        self._pred = HarmonicPredictor(omega0, null.dt, q)
-        Z = self._Z
-        self._points = []                # (C A^p, S_p, A_model^p)
-        for p in ([] if self._static else horizons):
-            S = Z.D[:, 0].copy()
-            Ak = np.eye(Z.n_states)
-            for _ in range(int(p)):
-                S = S + (Z.C @ Ak @ Z.B)[:, 0]
-                Ak = Z.A @ Ak
-            self._points.append((Z.C @ Ak, S, np.linalg.matrix_power(self._pred.A, int(p))))
-        self._S_dc = Z.dcgain()[:, 0]
-        self._priority = 0               # the screw drive's bounds win when infeasible
+            F = diag2(lowpass)
+        grid = np.arange(hz.grid_step, hz.length + 1, hz.grid_step)
+        J = len(grid)
+        self.forecaster = PipelineForecaster(null, F, grid, hz.lags)
+        # δ -> [Δu1, Δu2, F Δu1, F Δu2]: the v column of the same structure
+        A, B, C, D = null_and_lowpass(null, F)
+        Z = DiscreteStateSpace(A, B[:, 2:], C, D[:, 2:], null.dt)
+        self._Z = Z
+        # free response at the grid points from the state at k (no new δ), flat per output
+        rows, Ak, want = {}, np.eye(Z.n_states), set(grid.tolist())
+        for j in range(int(grid.max()) + 1):
+            if j in want:
+                rows[j] = Z.C @ Ak
+            Ak = Z.A @ Ak
+        self._Pz = np.vstack([np.vstack([rows[j][o] for j in grid]) for o in range(4)])
+        # responses to each unit held move, from a zero state
+        edges = np.concatenate([[0], np.cumsum(hz.blocks)])
+        R = np.zeros((4 * J, len(hz.blocks)))
+        for b in range(len(hz.blocks)):
+            z = Z.copy()
+            y = np.array([z.step((1.0 if edges[b] <= j < edges[b + 1] else 0.0,)).copy()
+                          for j in range(int(grid.max()) + 1)])
+            R[:, b] = y[grid].T.ravel()
+        Rdu, Rlp = R[:2 * J], R[2 * J:]
+        Rhf = Rdu - Rlp
+        w = np.repeat(weights / weights.max(), J)
+        self._Qlp = 2 * Rlp.T * w
+        self._Qhf = 2 * hz.hf_weight * Rhf.T * w
+        H = self._Qlp @ Rlp + self._Qhf @ Rhf
+        self._H = H + 1e-9 * np.max(np.diag(H)) * np.eye(len(hz.blocks))
+        self._A = Rlp
+        m = hz.margin
+        self._lo = np.repeat([lim.u1[0] + m, lim.u2[0] + m], J)
+        self._hi = np.repeat([lim.u1[1] - m, lim.u2[1] - m], J)
+        self._J = J
+        self._count = 0
+        self._energy = hz.objective == 'energy'
 
     # -- per sample ------------------------------------------------------------------------------
     def step(self, u0_1: float, u0_2: float, v: float):
         if self._static:
             d = self._D
-            v_hat = v if self.limits is None else \
-                v + self._correction(u0_1 + d[0] * v, u0_2 + d[1] * v)
-            return u0_1 + d[0] * v_hat, u0_2 + d[1] * v_hat, v_hat
-        out = self.null.step((v,))            # output before update: C x[k] (D = 0)
-        u1, u2 = u0_1 + float(out[0]), u0_2 + float(out[1])
+            u1, u2 = u0_1 + d[0] * v, u0_2 + d[1] * v
+        else:
+            out = self.null.step((v,))            # output before update: C x[k] (D = 0)
+            u1, u2 = u0_1 + float(out[0]), u0_2 + float(out[1])
         if self.limits is None:
             return u1, u2, v
-        dz = self._Z.C @ self._Z.x            # N δ of the past corrections, sample k
-        delta = self._correction(u1, u2)
-        return u1 + float(dz[0]), u2 + float(dz[1]), v + delta
+        self.forecaster.update((u0_1, u0_2, v))
+        if self._count == 0:
+            self.delta = self._solve()
+        self._count = (self._count + 1) % self.horizon.period
+        dz = self._Z.step((self.delta,))
+        return u1 + float(dz[0]), u2 + float(dz[1]), v + self.delta
 
-    def _correction(self, uu_1, uu_2):
-        """``δ[k]`` from the unconstrained forces ``uu = u0 + N v`` [N]; advances ``_Z``."""
-        f = self._F.step((uu_1, uu_2))
-        pred = self._pred
-        pred.update(f)
-        x = self._Z.x
-        cons = [(b, b, S) for b, S in
-                ((pred.forecast(Am) + P @ x, S) for P, S, Am in self._points)]
-        env_lo, env_hi = pred.envelope()
-        cons.append((env_lo, env_hi, self._S_dc))
-        lo_d, hi_d = -np.inf, np.inf
-        prio_lo, prio_hi = -np.inf, np.inf
-        lo, hi = self._lo, self._hi
-        for base_lo, base_hi, S in cons:
-            for i in (0, 1):
-                s = S[i]
-                if s > 0:
-                    a, b = (lo[i] - base_lo[i]) / s, (hi[i] - base_hi[i]) / s
-                elif s < 0:
-                    a, b = (hi[i] - base_hi[i]) / s, (lo[i] - base_lo[i]) / s
-                else:
-                    continue
-                lo_d, hi_d = max(lo_d, a), min(hi_d, b)
-                if i == self._priority:
-                    prio_lo, prio_hi = max(prio_lo, a), min(prio_hi, b)
-        if lo_d > hi_d:
+    def _solve(self) -> float:
+        """First move of the receding-horizon correction for sample k [N]."""
+        J2 = 2 * self._J
+        fh = self.forecaster.forecast().ravel()
+        if not self._Z.x.any() and np.all(fh >= self._lo) and np.all(fh <= self._hi):
+            return 0.0                            # nothing to correct, nothing to unwind
+        zf = self._Pz @ self._Z.x
+        du_f, lp_f = zf[:J2], zf[J2:]
+        base = lp_f + fh
+        q = self._Qlp @ (base if self._energy else lp_f) + self._Qhf @ (du_f - lp_f)
+        theta, viol = penalised_qp(self._H, q, self._A, self._lo - base, self._hi - base,
+                                   self.horizon.penalty)
+        if viol > self.horizon.margin + 0.1:       # the limits themselves, 0.1 N tolerance
             self.infeasible_count += 1
-            lo_d, hi_d = (prio_lo, prio_hi) if prio_lo <= prio_hi else (prio_lo, prio_lo)
-        delta = min(max(0.0, lo_d), hi_d)
-        if delta != 0.0:
-            self.clipped_count += 1
-        self._Z.update((delta,))
-        self.delta = delta
-        return delta
+        if theta[0] != 0.0:
+            self.active_count += 1
+        return float(theta[0])
 
     def reset(self) -> None:
         self.null.reset()
         self.delta = 0.0
         if self.limits is not None:
-            self._F.reset()
+            self.forecaster.reset()
             self._Z.reset()
-            self._pred.reset()
+            self._count = 0
         self.infeasible_count = 0
-        self.clipped_count = 0
+        self.active_count = 0

@@ -52,8 +52,11 @@ class SmbDesign:
 class SaturationConfig:
     force_limit: Optional[float] = None   # [N] symmetric |u1|, |u2| bound; None: unconstrained
     lowpass_hz: float = 16.0              # [Hz] bounds apply to the low-passed forces
-    horizon_s: float = 0.020              # [s] first coincidence point (second at 2x)
-    predictor_q: float = 1e-4             # process noise of the forecast model (> 0)
+    horizon_s: float = 0.040              # [s] receding horizon of the correction
+    solve_period_s: float = 0.001         # [s] between two solves (>= one sample)
+    margin: float = 1.5                   # [N] the bounds are tightened by this much
+    objective: str = 'bound'              # 'bound' | 'energy' (see core.saturation)
+    calibration_seed_offset: int = 1000   # forecast calibrated on a run with seed + this
 
     def __post_init__(self):
         if self.force_limit is not None and not (math.isfinite(self.force_limit)
@@ -64,8 +67,19 @@ class SaturationConfig:
             raise ConfigError(f'saturation.lowpass_hz must be > 0 Hz, got {self.lowpass_hz!r}')
         if not (math.isfinite(self.horizon_s) and self.horizon_s > 0):
             raise ConfigError(f'saturation.horizon_s must be > 0 s, got {self.horizon_s!r}')
-        if not (math.isfinite(self.predictor_q) and self.predictor_q > 0):
-            raise ConfigError(f'saturation.predictor_q must be > 0, got {self.predictor_q!r}')
+        if not (math.isfinite(self.solve_period_s) and 0 < self.solve_period_s
+                <= self.horizon_s / 2):
+            raise ConfigError('saturation.solve_period_s must be > 0 s and <= horizon_s / 2, '
+                              f'got {self.solve_period_s!r}')
+        if not (math.isfinite(self.margin) and self.margin >= 0):
+            raise ConfigError(f'saturation.margin_N must be >= 0 N, got {self.margin!r}')
+        if self.objective not in ('bound', 'energy'):
+            raise ConfigError("saturation.objective must be 'bound' or 'energy', "
+                              f'got {self.objective!r}')
+        if self.calibration_seed_offset < 1:
+            raise ConfigError('saturation.calibration_seed_offset must be an integer >= 1 (the '
+                              'forecast is calibrated on an independent noise seed), '
+                              f'got {self.calibration_seed_offset!r}')
 
 
 @dataclass(frozen=True)
@@ -143,7 +157,9 @@ _PB = {'hv_order': ('hv_order', None), 'hv_cutoff_hz': ('hv_cutoff_hz', 1.0),
        'h0_cutoff_hz': ('h0_cutoff_hz', 1.0), 'use_ff': ('use_ff', bool),
        'use_fb': ('use_fb', bool), 'anti_windup': ('anti_windup', bool)}
 _SAT = {'force_limit_N': ('force_limit', 1.0), 'lowpass_hz': ('lowpass_hz', 1.0),
-        'horizon_s': ('horizon_s', 1.0), 'predictor_q': ('predictor_q', 1.0)}
+        'horizon_s': ('horizon_s', 1.0), 'solve_period_s': ('solve_period_s', 1.0),
+        'margin_N': ('margin', 1.0), 'objective': ('objective', str),
+        'calibration_seed_offset': ('calibration_seed_offset', None)}
 
 
 def _number(value):
@@ -177,6 +193,10 @@ def _section(data: Any, where: str, table: Dict[str, tuple], cls, nullable=()):
         elif scale is bool:
             if not isinstance(value, bool):
                 raise ConfigError(f'{where}.{key} must be true or false, got {value!r}')
+            kwargs[name] = value
+        elif scale is str:
+            if not isinstance(value, str):
+                raise ConfigError(f'{where}.{key} must be a string, got {value!r}')
             kwargs[name] = value
         elif scale is None:
             if isinstance(value, bool) or not isinstance(value, int):

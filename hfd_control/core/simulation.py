@@ -26,7 +26,7 @@ from .metrics import compute_metrics
 from .nominal import NominalController
 from .nullspace import static_null_space, zero_map
 from .plant import TwoMassPlant
-from .saturation import ForceLimits, SaturationHandler
+from .saturation import ForceLimits, RecedingHorizon, SaturationHandler
 from .trajectory import TrajectoryGenerator
 
 
@@ -68,12 +68,33 @@ def build_allocator(sc, plant: TwoMassPlant):
 
 
 def build_saturation(sc, null) -> SaturationHandler:
+    """The handler of ``sc``; with a force limit its forecast is calibrated here."""
     cfg = sc.saturation
-    limits = None if cfg.force_limit is None else ForceLimits.symmetric(cfg.force_limit)
-    lowpass = lowpass_block(cfg.lowpass_hz, sc.dt) if limits is not None else None
-    h = max(1, int(round(cfg.horizon_s * sc.rate_hz)))
-    return SaturationHandler(null, limits, lowpass, horizons=(h, 2 * h),
-                             omega0=2 * np.pi * sc.pb.omega0_hz, q=cfg.predictor_q)
+    if cfg.force_limit is None:
+        return SaturationHandler(null)
+    horizon = RecedingHorizon.from_seconds(sc.dt, cfg.horizon_s, cfg.solve_period_s,
+                                           cfg.margin, cfg.objective)
+    sat = SaturationHandler(null, ForceLimits.symmetric(cfg.force_limit),
+                            lowpass_block(cfg.lowpass_hz, sc.dt), horizon,
+                            weights=np.diag(sc.motors.R))
+    log = calibration_log(sc)
+    sat.forecaster.fit(log.u0, log.v[:, 0], limit=cfg.force_limit, train_fraction=0.0)
+    return sat
+
+
+_CALIBRATION: Dict[str, 'SampleLog'] = {}
+
+
+def calibration_log(sc) -> 'SampleLog':
+    """The unconstrained run the forecast is fitted on: ``sc`` without limits and with the
+    independent noise seed ``seed + calibration_seed_offset`` (cached per scenario)."""
+    cal = sc.with_force_limit(None).replace(
+        seed=sc.seed + sc.saturation.calibration_seed_offset)
+    key = repr(cal)
+    if key not in _CALIBRATION:
+        _CALIBRATION.clear()
+        _CALIBRATION[key] = run_loop(build_loop(cal))
+    return _CALIBRATION[key]
 
 
 def build_loop(sc) -> Loop:

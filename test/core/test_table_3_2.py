@@ -58,7 +58,8 @@ def test_pb_constrained_energy(rows):
     assert pbc['max_lowpass_force_N'] < pb['max_lowpass_force_N'] - 5
 
 
-@pytest.mark.xfail(strict=True, reason='known gap (issue 2 open): the low-passed screw force '
-                   'reaches ~114 N at ±100 N (saturation.py "Known limit"; README "Known gaps")')
 def test_pb_constrained_lowpass_bound(rows):
+    # issue 2: <= 105 N; the handler holds the limit itself (100 N, tightened by its 1.5 N
+    # margin for the ~1 N forecast error 10 ms ahead, core/forecast.py) to within 0.5 N
     assert rows['pb', 100.0]['max_lowpass_force_N'] <= 105.0
+    assert rows['pb', 100.0]['max_lowpass_force_N'] <= 100.5
