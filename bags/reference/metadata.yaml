@@ -261,9 +261,13 @@ rosbag2_bagfile_information:
       \ is bounded\n\nsaturation:             # constraint handler (\xA73.3.3), PB\
       \ only\n  force_limit_N: null   # symmetric bound on |u1| and |u2|; null = none\
       \ (--force-limit overrides)\n  lowpass_hz: 16.0      # bounds act on the forces\
-      \ low-passed at this cutoff (> 0)\n  horizon_s: 0.020      # first coincidence\
-      \ point of the bound (> 0); also at 2x and at steady state\n  predictor_q: 1.0e-4\
-      \   # process noise of the forecast model (DC + ramp + the omega0_hz harmonic)\n"
+      \ low-passed at this cutoff (> 0)\n  horizon_s: 0.040      # receding horizon\
+      \ of the correction (> 0)\n  solve_period_s: 0.001 # time between two solves\
+      \ (> 0, <= horizon_s / 2; at least one sample)\n  margin_N: 1.5         # bounds\
+      \ tightened by this much for the forecast error (>= 0)\n  objective: bound \
+      \     # bound: least heat of the correction; energy: of the whole low-passed\
+      \ force\n  calibration_seed_offset: 1000  # forecast fitted on an unconstrained\
+      \ run with seed + this (!= 0)\n"
     hfd.scenario_source: /work/main/config/scenarios/thesis_table_3_2.yaml
     hfd.allocator: pb
     hfd.force_limit_N: ''
@@ -280,8 +284,9 @@ rosbag2_bagfile_information:
       kd=101000.0, tf=0.000139), smb=SmbDesign(kz=1000.0), pb=PbDesign(hv_order=3,
       hv_cutoff_hz=16.0, omega0_hz=10.0, zeta=0.01, epsilon=1e-05, k_al=None, gain_margin=2.0,
       h0_order=6, h0_cutoff_hz=100.0, use_ff=True, use_fb=True, anti_windup=True),
-      saturation=SaturationConfig(force_limit=None, lowpass_hz=16.0, horizon_s=0.02,
-      predictor_q=0.0001), source='/work/main/config/scenarios/thesis_table_3_2.yaml')
+      saturation=SaturationConfig(force_limit=None, lowpass_hz=16.0, horizon_s=0.04,
+      solve_period_s=0.001, margin=1.5, objective='bound', calibration_seed_offset=1000),
+      source='/work/main/config/scenarios/thesis_table_3_2.yaml')
     hfd.origin: offline
     hfd.infeasible_samples: '0'
     hfd.audit: '{"/clock": {"lost": 0, "published": 5000, "writers": 1, "written":

@@ -111,6 +111,12 @@ class Scenario:
         if self.duration_s is not None and not (math.isfinite(self.duration_s)
                                                 and self.duration_s > 0):
             raise ConfigError(f'duration_s must be > 0 s or null, got {self.duration_s!r}')
+        if self.saturation.force_limit is not None and self.allocator != 'pb':
+            raise ConfigError(
+                f'saturation.force_limit_N is supported with allocator pb only, got allocator '
+                f'{self.allocator!r}: without an allocator there is no null space to move force '
+                'into, and the SMB allocator integrates the applied forces (eq. 1.15), so it '
+                'would wind up against the correction; use allocator pb or force_limit_N: null')
 
     @property
     def dt(self) -> float:

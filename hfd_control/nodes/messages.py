@@ -132,19 +132,34 @@ class JointStateCodec:
         msg.position = array('d', [0.0] * n_position)
         msg.velocity = array('d', [0.0] * n_velocity)
         msg.effort = array('d', [0.0] * n_effort)
-        self._buf = bytearray(serialize_message(msg))
+        ref = serialize_message(msg)
+        # our own template of the exact CDR size with zero padding: rclpy's buffer carries
+        # uninitialised padding bytes and 4 bytes past the end (rosbags rejects such messages)
+        o = _align(16 + 1, 4)
         self._write = []                   # (offset, Struct) of each used field, in order
-        p = _align(16 + 1, 4) + self._names_len
+        counts, p = [], o + self._names_len
         for n in self.counts:
-            p = _align(p, 4) + 4
+            p = _align(p, 4)
+            counts.append((p, n))
+            p += 4
             if n:
                 p = _align(p, 8)
                 self._write.append((p, self._doubles[n]))
                 p += 8 * n
-        if len(self._buf) < p:
+        buf = bytearray(p)
+        buf[0:4] = ref[0:4]                # encapsulation
+        buf[12:17] = ref[12:17]            # frame_id: length 1, NUL
+        for off, seg in segs:
+            buf[o + off:o + off + len(seg)] = seg
+        for at, n in counts:
+            _U32.pack_into(buf, at, n)
+        from rclpy.serialization import deserialize_message
+        back = deserialize_message(bytes(buf), JointState)
+        if (list(back.name) != self.names or len(back.position) != n_position
+                or len(back.velocity) != n_velocity or len(back.effort) != n_effort):
             raise AssertionError('JointState layout differs from rclpy serialization')
+        self._buf = buf
         # fast path: the exact layout our publishers write (empty frame_id, used lengths)
-        o = _align(16 + 1, 4)
         self._fast_len = len(self._buf)
         self._fast_names = tuple((o + off, o + off + len(seg), seg) for off, seg in segs)
         fmt, p, idx, count_idx, value_idx = '<', o + self._names_len, 0, [], []

@@ -88,7 +88,8 @@ def test_forecast_free_part_is_the_exact_response_to_zero_future_inputs():
     y = np.array([truth.step((0.0, 0.0, 0.0)).copy() for _ in range(400)])
     f = fc.forecast()
     for i, j in enumerate(grid):
-        assert f[:, i] == pytest.approx(y[j - 1], abs=1e-6 * np.max(np.abs(y))), j  # A^j vs j steps
+        # A^j against j steps: rounding grows with j
+        assert f[:, i] == pytest.approx(y[j - 1], abs=1e-6 * np.max(np.abs(y))), j
 
 
 def test_fit_learns_the_response_to_held_inputs():

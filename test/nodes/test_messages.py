@@ -6,6 +6,7 @@ and what rclpy serializes must decode to the same values (bit for bit: float64 b
 import math
 from array import array
 
+import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
@@ -52,6 +53,22 @@ def test_encode_is_what_rclpy_deserializes(codec, names, counts):
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (5, 620_000_123)
     pos, vel, eff = _split(values, counts)
     assert (tuple(msg.position), tuple(msg.velocity), tuple(msg.effort)) == (pos, vel, eff)
+
+
+@pytest.mark.parametrize('codec,names,counts', CODECS)
+def test_encode_is_byte_identical_to_an_independent_cdr_serializer(codec, names, counts):
+    # rosbags' serializer (zero padding, no bytes past the end) as the reference: rclpy's own
+    # buffer carries uninitialised padding and 4 trailing bytes, which rosbags' reader rejects
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    kinds = ('sensor_msgs/msg/JointState', 'std_msgs/msg/Header', 'builtin_interfaces/msg/Time')
+    JS, Header, Time = (store.types[t] for t in kinds)
+    values = tuple(0.25 * (i + 1) for i in range(sum(counts)))
+    pos, vel, eff = (np.array(x, dtype=np.float64) for x in _split(values, counts))
+    sec, nsec = divmod(T_NS, 1_000_000_000)
+    ref = store.serialize_cdr(JS(Header(Time(sec, nsec), ''), list(names), pos, vel, eff),
+                              'sensor_msgs/msg/JointState')
+    assert codec.encode(T_NS, *values) == bytes(ref)
 
 
 @pytest.mark.parametrize('frame_id', ['', 'a', 'base', 'table_frame'])
