@@ -1,8 +1,8 @@
 """Forecast of the low-passed unconstrained forces ``F(u0 + N v)`` over a receding horizon.
 
-The saturation handler has to act 10-30 ms before a low-passed force would cross its limit,
-because its correction reaches ``F(u)`` through ``N`` and ``F`` (both 16 Hz, third order). Over
-that horizon most of ``F(u0 + N v)`` is already *in the pipeline*: the states of the null-space
+The saturation handler's correction reaches ``F(u)`` through ``N`` and ``F`` (both 16 Hz, third
+order), so it must act before a low-passed force crosses its limit. Over the next milliseconds
+most of ``F(u0 + N v)`` is already *in the pipeline*: the states of the null-space
 map ``N`` (driven by ``v``) and of ``F`` (driven by ``u0 + N v``) are known exactly, and their free
 response is computed from the model. What is left — the response to the inputs still to come —
 is estimated by a linear least-squares (Wiener) predictor from the newest inputs::
@@ -11,11 +11,12 @@ is estimated by a linear least-squares (Wiener) predictor from the newest inputs
 
 ``x_S[k+1]`` the pipeline state after sample k. The coefficients ``c_j`` are fitted once, at
 design time, on an unconstrained calibration run of the same loop with an *independent* noise
-seed, where the forces matter (``|F(u)| ≥ train_fraction × limit``). Measured at 10 kHz on the
-reference scenario, the forecast error 10 ms ahead is about 1 N (std), against ~16 N for the free
-response with the inputs extrapolated by a DC + 10 Hz model: ``v`` carries a broadband 50-100 Hz
-component whose continuation dominates the response to future inputs, and it is predictable
-from its newest samples, not from a harmonic model.
+seed. Measured at 10 kHz on the reference scenario (disturbance window, seed 0), the error of
+the low-passed screw force is 1.3 N (std) 5 ms ahead, 14 N at 10 ms, 38 N at 20 ms, against
+8.5 N at 5 ms for a DC + ramp + 10 Hz Kalman forecast of the low-passed force itself: ``v``
+carries a broadband 50-100 Hz component whose continuation dominates the response to future
+inputs, and it is predictable from its newest samples, not from a harmonic model. The handler
+re-plans every millisecond, so the first milliseconds are what count.
 """
 from __future__ import annotations
 
@@ -116,11 +117,13 @@ class PipelineForecaster:
 
     # -- calibration ----------------------------------------------------------------------------
     def fit(self, u0: np.ndarray, v: np.ndarray, limit: Optional[float] = None,
-            train_fraction: float = 0.5) -> None:
+            train_fraction: float = 0.0) -> None:
         """Least-squares fit of the input terms on a calibration run (``u0``: n×2, ``v``: n).
 
-        Trained on the samples where ``max |F(u)| ≥ train_fraction × limit`` (all if
-        ``limit`` is None): the forecast has to be right where the bounds can be reached.
+        ``train_fraction > 0`` (with ``limit``) keeps only the samples where
+        ``max |F(u)| ≥ train_fraction × limit``. Measured on the reference scenario, a fit on
+        the samples above half the limit forecasts 100 N at the start of the move where the
+        force is 4 N (the fit extrapolates outside its samples), so the default uses them all.
         """
         w = np.column_stack([np.asarray(u0, float), np.asarray(v, float)])
         n = len(w)

@@ -110,22 +110,26 @@ class RecedingHorizon:
 
 
 def penalised_qp(H: np.ndarray, q: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                 rho: float, max_iter: int = 50):
+                 rho: float, max_iter: int = 50, H_inv: Optional[np.ndarray] = None):
     """``min ½θᵀHθ + qᵀθ + ρ Σ (max(0, Aθ − hi)² + max(0, lo − Aθ)²)``; ``(θ, max violation)``.
 
     The objective is convex and piecewise quadratic with a continuous gradient. Each iteration
     minimises the quadratic of the current violated set exactly (a Newton step); if that
     minimiser violates exactly the same set it is the global minimum, otherwise a backtracking
     (Armijo) line search along the step keeps the descent global. ``H`` must be positive
-    definite.
+    definite; ``H_inv``, if given, is its inverse (the unconstrained step without a solve).
     """
+    theta = -(H_inv @ q) if H_inv is not None else np.linalg.solve(H, -q)
+    r = A @ theta
+    if np.all(r <= hi) and np.all(r >= lo):
+        return theta, 0.0                    # the unconstrained minimiser violates nothing
+
     def parts(theta):
         r = A @ theta
         eu, ed = np.maximum(r - hi, 0.0), np.maximum(lo - r, 0.0)
         f = 0.5 * theta @ H @ theta + q @ theta + rho * (eu @ eu + ed @ ed)
         return f, eu > 0, ed > 0, eu, ed
 
-    theta = np.linalg.solve(H, -q)
     f, up, dn, eu, ed = parts(theta)
     for _ in range(max_iter):
         if not (up.any() or dn.any()):
@@ -210,6 +214,7 @@ class SaturationHandler:
         self._Qhf = 2 * hz.hf_weight * Rhf.T * w
         H = self._Qlp @ Rlp + self._Qhf @ Rhf
         self._H = H + 1e-9 * np.max(np.diag(H)) * np.eye(len(hz.blocks))
+        self._H_inv = np.linalg.inv(self._H)
         self._A = Rlp
         m = hz.margin
         self._lo = np.repeat([lim.u1[0] + m, lim.u2[0] + m], J)
@@ -246,7 +251,7 @@ class SaturationHandler:
         base = lp_f + fh
         q = self._Qlp @ (base if self._energy else lp_f) + self._Qhf @ (du_f - lp_f)
         theta, viol = penalised_qp(self._H, q, self._A, self._lo - base, self._hi - base,
-                                   self.horizon.penalty)
+                                   self.horizon.penalty, H_inv=self._H_inv)
         if viol > self.horizon.margin + 0.1:       # the limits themselves, 0.1 N tolerance
             self.infeasible_count += 1
         if theta[0] != 0.0:

@@ -78,7 +78,7 @@ def build_saturation(sc, null) -> SaturationHandler:
                             lowpass_block(cfg.lowpass_hz, sc.dt), horizon,
                             weights=np.diag(sc.motors.R))
     log = calibration_log(sc)
-    sat.forecaster.fit(log.u0, log.v[:, 0], limit=cfg.force_limit, train_fraction=0.0)
+    sat.forecaster.fit(log.u0, log.v[:, 0])
     return sat
 
 

@@ -7,13 +7,19 @@ from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import run_offline
 
 
-def test_offline_pb_wall_ratio():
-    sc = load_scenario(allocator='pb')
+def _report(label, sc, goal=''):
     walls = sorted(run_offline(sc).metrics['wall_s'] for _ in range(3))
     sim = sc.n_steps * sc.dt
-    print(f'\noffline PB, {sc.n_steps} samples at {sc.rate_hz:g} Hz: wall {walls[0]:.3f} s '
-          f'(best of 3), simulated {sim:.2f} s, wall/simulated = {walls[0] / sim:.3f} '
-          f'(goal < 0.25), {1e6 * walls[0] / sc.n_steps:.1f} µs/sample')
+    print(f'\noffline {label}, {sc.n_steps} samples at {sc.rate_hz:g} Hz: wall {walls[0]:.3f} s '
+          f'(best of 3), simulated {sim:.2f} s, wall/simulated = {walls[0] / sim:.3f}{goal}, '
+          f'{1e6 * walls[0] / sc.n_steps:.1f} µs/sample')
+
+
+def test_offline_pb_wall_ratio():
+    _report('PB', load_scenario(allocator='pb'), ' (goal < 0.25)')
+    # the constrained run: one receding-horizon solve per ms; the ~1 s forecast calibration
+    # happens when the loop is built and is not in the loop's wall time
+    _report('PB ±100 N', load_scenario(allocator='pb', force_limit=100.0))
 
 
 if __name__ == '__main__':

@@ -60,6 +60,6 @@ def test_pb_constrained_energy(rows):
 
 def test_pb_constrained_lowpass_bound(rows):
     # issue 2: <= 105 N; the handler holds the limit itself (100 N, tightened by its 1.5 N
-    # margin for the ~1 N forecast error 10 ms ahead, core/forecast.py) to within 0.5 N
+    # margin for the 1.3 N (std) forecast error 5 ms ahead, core/forecast.py) to within 0.5 N
     assert rows['pb', 100.0]['max_lowpass_force_N'] <= 105.0
     assert rows['pb', 100.0]['max_lowpass_force_N'] <= 100.5
