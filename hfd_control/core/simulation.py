@@ -12,6 +12,7 @@ One sample ``k`` (SPEC §4)::
 """
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 from typing import Callable, Dict, Optional
@@ -32,16 +33,25 @@ from .trajectory import TrajectoryGenerator
 
 @dataclass
 class Loop:
-    """Fresh blocks for one run of a scenario."""
+    """Fresh blocks for one run of a scenario.
+
+    The saturation handler is built on first use: with a force limit its forecast calibration
+    (an unconstrained run, ~1 s) is only paid by whoever steps it (the saturation node, not
+    every node process of the graph).
+    """
 
     scenario: object
     plant: TwoMassPlant
     trajectory: TrajectoryGenerator
     controller: NominalController
     allocator: object
-    saturation: SaturationHandler
+    null_map: object
     disturbance: np.ndarray
     design: Optional[object] = None
+
+    @functools.cached_property
+    def saturation(self) -> SaturationHandler:
+        return build_saturation(self.scenario, self.null_map)
 
     @property
     def dt(self) -> float:
@@ -86,10 +96,13 @@ _CALIBRATION: Dict[str, 'SampleLog'] = {}
 
 
 def calibration_log(sc) -> 'SampleLog':
-    """The unconstrained run the forecast is fitted on: ``sc`` without limits and with the
-    independent noise seed ``seed + calibration_seed_offset`` (cached per scenario)."""
+    """The unconstrained run the forecast is fitted on: ``sc`` without limits, with the
+    independent noise seed ``seed + calibration_seed_offset`` and at least the whole move (so a
+    cut run forecasts like the full one); cached per scenario."""
+    full = sc.replace(duration_s=None).duration
     cal = sc.with_force_limit(None).replace(
-        seed=sc.seed + sc.saturation.calibration_seed_offset)
+        seed=sc.seed + sc.saturation.calibration_seed_offset,
+        duration_s=max(sc.duration, full))       # a cut run is calibrated like the whole one
     key = repr(cal)
     if key not in _CALIBRATION:
         _CALIBRATION.clear()
@@ -103,7 +116,7 @@ def build_loop(sc) -> Loop:
     return Loop(scenario=sc, plant=plant,
                 trajectory=TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps),
                 controller=NominalController(sc.plant, sc.controller, sc.dt),
-                allocator=alloc, saturation=build_saturation(sc, null),
+                allocator=alloc, null_map=null,
                 disturbance=disturbance_sequence(sc.disturbance, sc.dt, sc.n_steps, sc.seed),
                 design=design)
 
@@ -173,6 +186,7 @@ def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> 
 def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> RunResult:
     """Build the loop, run it, and compute the metrics (``wall_s`` = loop time only)."""
     loop = build_loop(sc)
+    loop.saturation                  # built (and calibrated) outside the timed loop
     t0 = time.perf_counter()
     log = run_loop(loop, progress)
     wall = time.perf_counter() - t0
