@@ -23,6 +23,13 @@ def test_default_file_is_thesis_table_3_2():
     ({'controller': {'kp_N_per_m': 'abc'}}, "controller.kp_N_per_m must be a number, got 'abc'"),
     ({'allocator': {'pb': {'k_al': 0.0}}}, 'k_al must be > 0 or null'),
     ({'seed': 1.5}, 'seed must be an integer'),
+    ({'saturation': {'objective': 'fast'}}, "saturation.objective must be 'bound' or 'energy'"),
+    ({'saturation': {'objective': 1}}, 'saturation.objective must be a string'),
+    ({'saturation': {'margin_N': -1.0}}, 'saturation.margin_N must be >= 0 N'),
+    ({'saturation': {'solve_period_s': 0.03}}, 'solve_period_s must be > 0 s and <= horizon_s'),
+    ({'saturation': {'calibration_seed_offset': 0}}, 'calibration_seed_offset must be an integer'),
+    ({'allocator': {'kind': 'smb'}, 'saturation': {'force_limit_N': 100.0}},
+     'force_limit_N is supported with allocator pb only'),
 ])
 def test_bad_values_name_the_field(data, fragment):
     with pytest.raises(ConfigError) as exc:

@@ -2,6 +2,8 @@
 
 Reference values: thesis Table 3.2 (simulation). Tolerances are those the issue states.
 """
+import dataclasses
+
 import pytest
 
 from hfd_control.core.scenario import load_scenario
@@ -63,3 +65,14 @@ def test_pb_constrained_lowpass_bound(rows):
     # margin for the 1.3 N (std) forecast error 5 ms ahead, core/forecast.py) to within 0.5 N
     assert rows['pb', 100.0]['max_lowpass_force_N'] <= 105.0
     assert rows['pb', 100.0]['max_lowpass_force_N'] <= 100.5
+
+
+def test_energy_objective_holds_the_bound_below_the_bound_objective(rows):
+    # saturation.objective 'energy' also re-assigns the predictable low-frequency force PB
+    # leaves on the linear motor (README "Constraint handler": 1.263 W against 1.996 W, seed 0)
+    sc = load_scenario(allocator='pb', force_limit=100.0)
+    sc = sc.replace(saturation=dataclasses.replace(sc.saturation, objective='energy'))
+    m = run_offline(sc).metrics
+    assert m['max_lowpass_force_N'] <= 100.5
+    assert m['P_total_W'] < 0.8 * rows['pb', 100.0]['P_total_W']
+    assert m['rms_err_um'] == pytest.approx(rows['none', None]['rms_err_um'], rel=0.01)
