@@ -24,8 +24,8 @@ and any bound that acts later than ~10 ms is too late for a force that ``F`` smo
 The cost weights are the motors' ``R = diag(K_m1⁻², K_m2⁻²)`` (eq. 3.31) and the correction's
 high-frequency part (``N δ − F N δ``) is charged too, so the optimiser does not buy the bound with
 broadband force. **Wind-up** is handled in the allocator (model recovery from ``v − v̂ = −δ``).
-``δ = 0`` exactly while no forecast reaches a bound (``'bound'``), and without limits
-``v̂ = v`` exactly.
+With ``'bound'``, ``δ = 0`` exactly while no forecast reaches a bound and no earlier correction
+is still unwinding; without limits ``v̂ = v`` exactly.
 """
 from __future__ import annotations
 
