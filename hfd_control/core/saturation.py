@@ -109,47 +109,83 @@ class RecedingHorizon:
         return cls(tuple(blocks), p, p, margin, objective, lags=lags)
 
 
+def _exact_step(theta, d, H, q, A, lo, hi, rho) -> float:
+    """The ``α ≥ 0`` minimising the penalised objective along ``θ + α d`` (exactly).
+
+    Along the line the objective is a convex piecewise quadratic, so its derivative is
+    continuous, piecewise linear and non-decreasing: evaluate it at the sorted breakpoints where
+    a bound starts or stops being violated and interpolate linearly in the bracketing piece.
+    """
+    r, a = A @ theta, A @ d
+    e, g = r - hi, lo - r                       # violation of each bound at α = 0 (if > 0)
+    c0, c1 = d @ (H @ theta + q), d @ (H @ d)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        br = np.concatenate([-e / a, g / a])
+    br = np.unique(br[np.isfinite(br) & (br > 0)])
+    cand = np.concatenate([[0.0], br])
+    eu = np.maximum(e[:, None] + a[:, None] * cand[None, :], 0.0)
+    ed = np.maximum(g[:, None] - a[:, None] * cand[None, :], 0.0)
+    dphi = c0 + c1 * cand + 2 * rho * (a @ (eu - ed))
+    k = int(np.argmax(dphi >= 0)) if np.any(dphi >= 0) else len(cand)
+    if k == 0:
+        return 0.0
+    a0, f0 = cand[k - 1], dphi[k - 1]
+    # slope of φ' just after a0: c1 + 2ρ Σ a_i² over the bounds violated there
+    mid = a0 + (1e-9 if k == len(cand) else 0.5 * (cand[k] - a0))
+    act = (e + a * mid > 0) | (g - a * mid > 0)
+    slope = c1 + 2 * rho * float(a[act] @ a[act])
+    return float(a0 - f0 / slope) if slope > 0 else float(a0)
+
+
 def penalised_qp(H: np.ndarray, q: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                  rho: float, max_iter: int = 50, H_inv: Optional[np.ndarray] = None):
-    """``min ½θᵀHθ + qᵀθ + ρ Σ (max(0, Aθ − hi)² + max(0, lo − Aθ)²)``; ``(θ, max violation)``.
+    """``min ½θᵀHθ + qᵀθ + ρ Σ (max(0, Aθ − hi)² + max(0, lo − Aθ)²)``.
 
-    The objective is convex and piecewise quadratic with a continuous gradient. Each iteration
-    minimises the quadratic of the current violated set exactly (a Newton step); if that
-    minimiser violates exactly the same set it is the global minimum, otherwise a backtracking
-    (Armijo) line search along the step keeps the descent global. ``H`` must be positive
-    definite; ``H_inv``, if given, is its inverse (the unconstrained step without a solve).
+    Returns ``(θ, max violation, converged)``. The objective is convex and piecewise quadratic
+    with a continuous gradient. Each iteration minimises the quadratic of the current violated
+    set exactly (a generalised Newton step, always a descent direction); if that minimiser
+    violates exactly the same set it is the global minimum; otherwise the full step is taken if
+    it decreases the objective enough (Armijo), else the exact minimiser along it
+    (:func:`_exact_step`). ``H`` must be positive definite; ``H_inv``, if
+    given, is its inverse (the unconstrained step without a solve).
     """
     theta = -(H_inv @ q) if H_inv is not None else np.linalg.solve(H, -q)
     r = A @ theta
     if np.all(r <= hi) and np.all(r >= lo):
-        return theta, 0.0                    # the unconstrained minimiser violates nothing
+        return theta, 0.0, True              # the unconstrained minimiser violates nothing
 
-    def parts(theta):
-        r = A @ theta
+    def value(theta, r):
         eu, ed = np.maximum(r - hi, 0.0), np.maximum(lo - r, 0.0)
-        f = 0.5 * theta @ H @ theta + q @ theta + rho * (eu @ eu + ed @ ed)
-        return f, eu > 0, ed > 0, eu, ed
+        return 0.5 * theta @ H @ theta + q @ theta + rho * (eu @ eu + ed @ ed)
 
-    f, up, dn, eu, ed = parts(theta)
+    converged = False
+    f = value(theta, r)
     for _ in range(max_iter):
-        if not (up.any() or dn.any()):
-            break
+        up, dn = r > hi, r < lo
         Au, Ad = A[up], A[dn]
         M = H + 2 * rho * (Au.T @ Au + Ad.T @ Ad)
-        new = np.linalg.solve(M, -q + 2 * rho * (Au.T @ hi[up] + Ad.T @ lo[dn]))
-        fn, upn, dnn, eun, edn = parts(new)
-        if np.array_equal(upn, up) and np.array_equal(dnn, dn):
-            theta, f, eu, ed = new, fn, eun, edn
+        rhs = -q + 2 * rho * (Au.T @ hi[up] + Ad.T @ lo[dn])
+        new = np.linalg.solve(M, rhs)
+        rn = A @ new
+        if np.array_equal(rn > hi, up) and np.array_equal(rn < lo, dn):
+            theta, r, converged = new, rn, True
             break
         step = new - theta
-        slope = (H @ theta + q + 2 * rho * (A.T @ (eu - ed))) @ step
-        alpha = 1.0
-        while fn > f + 1e-4 * alpha * slope and alpha > 1e-8:
-            alpha *= 0.5
-            fn, upn, dnn, eun, edn = parts(theta + alpha * step)
-        theta, f, up, dn, eu, ed = theta + alpha * step, fn, upn, dnn, eun, edn
-    viol = float(max(0.0, np.max(eu, initial=0.0), np.max(ed, initial=0.0)))
-    return theta, viol
+        slope = step @ (M @ theta - rhs)     # gradient · step (< 0: a descent direction)
+        fn = value(new, rn)
+        if fn <= f + 1e-4 * slope:           # the full step decreases enough: take it
+            theta, r, f = new, rn, fn
+            continue
+        alpha = _exact_step(theta, step, H, q, A, lo, hi, rho)
+        if alpha <= 0.0:
+            converged = True                 # no descent left along the Newton direction
+            break
+        theta = theta + alpha * step
+        r = A @ theta
+        f = value(theta, r)
+    r = A @ theta
+    viol = float(max(0.0, np.max(r - hi, initial=0.0), np.max(lo - r, initial=0.0)))
+    return theta, viol, converged
 
 
 class SaturationHandler:
@@ -167,10 +203,12 @@ class SaturationHandler:
         self.null = null
         self.limits = limits
         self.infeasible_count = 0
-        self.active_count = 0
         self.delta = 0.0
         self._static = null.n_states == 0
         self._D = null.D[:, 0]
+        if not self._static and np.any(self._D != 0):
+            raise ConfigError('a dynamic null-space map must be strictly proper (D = 0): '
+                              'u[k] = u0[k] + C x[k] uses no v[k]')
         self.forecaster: Optional[PipelineForecaster] = None
         if limits is not None:
             if horizon is None:
@@ -204,7 +242,9 @@ class SaturationHandler:
         R = np.zeros((4 * J, len(hz.blocks)))
         for b in range(len(hz.blocks)):
             z = Z.copy()
-            y = np.array([z.step((1.0 if edges[b] <= j < edges[b + 1] else 0.0,)).copy()
+            last = b == len(hz.blocks) - 1           # the last move is held on (receding)
+            y = np.array([z.step((1.0 if edges[b] <= j and (last or j < edges[b + 1])
+                                  else 0.0,)).copy()
                           for j in range(int(grid.max()) + 1)])
             R[:, b] = y[grid].T.ravel()
         Rdu, Rlp = R[:2 * J], R[2 * J:]
@@ -217,6 +257,9 @@ class SaturationHandler:
         self._H_inv = np.linalg.inv(self._H)
         self._A = Rlp
         m = hz.margin
+        if not (lim.u1[0] + m < lim.u1[1] - m and lim.u2[0] + m < lim.u2[1] - m):
+            raise ConfigError(f'saturation.margin_N ({m} N) leaves no room inside the force '
+                              f'limits {lim.u1}, {lim.u2}: it must be < half their width')
         self._lo = np.repeat([lim.u1[0] + m, lim.u2[0] + m], J)
         self._hi = np.repeat([lim.u1[1] - m, lim.u2[1] - m], J)
         self._J = J
@@ -244,18 +287,21 @@ class SaturationHandler:
         """First move of the receding-horizon correction for sample k [N]."""
         J2 = 2 * self._J
         fh = self.forecaster.forecast().ravel()
-        if not self._Z.x.any() and np.all(fh >= self._lo) and np.all(fh <= self._hi):
+        if (not self._energy and not self._Z.x.any() and np.all(fh >= self._lo)
+                and np.all(fh <= self._hi)):
             return 0.0                            # nothing to correct, nothing to unwind
         zf = self._Pz @ self._Z.x
         du_f, lp_f = zf[:J2], zf[J2:]
         base = lp_f + fh
         q = self._Qlp @ (base if self._energy else lp_f) + self._Qhf @ (du_f - lp_f)
-        theta, viol = penalised_qp(self._H, q, self._A, self._lo - base, self._hi - base,
-                                   self.horizon.penalty, H_inv=self._H_inv)
-        if viol > self.horizon.margin + 0.1:       # the limits themselves, 0.1 N tolerance
+        if not np.all(np.isfinite(q)) or not np.all(np.isfinite(base)):
+            self.infeasible_count += 1            # non-finite forecast: no correction
+            return 0.0
+        theta, viol, converged = penalised_qp(self._H, q, self._A, self._lo - base,
+                                              self._hi - base, self.horizon.penalty,
+                                              H_inv=self._H_inv)
+        if not converged or viol > self.horizon.margin + 0.1:   # the limits, 0.1 N tolerance
             self.infeasible_count += 1
-        if theta[0] != 0.0:
-            self.active_count += 1
         return float(theta[0])
 
     def reset(self) -> None:
@@ -266,4 +312,3 @@ class SaturationHandler:
             self._Z.reset()
             self._count = 0
         self.infeasible_count = 0
-        self.active_count = 0

@@ -73,6 +73,9 @@ class SaturationConfig:
                               f'got {self.solve_period_s!r}')
         if not (math.isfinite(self.margin) and self.margin >= 0):
             raise ConfigError(f'saturation.margin_N must be >= 0 N, got {self.margin!r}')
+        if self.force_limit is not None and self.margin >= self.force_limit:
+            raise ConfigError(f'saturation.margin_N must be < force_limit_N '
+                              f'({self.force_limit} N), got {self.margin!r}')
         if self.objective not in ('bound', 'energy'):
             raise ConfigError("saturation.objective must be 'bound' or 'energy', "
                               f'got {self.objective!r}')

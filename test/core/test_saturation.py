@@ -55,7 +55,7 @@ def test_inactive_limits_change_nothing_bit_for_bit():
     wide.forecaster.fit(w[:, :2], w[:, 2])
     for u01, u02, v in w:
         assert free.step(u01, u02, v) == wide.step(u01, u02, v)
-    assert wide.active_count == 0 and wide.infeasible_count == 0
+    assert wide.delta == 0.0 and wide.infeasible_count == 0
 
 
 def test_pipeline_is_the_lowpass_of_u0_plus_null_space_map():
@@ -126,7 +126,8 @@ def test_penalised_qp_matches_scipy_on_a_feasible_problem(seed):
     q = rng.normal(size=6) * 10
     A = rng.normal(size=(20, 6))
     lo, hi = -np.ones(20), np.ones(20)
-    theta, viol = penalised_qp(H, q, A, lo, hi, rho=1e8)
+    theta, viol, converged = penalised_qp(H, q, A, lo, hi, rho=1e8)
+    assert converged
     res = minimize(lambda x: 0.5 * x @ H @ x + q @ x, np.zeros(6), jac=lambda x: H @ x + q,
                    constraints=[{'type': 'ineq', 'fun': lambda x: hi - A @ x, 'jac': lambda x: -A},
                                 {'type': 'ineq', 'fun': lambda x: A @ x - lo, 'jac': lambda x: A}],
@@ -136,10 +137,39 @@ def test_penalised_qp_matches_scipy_on_a_feasible_problem(seed):
     assert viol < 1e-5
 
 
+def test_penalised_qp_reaches_the_minimum_of_the_penalised_objective():
+    # reference: BFGS started from our answer on the same convex, continuously differentiable
+    # objective; 600 random problems over wide scales (2-7 unknowns, 2-39 bounds, ρ 1..1e8). A
+    # backtracking line search left 1.6 % of such problems short of the minimum (review).
+    def f(x, H, q, A, lo, hi, rho):
+        r = A @ x
+        eu, ed = np.maximum(r - hi, 0), np.maximum(lo - r, 0)
+        return (0.5 * x @ H @ x + q @ x + rho * (eu @ eu + ed @ ed),
+                H @ x + q + 2 * rho * A.T @ (eu - ed))
+
+    for seed in range(600):
+        rng = np.random.default_rng(seed)
+        m, c = rng.integers(2, 8), rng.integers(2, 40)
+        M = rng.normal(size=(m, m))
+        H = M @ M.T * 10 ** rng.uniform(-3, 1) + 1e-3 * np.eye(m)
+        q = rng.normal(size=m) * 10 ** rng.uniform(-1, 3)
+        A = rng.normal(size=(c, m)) * 10 ** rng.uniform(-2, 1)
+        lo, hi = -rng.uniform(0, 5, c), rng.uniform(0, 5, c)
+        rho = 10 ** rng.uniform(0, 8)
+        args = (H, q, A, lo, hi, rho)
+        theta, _, converged = penalised_qp(*args)
+        ref = minimize(f, theta, args=args, jac=True, method='BFGS',
+                       options={'gtol': 1e-10, 'maxiter': 5000})
+        assert converged, seed
+        assert f(theta, *args)[0] <= ref.fun + 1e-6 * max(1.0, abs(ref.fun)), seed
+
+
 def test_penalised_qp_gives_least_violation_when_infeasible():
     # two contradicting bounds on one variable: x <= -1 and x >= 1 -> x = 0, violation 1
-    theta, viol = penalised_qp(np.eye(1) * 1e-9, np.zeros(1), np.array([[1.0], [1.0]]),
-                               np.array([-np.inf, 1.0]), np.array([-1.0, np.inf]), rho=1e3)
+    theta, viol, converged = penalised_qp(np.eye(1) * 1e-9, np.zeros(1),
+                                          np.array([[1.0], [1.0]]), np.array([-np.inf, 1.0]),
+                                          np.array([-1.0, np.inf]), rho=1e3)
+    assert converged
     assert theta[0] == pytest.approx(0.0, abs=1e-9)
     assert viol == pytest.approx(1.0, abs=1e-9)
 
