@@ -188,3 +188,20 @@ def test_constant_over_demand_is_moved_to_the_linear_motor():
     assert u1 == pytest.approx(98.5, abs=0.5)
     assert u2 == pytest.approx(51.5, abs=0.5)
     assert u1 + u2 == pytest.approx(150.0, abs=0.01)    # still settling by ~2 mN
+
+
+def test_static_null_space_without_lowpass_bounds_the_raw_force():
+    # B⊥ = [1, −1]/√2 (SMB's map) and no filter: the bound acts on u itself, through the
+    # feedthrough of the map; every grid point of the horizon is reachable (the last move is
+    # held on), so no solve is left infeasible
+    from hfd_control.core.nullspace import static_null_space
+    n = 20000
+    u0 = np.column_stack([150.0 * _smooth_step(n, 1000, 2000), np.zeros(n)])
+    sat = SaturationHandler(static_null_space(DT), ForceLimits.symmetric(100.0), None,
+                            RecedingHorizon.from_seconds(DT), WEIGHTS)
+    sat.forecaster.fit(u0, np.zeros(n))
+    out = np.array([sat.step(a, b, 0.0) for a, b in u0])
+    assert np.max(out[:, 0]) <= 100.0
+    assert out[-1, 0] == pytest.approx(98.5, abs=0.1)
+    assert out[-1, 0] + out[-1, 1] == pytest.approx(150.0, abs=1e-9)   # B⊥ keeps u1 + u2
+    assert sat.infeasible_count == 0
