@@ -1,7 +1,9 @@
 """Saturation handler node: ``(u1, u2, v̂) = saturation.step(u0_1, u0_2, v)`` for sample k.
 
-It owns the null-space realisation ``u = u0 + C x_v`` and holds the force limits on every sample
-(thesis §3.3.3, eq. 3.22-3.27).
+It owns the null-space realisation ``u = u0 + C x_v`` and, with a force limit, the
+receding-horizon correction that keeps the low-passed forces inside it (thesis §3.3.3,
+re-designed: ``hfd_control.core.saturation``); its forecast is calibrated when the node starts
+(an unconstrained offline run of the scenario, ~1 s at 10 kHz).
 """
 from typing import Any, Optional
 
@@ -11,8 +13,9 @@ from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import HfdNode, node_main
 
 SUMMARY = ('Saturation handler: once the nominal force u0[k] and the allocator command v[k] of '
-           'sample k are in (lock-step), it bounds v, adds the null-space re-assignment and '
-           'publishes the drive forces u[k] [N] and the applied v_applied[k] [N]. Free-running '
+           'sample k are in (lock-step), it adds the null-space re-assignment (and, with a force '
+           'limit, the correction that keeps the low-passed forces inside it) and publishes the '
+           'drive forces u[k] [N] and the applied v_applied[k] [N]. Free-running '
            '(lockstep:=false) it steps on each u0 with the newest v (0 N if none is recent).')
 SUBSCRIBES = m.topic_docs(m.TOPIC_NOMINAL_FORCE, m.TOPIC_ALLOCATION)
 PUBLISHES = m.topic_docs(m.TOPIC_FORCE_CMD, m.TOPIC_ALLOCATION_APPLIED, m.TOPIC_DIAGNOSTICS)
