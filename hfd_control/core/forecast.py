@@ -74,13 +74,7 @@ class PipelineForecaster:
         self.S = pipeline(null, lowpass2)
         S = self.S
         # Φ_j = C A^(j−1): the free response from the state after sample k
-        rows, Ak = [], np.eye(S.n_states)
-        for j in range(1, int(self.grid.max()) + 1):
-            if j in set(self.grid.tolist()):
-                rows.append((j, S.C @ Ak))
-            Ak = S.A @ Ak
-        by_j = dict(rows)
-        self._Phi = np.vstack([np.vstack([by_j[j][c] for j in self.grid]) for c in (0, 1)])
+        self._Phi = S.free_response(self.grid - 1)
         self.n_features = 3 * len(self.lags) + 1
         self._coef = None                               # (2J, n_features) once fitted
         self._hist = np.zeros((int(self.lags.max()) + 1 if self.lags.size else 1, 3))

@@ -95,6 +95,19 @@ class DiscreteStateSpace:
             Ak_B = self.A @ Ak_B
         return np.array(out)
 
+    def free_response(self, offsets: Sequence[int]) -> np.ndarray:
+        """Rows ``C A^j`` for each ``j`` in ``offsets`` (≥ 0), stacked per output:
+        ``(ny · len(offsets), nx)``, so ``free_response(js) @ x`` is the output ``j`` samples
+        after state ``x`` with zero input, output 0 at every offset first."""
+        offsets = np.asarray(offsets, dtype=int)
+        rows = np.empty((len(offsets), self.n_outputs, self.n_states))
+        Ak, k = np.eye(self.n_states), 0
+        for i in np.argsort(offsets, kind='stable'):
+            while k < offsets[i]:
+                Ak, k = self.A @ Ak, k + 1
+            rows[i] = self.C @ Ak
+        return rows.transpose(1, 0, 2).reshape(self.n_outputs * len(offsets), self.n_states)
+
     def freqresp(self, w: np.ndarray) -> np.ndarray:
         """Frequency response at ``w`` [rad/s], shape (len(w), ny, nu)."""
         z = np.exp(1j * np.asarray(w) * self.dt)

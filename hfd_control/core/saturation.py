@@ -231,12 +231,7 @@ class SaturationHandler:
         Z = DiscreteStateSpace(A, B[:, 2:], C, D[:, 2:], null.dt)
         self._Z = Z
         # free response at the grid points from the state at k (no new δ), flat per output
-        rows, Ak, want = {}, np.eye(Z.n_states), set(grid.tolist())
-        for j in range(int(grid.max()) + 1):
-            if j in want:
-                rows[j] = Z.C @ Ak
-            Ak = Z.A @ Ak
-        self._Pz = np.vstack([np.vstack([rows[j][o] for j in grid]) for o in range(4)])
+        self._Pz = Z.free_response(grid)
         # responses to each unit held move, from a zero state
         edges = np.concatenate([[0], np.cumsum(hz.blocks)])
         R = np.zeros((4 * J, len(hz.blocks)))

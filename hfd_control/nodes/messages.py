@@ -12,7 +12,6 @@ node counts on ``/hfd/diagnostics``.
 """
 import operator
 import struct
-from array import array
 from math import isfinite
 from typing import Optional, Sequence, Tuple
 
@@ -126,29 +125,31 @@ class JointStateCodec:
         self._name_segs = tuple(segs)
         self._names_len = off
         self._doubles = {n: struct.Struct(f'<{n}d') for n in set(self.counts) | {len(names)}}
-        from rclpy.serialization import serialize_message
-        msg = JointState()
-        msg.name = self.names
-        msg.position = array('d', [0.0] * n_position)
-        msg.velocity = array('d', [0.0] * n_velocity)
-        msg.effort = array('d', [0.0] * n_effort)
-        ref = serialize_message(msg)
-        # our own template of the exact CDR size with zero padding: rclpy's buffer carries
-        # uninitialised padding bytes and 4 bytes past the end (rosbags rejects such messages)
+        # one walk over the layout: the template of the exact CDR size with zero padding
+        # (rclpy's own buffer carries uninitialised padding bytes and 4 bytes past the end,
+        # which rosbags' reader rejects), the encoder's write offsets and the decoder's format
         o = _align(16 + 1, 4)
         self._write = []                   # (offset, Struct) of each used field, in order
         counts, p = [], o + self._names_len
+        self._fast_off = p
+        fmt, idx, count_idx, value_idx = '<', 0, [], []
         for n in self.counts:
-            p = _align(p, 4)
-            counts.append((p, n))
-            p += 4
+            pad = _align(p, 4) - p
+            counts.append((p + pad, n))
+            fmt += 'x' * pad + 'I'
+            p += pad + 4
+            count_idx.append(idx)
+            idx += 1
             if n:
-                p = _align(p, 8)
-                self._write.append((p, self._doubles[n]))
-                p += 8 * n
+                pad = _align(p, 8) - p
+                self._write.append((p + pad, self._doubles[n]))
+                fmt += 'x' * pad + 'd' * n
+                p += pad + 8 * n
+                value_idx += range(idx, idx + n)
+                idx += n
         buf = bytearray(p)
-        buf[0:4] = ref[0:4]                # encapsulation
-        buf[12:17] = ref[12:17]            # frame_id: length 1, NUL
+        buf[0:4] = _CDR_LE + b'\x00\x00'  # encapsulation
+        buf[12:17] = _ONE + b'\x00'        # frame_id: '' (length 1, NUL)
         for off, seg in segs:
             buf[o + off:o + off + len(seg)] = seg
         for at, n in counts:
@@ -162,20 +163,6 @@ class JointStateCodec:
         # fast path: the exact layout our publishers write (empty frame_id, used lengths)
         self._fast_len = len(self._buf)
         self._fast_names = tuple((o + off, o + off + len(seg), seg) for off, seg in segs)
-        fmt, p, idx, count_idx, value_idx = '<', o + self._names_len, 0, [], []
-        self._fast_off = p
-        for n in self.counts:
-            pad = _align(p, 4) - p
-            fmt += 'x' * pad + 'I'
-            p += pad + 4
-            count_idx.append(idx)
-            idx += 1
-            if n:
-                pad = _align(p, 8) - p
-                fmt += 'x' * pad + 'd' * n
-                p += pad + 8 * n
-                value_idx += range(idx, idx + n)
-                idx += n
         self._fast = struct.Struct(fmt)
         self._fast_counts = operator.itemgetter(*count_idx)
         self._fast_values = (operator.itemgetter(*value_idx) if len(value_idx) > 1

@@ -16,10 +16,9 @@ from sensor_msgs.msg import JointState
 
 from hfd_control.core.simulation import build_loop
 from hfd_control.nodes import messages as m
-from hfd_control.nodes.controller import ControllerNode
 from hfd_control.nodes.diagnostics import parse_status
 from hfd_sim.plant_node import PlantSimNode
-from node_helpers import short_scenario, spin_until
+from node_helpers import controller_rig, short_scenario, spin_until
 
 DT_NS = 100_000   # 10 kHz [ns]
 
@@ -114,18 +113,7 @@ def test_stale_and_future_force_cmd_are_rejected(plant_rig):
 
 
 def test_controller_drops_a_stale_reference(ros):
-    loop = build_loop(short_scenario('none', 0.05))
-    node = ControllerNode(loop=loop, context=ros.context,
-                          parameter_overrides=[Parameter('allocator', value='none')])
-    tester = Node('tester', context=ros.context)
-    pub_z = tester.create_publisher(JointState, m.TOPIC_JOINT_STATES, m.SAMPLED_QOS)
-    pub_r = tester.create_publisher(JointState, m.TOPIC_REFERENCE, m.SAMPLED_QOS)
-    out = []
-    tester.create_subscription(JointState, m.TOPIC_NOMINAL_FORCE, out.append, m.SAMPLED_QOS)
-    ex = EventsExecutor(context=ros.context)
-    ex.add_node(node)
-    ex.add_node(tester)
-    try:
+    with controller_rig(ros, [('allocator', 'none')]) as (node, pub_z, pub_r, out, ex):
         assert spin_until(ex, lambda: pub_z.get_subscription_count() and
                           pub_r.get_subscription_count(), 10.0)
         # sample 200 (t = 20 ms) sets the node's time; a reference of sample 10 is 19 ms old,
@@ -139,10 +127,6 @@ def test_controller_drops_a_stale_reference(ros):
         pub_r.publish(deserialize(m.REFERENCE.encode(200 * DT_NS, 1e-3, 0.0, 0.0)))
         assert spin_until(ex, lambda: len(out) == 1, 10.0)
         assert m.FORCE.decode(bytes(serialize(out[0])))[1] == 200 * DT_NS
-    finally:
-        ex.shutdown()
-        node.destroy_node()
-        tester.destroy_node()
 
 
 def deserialize(data):

@@ -8,9 +8,8 @@ from sensor_msgs.msg import JointState
 
 from hfd_control.core.simulation import build_loop
 from hfd_control.nodes import messages as m
-from hfd_control.nodes.controller import ControllerNode
 from hfd_control.nodes.saturation import SaturationNode
-from node_helpers import short_scenario, spin_until
+from node_helpers import controller_rig, short_scenario, spin_until
 
 MS = 1_000_000   # [ns]
 
@@ -20,18 +19,8 @@ def _js(data):
 
 
 def test_controller_steps_on_each_joint_state_with_the_newest_reference(ros):
-    loop = build_loop(short_scenario('none', 0.05))
-    node = ControllerNode(loop=loop, context=ros.context, parameter_overrides=[
-        Parameter('lockstep', value=False), Parameter('allocator', value='none')])
-    tester = Node('tester', context=ros.context)
-    pub_z = tester.create_publisher(JointState, m.TOPIC_JOINT_STATES, m.SAMPLED_QOS)
-    pub_r = tester.create_publisher(JointState, m.TOPIC_REFERENCE, m.SAMPLED_QOS)
-    out = []
-    tester.create_subscription(JointState, m.TOPIC_NOMINAL_FORCE, out.append, m.SAMPLED_QOS)
-    ex = EventsExecutor(context=ros.context)
-    ex.add_node(node)
-    ex.add_node(tester)
-    try:
+    with controller_rig(ros, [('lockstep', False), ('allocator', 'none')]) as (
+            node, pub_z, pub_r, out, ex):
         assert spin_until(ex, lambda: pub_z.get_subscription_count() and
                           pub_r.get_subscription_count() and
                           node.count_publishers(m.TOPIC_NOMINAL_FORCE), 10.0)
@@ -43,10 +32,6 @@ def test_controller_steps_on_each_joint_state_with_the_newest_reference(ros):
         assert spin_until(ex, lambda: len(out) == 3, 10.0)
         stamps = [o.header.stamp.nanosec for o in out]
         assert stamps == [2 * MS + 13, 3 * MS + 13, 4 * MS + 13]
-    finally:
-        ex.shutdown()
-        node.destroy_node()
-        tester.destroy_node()
 
 
 def test_saturation_uses_zero_v_without_a_recent_allocation(ros):
