@@ -1,0 +1,497 @@
+"""Causal energy-optimal allocator: LQ preview through the exact null space (thesis Ch. 5 view).
+
+The forces are ``u = u0 + N(z) v`` with ``N`` the exact discrete null space of the sampled plant
+(:func:`~hfd_control.core.nullspace.dynamic_null_space`), so the table moves exactly as with
+``u = u0`` whatever ``v`` is, and ``u0`` does not depend on ``v``. The heat
+``J = Σ_k uᵀ R u`` (eq. 3.31) is then a linear-quadratic problem in ``v`` with ``u0`` an exogenous
+signal (thesis Ch. 5: LQ control with a disturbance model is OCS allocation). With ``x_n`` the
+state of ``N`` (``u − u0 = C_n x_n``, ``x_n⁺ = A_n x_n + B_n v``) and a small penalty
+``ε v²`` the optimum is
+
+.. math:: v[k] = -K x_n[k] - G^{-1} B_n^T \\hat b[k+1], \\qquad
+          b[k] = \\sum_{j \\ge 0} (A_c^T)^j C_n^T R\\, u_0[k+j],
+
+``K, G`` from the DARE of ``(A_n, B_n, C_nᵀRC_n, ε)``, ``A_c = A_n − B_n K``. With ``b`` from
+the true future of ``u0`` it reaches the non-causal floor ``P_opt`` (checked in the tests); the
+causal allocator uses the conditional mean ``b̂`` (certainty equivalence), so everything reduces
+to forecasting ``u0`` over the decay time of ``A_c`` (the spectral-factor roots, ~5 ms here).
+
+``u0``'s future is the nominal closed loop's response (plant model + the nominal controller, both
+known) to the previewed reference and to the future table disturbance ``d``. ``d`` is measured
+one sample late from the plant state (``d[k−1] = b_d⁺ (x[k] − A x[k−1] − B u[k−1])``, exact for
+the ZOH plant) and forecast by a Kalman predictor whose structure is **identified from the
+data** (:func:`identify_disturbance`): a DC level, the harmonics that stand out of a sliding
+spectrum of the measured ``d`` (any frequency below 0.4 f_s), and a first-order coloured residual
+whose pole and innovation come from the same window. Nothing of the scenario's disturbance is
+read. Closed-form sums: ``b̂[k] = S ξ̂[k] + c[k]`` with ``S = CᵀRC_e + A_cᵀ S A_e`` (a Stein
+equation) for the exogenous state ``ξ = [plant, controller, disturbance model]`` and ``c`` the
+reference preview ``c[k] = A_cᵀ c[k+1] + W r[k]``, computed once for the planned trajectory.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+import scipy.linalg as sla
+from scipy import signal
+
+from .errors import ConfigError, DesignError
+from .lti import DiscreteStateSpace
+
+
+# ---------------------------------------------------------------------------------------------
+# configuration
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class OptimalDesign:
+    """Design knobs of the optimal allocator; none of them describes a disturbance.
+
+    Defaults are chosen from the model (the LQ penalty relative to the heat weights, windows in
+    periods of the identified content), documented in the scenario file, and the same for every
+    cut and rate.
+    """
+
+    epsilon: float = 1e-6          # LQ penalty on v² relative to (r1 + r2) [-]
+    window_s: float = 0.4          # identification window of the measured d [s]
+    reidentify_s: float = 0.05     # time between two identifications [s]
+    max_harmonics: int = 8         # harmonics kept per identification
+    peak_ratio: float = 30.0       # a harmonic stands this far above the local spectrum [-]
+    max_frequency_hz: float = 500.0  # upper end of the harmonic search (also <= 0.4 f_s) [Hz]
+    dc_drift: float = 1e-3         # DC random-walk variance per sample, relative to the residual
+    harmonic_drift_hz: float = 0.5  # bandwidth allowed to each harmonic's amplitude/phase [Hz]
+    u0_tolerance_N: float = 1e-3   # [N] |u0 received − u0 of the model| counted as a mismatch
+    min_force_N: float = 1e-3      # [N] a window whose |d| stays below this is not identified
+
+    def __post_init__(self):
+        def positive(name, lo=0.0):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > lo):
+                raise ConfigError(f'allocator.optimal.{name} must be a finite number > {lo}, '
+                                  f'got {v!r}')
+        for name in ('epsilon', 'window_s', 'reidentify_s', 'max_frequency_hz', 'dc_drift',
+                     'harmonic_drift_hz', 'u0_tolerance_N', 'min_force_N'):
+            positive(name)
+        positive('peak_ratio', 1.0)
+        if not (isinstance(self.max_harmonics, int) and 0 <= self.max_harmonics <= 32):
+            raise ConfigError('allocator.optimal.max_harmonics must be an integer in 0..32, '
+                              f'got {self.max_harmonics!r}')
+        if self.reidentify_s > self.window_s:
+            raise ConfigError('allocator.optimal.reidentify_s must be <= window_s, got '
+                              f'{self.reidentify_s!r} > {self.window_s!r}')
+
+
+# ---------------------------------------------------------------------------------------------
+# the nominal closed loop as an exogenous system
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NominalLoop:
+    """The nominal loop (plant + nominal controller) as ``ξ⁺ = A ξ + B_r r + B_d d``,
+    ``u0 = C ξ + D_r r`` with ``ξ = [x_plant (4), x_pid]`` and ``r = (y_d, v_d, a_d)``.
+
+    Rigid-body feedforward ``[m1 a + b1 v; m2 a + b2 v]`` (eq. 3.37) and the PID on ``u2``
+    (eq. 3.38) — the blocks of :class:`~hfd_control.core.nominal.NominalController`.
+    """
+
+    A: np.ndarray
+    B_r: np.ndarray
+    B_d: np.ndarray
+    C: np.ndarray
+    D_r: np.ndarray
+    A_p: np.ndarray        # plant: x⁺ = A_p x + B_u u + b_d d
+    B_u: np.ndarray
+    b_d: np.ndarray
+
+    @classmethod
+    def build(cls, plant_model: DiscreteStateSpace, controller) -> 'NominalLoop':
+        A_p, B = plant_model.A, plant_model.B
+        B_u, b_d = B[:, :2], B[:, 2]
+        pid = controller.pid
+        p = controller.plant
+        nc = pid.n_states
+        Ac, Bc, Cc, Dc = pid.A, pid.B[:, 0], pid.C[0], float(pid.D[0, 0])
+        n = 4 + nc
+        C = np.zeros((2, n))
+        C[1, 1] = -Dc
+        C[1, 4:] = Cc
+        D_r = np.array([[0.0, p.b1, p.m1], [Dc, p.b2, p.m2]])
+        A = np.zeros((n, n))
+        A[:4, :4] = A_p
+        A[:4, :] += B_u @ C
+        A[4:, 4:] = Ac
+        A[4:, 1] = -Bc
+        B_r = np.zeros((n, 3))
+        B_r[:4] = B_u @ D_r
+        B_r[4:, 0] = Bc
+        B_d = np.zeros(n)
+        B_d[:4] = b_d
+        return cls(A, B_r, B_d, C, D_r, A_p, B_u, b_d)
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# disturbance model, identified from the measured d
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DisturbanceModel:
+    """``d = C x``, ``x⁺ = A x + w``: DC level, harmonics at ``frequencies``, AR(1) residual."""
+
+    frequencies: Tuple[float, ...]   # [Hz]
+    pole: float                      # AR(1) pole of the residual (per sample)
+    A: np.ndarray
+    C: np.ndarray
+    L: np.ndarray                    # steady-state Kalman gain (filter form)
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+
+def disturbance_model(frequencies: Sequence[float], pole: float, residual_var: float,
+                      amplitudes: Sequence[float], dt: float, design: OptimalDesign
+                      ) -> DisturbanceModel:
+    """The Kalman predictor for ``d`` with the given structure (all variances per sample)."""
+    nh = len(frequencies)
+    n = 2 + 2 * nh
+    A = np.zeros((n, n))
+    C = np.zeros(n)
+    A[0, 0] = 1.0                 # DC random walk
+    C[0] = 1.0
+    # variances relative to the residual's (the Kalman gain depends only on their ratios)
+    Q = np.zeros(n)
+    Q[0] = design.dc_drift
+    for i, (f, a) in enumerate(zip(frequencies, amplitudes)):
+        w = 2 * np.pi * f * dt
+        c, s = np.cos(w), np.sin(w)
+        j = 1 + 2 * i
+        A[j:j + 2, j:j + 2] = [[c, -s], [s, c]]
+        C[j] = 1.0
+        Q[j:j + 2] = a ** 2 / max(residual_var, 1e-300) * 2 * np.pi * design.harmonic_drift_hz * dt
+    A[-1, -1] = pole
+    C[-1] = 1.0
+    Q[-1] = max(1.0 - pole ** 2, 1e-9)        # AR(1) innovation of a unit-variance residual
+    r_meas = 1e-6
+    P = dare_doubling(A.T, C[:, None], np.diag(np.maximum(Q, 1e-15)), np.array([[r_meas]]))
+    L = P @ C / (C @ P @ C + r_meas)
+    return DisturbanceModel(tuple(float(f) for f in frequencies), float(pole), A, C, L)
+
+
+def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
+                  tol: float = 1e-12, max_iter: int = 60) -> np.ndarray:
+    """Stabilising solution ``X`` of ``X = AᵀXA − AᵀXB (R + BᵀXB)⁻¹ BᵀXA + Q`` by the
+    structure-preserving doubling algorithm (Chu, Fan, Lin 2005): ``A_{j+1} = A_j W⁻¹ A_j``,
+    ``G_{j+1} = G_j + A_j W⁻¹ G_j A_jᵀ``, ``H_{j+1} = H_j + A_jᵀ H_j W⁻¹ A_j``,
+    ``W = I + G_j H_j``, from ``G_0 = B R⁻¹ Bᵀ``, ``H_0 = Q``; ``H_j → X`` quadratically.
+    A few small products instead of scipy's ordered Schur form (~8 ms here), so the allocator
+    can re-design its Kalman predictor while it runs. Checked against
+    :func:`scipy.linalg.solve_discrete_are` in the tests."""
+    n = A.shape[0]
+    Ak, G, H = A.copy(), B @ np.linalg.solve(R, B.T), Q.copy()
+    eye = np.eye(n)
+    for _ in range(max_iter):
+        W = eye + G @ H
+        WiA = np.linalg.solve(W, Ak)
+        WiG = np.linalg.solve(W, G)
+        H_new = H + Ak.T @ H @ WiA
+        G = G + Ak @ WiG @ Ak.T
+        Ak = Ak @ WiA
+        if np.max(np.abs(H_new - H)) <= tol * np.max(np.abs(H_new)):
+            return H_new
+        H = H_new
+    return sla.solve_discrete_are(A, B, Q, R)     # slow but robust (ordered Schur form)
+
+
+class Identified(NamedTuple):
+    """What :func:`identify_disturbance` finds in a window of the measured ``d``."""
+
+    frequencies: Tuple[float, ...]   # [Hz] harmonics, ascending
+    amplitudes: Tuple[float, ...]    # [N]
+    pole: float                      # AR(1) pole of the residual (per sample)
+    variance: float                  # [N²] of the residual
+    state: np.ndarray                # model state at the window's last sample (DC, harmonics,
+                                     # residual), in the layout of :func:`disturbance_model`
+
+
+def identify_disturbance(d: np.ndarray, dt: float, design: OptimalDesign) -> Identified:
+    """Harmonics, residual AR(1) pole and variance of a window ``d`` [N] of the measured
+    disturbance, and the model state at its end.
+
+    A harmonic is a local maximum of the Hann-windowed periodogram that stands ``peak_ratio``
+    above the median of its neighbourhood (±8 % in frequency, at least ±12 bins), refined by
+    parabolic interpolation of the log spectrum; the DC level and the harmonics are then fitted
+    by least squares, and the residual's lag-1 autocorrelation is its AR(1) pole.
+    """
+    n = len(d)
+    t = np.arange(n) * dt
+    x = d - d.mean()
+    spec = np.abs(np.fft.rfft(x * np.hanning(n))) ** 2
+    freqs = np.fft.rfftfreq(n, dt)
+    df = freqs[1]
+    f_max = min(design.max_frequency_hz, 0.4 / dt)
+    peaks = []
+    if design.max_harmonics > 0 and spec.size > 8:
+        logs = np.log(spec + 1e-300)
+        top = min(len(spec) - 1, int(f_max / df) + 1)
+        for i in range(2, top):
+            if not (spec[i] > spec[i - 1] and spec[i] >= spec[i + 1]):
+                continue
+            half = max(12, int(0.08 * freqs[i] / df))
+            floor = np.median(spec[max(1, i - half):min(len(spec), i + half + 1)])
+            if spec[i] < design.peak_ratio * floor:
+                continue
+            a, b, c = logs[i - 1], logs[i], logs[i + 1]
+            den = a - 2 * b + c
+            off = 0.5 * (a - c) / den if den < 0 else 0.0
+            peaks.append((spec[i], (i + off) * df))
+    peaks.sort(reverse=True)
+    freqs_h = tuple(sorted(float(f) for _, f in peaks[:design.max_harmonics]))
+    cols = [np.ones(n)]
+    for f in freqs_h:
+        cols += [np.cos(2 * np.pi * f * t), np.sin(2 * np.pi * f * t)]
+    M = np.stack(cols, axis=1)
+    coef, *_ = np.linalg.lstsq(M, d, rcond=None)
+    res = d - M @ coef
+    state = np.zeros(2 + 2 * len(freqs_h))
+    state[0] = coef[0]
+    amps = []
+    for i, f in enumerate(freqs_h):
+        ph = complex(coef[1 + 2 * i], -coef[2 + 2 * i]) * np.exp(2j * np.pi * f * t[-1])
+        state[1 + 2 * i:3 + 2 * i] = ph.real, ph.imag
+        amps.append(float(abs(ph)))
+    state[-1] = res[-1]
+    # a residual below 1e-6 of the signal's power (or below 1 mN) is numerically nothing
+    var = max(float(np.mean(res ** 2)), 1e-6 * float(np.mean(d ** 2)), design.min_force_N ** 2)
+    den = float(res[:-1] @ res[:-1])
+    pole = float(np.clip(res[1:] @ res[:-1] / den, 0.0, 0.9999)) if den > 0 else 0.0
+    return Identified(freqs_h, tuple(amps), pole, var, state)
+
+
+# ---------------------------------------------------------------------------------------------
+# the allocator
+# ---------------------------------------------------------------------------------------------
+class OptimalAllocator:
+    """Causal LQ-preview allocator (see the module docstring).
+
+    ``output()`` gives ``v[k]`` from the state after sample ``k−1``; ``update(u0_1, u0_2, u1,
+    u2, v_applied, z)`` takes sample ``k`` with the plant state ``z = (z1, z2, ż1, ż2)`` [m, m/s]
+    of that sample. ``reference`` is the planned ``(y_d, v_d, a_d)`` per sample, ``(n, 3)``
+    (the move is known before it starts, as the thesis' feedforward assumes).
+    """
+
+    kind = 'optimal'
+
+    def __init__(self, null: DiscreteStateSpace, R: np.ndarray, loop: NominalLoop,
+                 reference: np.ndarray, design: OptimalDesign = OptimalDesign(),
+                 default_pole: Optional[float] = None):
+        self.design = design
+        self.dt = dt = null.dt
+        self.loop = loop
+        A, B, C = null.A, null.B, null.C
+        self._An, self._Bn = A, B[:, 0]
+        Rv = design.epsilon * float(R[0, 0] + R[1, 1])
+        Q = C.T @ R @ C
+        P = sla.solve_discrete_are(A, B, Q, np.array([[Rv]]))
+        G = float((Rv + B.T @ P @ B)[0, 0])
+        self.K = (B.T @ P @ A / G)[0]
+        self.Ac = A - np.outer(B[:, 0], self.K)
+        if np.max(np.abs(np.linalg.eigvals(self.Ac))) >= 1.0:
+            raise DesignError('optimal allocator: the LQ loop on the null space is not stable')
+        self._g = B[:, 0] / G                      # G⁻¹ B_nᵀ
+        self._CtR = C.T @ R                        # (n_n, 2)
+        # Stein equation for the closed-loop part: S_cl = CᵀR C_e + A_cᵀ S_cl A_e
+        self._S_cl = self._stein(loop.A, self._CtR @ loop.C)
+        W = self._CtR @ loop.D_r + self.Ac.T @ self._S_cl @ loop.B_r      # (n_n, 3)
+        self._c = self._preview(np.asarray(reference, dtype=float), W)
+        self._ref = np.asarray(reference, dtype=float)
+        self._n_ref = n_ref = len(self._ref)
+        # per-sample exogenous inputs [r[k], r[k+1], c[k+2]]; one row more for after the plan
+        ref_ext = np.vstack([self._ref, self._ref[-1:], self._ref[-1:]])
+        self._E = np.hstack([ref_ext[:n_ref + 1], ref_ext[1:n_ref + 2], self._c[2:n_ref + 3]])
+        # plant-side helpers
+        self._bd_pinv = loop.b_d / float(loop.b_d @ loop.b_d)
+        self._default_pole = (float(np.exp(-2 * np.pi * 16.0 * dt)) if default_pole is None
+                              else default_pole)
+        self._win = max(16, int(round(design.window_s / dt)))
+        self._reid = max(1, int(round(design.reidentify_s / dt)))
+        self.dmodel = None
+        self.reset()
+
+    # -- design helpers -------------------------------------------------------------------
+    def _stein(self, A_e: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """``S`` with ``S = Q + A_cᵀ S A_e`` (``Q``: n_n × n_e)."""
+        nn, ne = Q.shape
+        M = np.eye(nn * ne) - np.kron(A_e.T, self.Ac.T)
+        return np.linalg.solve(M, Q.reshape(-1, order='F')).reshape(nn, ne, order='F')
+
+    def _preview(self, r: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """``c[k] = A_cᵀ c[k+1] + W r[k]`` backwards over the plan; after it, the rest value."""
+        n = len(r)
+        Act = self.Ac.T
+        nn = Act.shape[0]
+        tail = np.linalg.solve(np.eye(nn) - Act, W @ r[-1])
+        lam, V = np.linalg.eig(Act)                 # modes of the backward recursion
+        y_end = np.linalg.solve(V, tail)
+        f = np.linalg.solve(V, (r @ W.T).T)         # (nn, n)
+        y = np.empty((nn, n), dtype=complex)
+        for i in range(nn):
+            # y[k] = λ y[k+1] + f[k], run backwards from y[n] = y_end
+            out, _ = signal.lfilter([1.0], [1.0, -lam[i]], f[i, ::-1], zi=[lam[i] * y_end[i]])
+            y[i] = out[::-1]
+        c = np.empty((n + 3, nn))
+        c[:n] = np.real(V @ y).T
+        c[n:] = tail
+        return c
+
+    def _set_model(self, model: DisturbanceModel, xd: Optional[np.ndarray] = None) -> None:
+        """Switch to ``model`` with the disturbance state ``xd`` (default zero) and build the
+        per-sample map ``[X'; v; d_meas; u0 residual] = M [X; inputs]``."""
+        xd = np.zeros(model.n) if xd is None else xd
+        loop = self.loop
+        nl, nn, nc, nd = loop.n, self._An.shape[0], loop.n - 4, model.n
+        # exogenous ξ = [x_cl, x_d]: A_e = [[A_cl, B_d C_d], [0, A_d]]
+        ne = nl + nd
+        A_e = np.zeros((ne, ne))
+        A_e[:nl, :nl] = loop.A
+        A_e[:nl, nl:] = np.outer(loop.B_d, model.C)
+        A_e[nl:, nl:] = model.A
+        Q = np.zeros((nn, ne))
+        Q[:, :nl] = self._CtR @ loop.C
+        S = self._stein(A_e, Q)
+        Br = np.vstack([loop.B_r, np.zeros((nd, 3))])
+        # state X = [x_n, x_null, x_pid, x_d, x_prev, u_prev]; inputs U = [u0, u, v̂, z, r, r1, c]
+        sn, snull = slice(0, nn), slice(nn, nn + 4)
+        sp = slice(snull.stop, snull.stop + nc)
+        sd = slice(sp.stop, sp.stop + nd)
+        sx, su = slice(sd.stop, sd.stop + 4), slice(sd.stop + 4, sd.stop + 6)
+        nX = su.stop
+        iu0, iu, iv, iz = nX + np.arange(2), nX + 2 + np.arange(2), nX + 4, nX + 5 + np.arange(4)
+        ir, ir1, ic = nX + 9 + np.arange(3), nX + 12 + np.arange(3), nX + 15 + np.arange(nn)
+        nU = 15 + nn
+        rows = nX + 4
+        M = np.zeros((rows, nX + nU))
+        o_v, o_d, o_r = nX, nX + 1, nX + 2 + np.arange(2)
+        # d_meas = b_d⁺ (z − A_p x_prev − B_u u_prev)
+        Md = np.zeros(nX + nU)
+        Md[iz] = self._bd_pinv
+        Md[sx] = -self._bd_pinv @ loop.A_p
+        Md[su] = -self._bd_pinv @ loop.B_u
+        M[o_d] = Md
+        # x̂_d[k|k−1] = A_d (I − L C_d) x̂_d[k−1|k−2] + A_d L d_meas
+        Mxd = np.zeros((nd, nX + nU))
+        Mxd[:, sd] = model.A @ (np.eye(nd) - np.outer(model.L, model.C))
+        Mxd += np.outer(model.A @ model.L, Md)
+        M[sd] = Mxd
+        # ξ[k] = [z − x_null, x_pid, x̂_d[k|k−1]]
+        Mxi = np.zeros((ne, nX + nU))
+        Mxi[:4, iz] = np.eye(4)
+        Mxi[:4, snull] = -np.eye(4)
+        Mxi[4:nl, sp] = np.eye(nc)
+        Mxi[nl:] = Mxd
+        # b̂[k+2] = S (A_e² ξ + A_e B_r r + B_r r1) + c[k+2]
+        Mb = S @ (A_e @ A_e) @ Mxi
+        Mb[:, ir] += S @ A_e @ Br
+        Mb[:, ir1] += S @ Br
+        Mb[:, ic] += np.eye(nn)
+        # x_n[k+1] = A_n x_n + B_n v̂ ;  v[k+1] = −K x_n[k+1] − G⁻¹B_nᵀ b̂[k+2]
+        Mxn = np.zeros((nn, nX + nU))
+        Mxn[:, sn] = self._An
+        Mxn[:, iv] = self._Bn
+        M[sn] = Mxn
+        M[o_v] = -self.K @ Mxn - self._g @ Mb
+        # x_null[k+1] = A_p x_null + B_u (u − u0);  x_pid[k+1] from ξ_cl and r
+        M[snull, snull] = loop.A_p
+        M[snull, iu] = loop.B_u
+        M[snull, iu0] = -loop.B_u
+        M[sp] = loop.A[4:] @ Mxi[:nl]
+        M[sp, ir[0]:ir[-1] + 1] += loop.B_r[4:]
+        M[sx, iz] = np.eye(4)
+        M[su, iu] = np.eye(2)
+        # u0 residual = C ξ_cl + D_r r − u0
+        Mr = loop.C @ Mxi[:nl]
+        Mr[:, ir] += loop.D_r
+        Mr[:, iu0] -= np.eye(2)
+        M[o_r] = Mr
+        X = self._X if self.dmodel is not None else np.zeros(nX)
+        newX = np.zeros(nX)
+        if self.dmodel is not None:
+            os_ = self._sd
+            newX[:os_.start] = X[:os_.start]
+            newX[sd.stop:] = X[os_.stop:]
+        newX[sd] = xd
+        self._X, self._sd, self._nX = newX, sd, nX
+        self._M, self._S, self._Br = M, S, Br
+        self._XU = np.zeros(nX + nU)
+        self._iu0 = nX
+        self.dmodel = model
+
+    def _identify(self) -> None:
+        d = np.roll(self._dbuf, -self._pos) if self._count >= self._win else \
+            self._dbuf[:self._count]
+        active = np.flatnonzero(np.abs(d) >= self.design.min_force_N)
+        if active.size == 0 or len(d) - active[0] < 32:
+            return                                  # nothing measured yet (before the cut)
+        d = d[active[0]:]                           # from where the signal starts
+        found = identify_disturbance(d, self.dt, self.design)
+        self.identifications += 1
+        old = self.dmodel
+        if old is not None and len(found.frequencies) == len(old.frequencies) and \
+                all(abs(x - y) < self.design.harmonic_drift_hz for x, y in
+                    zip(found.frequencies, old.frequencies)) and \
+                abs(found.pole - old.pole) < 0.02 * (1 - old.pole) + 1e-3 and \
+                abs(found.variance / self._var - 1) < 0.5:
+            return                                  # same structure: keep the design
+        self._var = found.variance
+        model = disturbance_model(found.frequencies, found.pole, found.variance,
+                                  found.amplitudes, self.dt, self.design)
+        # the window's fit, one sample on: the prior x̂_d[k|k−1] of the next update
+        self._set_model(model, model.A @ found.state)
+        self.redesigns += 1
+
+    # -- per-sample interface ---------------------------------------------------------------
+    def output(self) -> float:
+        return self._v
+
+    def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
+        if z is None:
+            raise ConfigError('the optimal allocator needs the plant state z of every sample '
+                              '(/hfd/joint_states)')
+        k = self._k
+        nX = self._nX
+        XU = self._XU
+        XU[:nX] = self._X
+        z1, z2, dz1, dz2 = z
+        XU[nX:nX + 9] = (u0_1, u0_2, u1, u2, v_applied, z1, z2, dz1, dz2)
+        XU[nX + 9:] = self._E[k if k < self._n_ref else self._n_ref]
+        out = self._M @ XU
+        self._X = out[:nX]
+        self._v = float(out[nX])
+        r1, r2 = out[nX + 2], out[nX + 3]
+        tol = self.design.u0_tolerance_N
+        if r1 > tol or r1 < -tol or r2 > tol or r2 < -tol:
+            self.mismatches += 1
+        if k > 0:
+            self._dbuf[self._pos] = out[nX + 1]
+            self._pos = (self._pos + 1) % self._win
+            self._count += 1
+            if self._count % self._reid == 0:
+                self._identify()
+        self._k = k + 1
+
+    def reset(self) -> None:
+        self._k = 0
+        self._dbuf = np.zeros(self._win)
+        self._pos = 0
+        self._count = 0
+        self.dmodel = None
+        self._var = 1.0
+        self._set_model(disturbance_model((), self._default_pole, 1.0, (), self.dt, self.design))
+        self.mismatches = 0
+        self.identifications = 0
+        self.redesigns = 0
+        self.proxy = (0.0, 0.0)
+        # v[0]: plant at rest, the first reference sample ahead
+        xi1 = self._Br @ self._ref[0]
+        self._v = float(-self._g @ (self._S @ xi1 + self._c[1]))
