@@ -1,8 +1,9 @@
-"""Run the reference scenario: ``python -m hfd_sim.run [--scenario FILE] [--allocator none|smb|pb]
-[--force-limit N] [--json] [--backend offline|ros] [--processes] [--record DIR]
-[--plant sim|cia402] [--rate 1000|2000|10000]``.
+"""Run the reference scenario: ``python -m hfd_sim.run [--scenario FILE]
+[--allocator none|smb|pb|optimal] [--force-limit N] [--seed N] [--json] [--backend offline|ros]
+[--processes] [--record DIR] [--plant sim|cia402] [--rate 1000|2000|10000]``.
 
-Without ``--allocator`` all four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N).
+Without ``--allocator`` the four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N),
+then the optimal allocator without and with the ±100 N limit.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import sys
 from typing import List, Optional, Tuple
 
 from hfd_control.core.errors import HfdError
-from hfd_control.core.scenario import load_scenario
+from hfd_control.core.scenario import ALLOCATORS, load_scenario
 from hfd_control.core.simulation import run_offline
 
 # thesis Table 3.2 (simulation): max err, RMS err [µm], P1, P2, P_total [W]
@@ -22,21 +23,24 @@ THESIS_TABLE_3_2 = {
     ('pb', None): (22.73, 8.96, 0.047, 1.108, 1.155),
     ('pb', 100.0): (22.73, 8.96, 0.034, 1.396, 1.430),
 }
-ROWS: List[Tuple[str, Optional[float]]] = list(THESIS_TABLE_3_2)
+ROWS: List[Tuple[str, Optional[float]]] = list(THESIS_TABLE_3_2) + [('optimal', None),
+                                                                    ('optimal', 100.0)]
 LABELS = {('none', None): 'no allocator', ('smb', None): 'SMB allocator',
-          ('pb', None): 'PB allocator'}
+          ('pb', None): 'PB allocator', ('optimal', None): 'optimal allocator'}
 
 
 def _label(allocator, limit):
-    return LABELS.get((allocator, limit), f'{allocator.upper() if allocator != "none" else "no"}'
-                      f' allocator' + (f' ±{limit:g} N' if limit else ''))
+    name = {'none': 'no', 'optimal': 'optimal'}.get(allocator, allocator.upper())
+    return LABELS.get((allocator, limit),
+                      f'{name} allocator' + (f' ±{limit:g} N' if limit else ''))
 
 
 def format_table(results) -> str:
     head = (f'{"":22s} {"max err":>9s} {"RMS err":>9s} {"P1":>8s} {"P2":>8s} {"P_total":>8s} '
-            f'{"P_opt":>7s} {"P/P_opt":>8s} {"LP |u|":>7s}   thesis P_total\n'
+            f'{"P_opt":>7s} {"P_caus":>7s} {"P/P_opt":>8s} {"LP |u|":>7s} {"raw|u1|":>7s}'
+            f'   thesis P_total\n'
             f'{"":22s} {"[µm]":>9s} {"[µm]":>9s} {"[W]":>8s} {"[W]":>8s} {"[W]":>8s} '
-            f'{"[W]":>7s} {"":>8s} {"[N]":>7s}\n')
+            f'{"[W]":>7s} {"[W]":>7s} {"":>8s} {"[N]":>7s} {"[N]":>7s}\n')
     lines = []
     for m in results:
         key = (m['allocator'], m['force_limit_N'])
@@ -44,15 +48,19 @@ def format_table(results) -> str:
         lines.append(
             f'{_label(*key):22s} {m["max_err_um"]:9.2f} {m["rms_err_um"]:9.2f} {m["P1_W"]:8.3f} '
             f'{m["P2_W"]:8.3f} {m["P_total_W"]:8.3f} {m["P_opt_W"]:7.3f} '
-            f'{m["P_total_W"] / m["P_opt_W"]:8.1f} {m["max_lowpass_force_N"]:7.1f}   '
-            + (f'{ref[4]:.3f}' if ref else '-'))
+            + (f'{m["P_causal_W"]:7.3f} ' if 'P_causal_W' in m else f'{"-":>7s} ')
+            + f'{m["P_total_W"] / m["P_opt_W"]:8.1f} {m["max_lowpass_force_N"]:7.1f} '
+            f'{m["max_raw_force_N"][0]:7.1f}   ' + (f'{ref[4]:.3f}' if ref else '-'))
     first = results[0]
     backend = first.get('backend', 'offline')
     if 'rtf' in first:
         backend += ' (rtf ' + ', '.join(f'{m["rtf"]:.2f}' for m in results) + ')'
     foot = (f'\nbackend {backend}; rate {first["rate_hz"]:g} Hz, seed {first["seed"]}, duration '
             f'{first["duration_s"]:.3f} s, {first["steps"]} samples\nP_opt = non-causal energy '
-            f'floor of the same table motion; LP |u| = largest 16 Hz low-passed force')
+            f'floor of the same table motion; P_caus = causal limit (README "Limits"); LP |u| = '
+            f'largest 16 Hz low-passed force; raw|u1| = largest screw-drive force (limit '
+            + ('none' if first.get('raw_limit_N') is None else f'{first["raw_limit_N"][0]:g} N')
+            + ')')
     return head + '\n'.join(lines) + foot
 
 
@@ -73,8 +81,11 @@ def main(argv=None) -> int:
                                  epilog='example: python -m hfd_sim.run --allocator pb --json')
     ap.add_argument('--scenario', help='scenario YAML (default config/scenarios/'
                     'thesis_table_3_2.yaml)')
-    ap.add_argument('--allocator', choices=['none', 'smb', 'pb'],
-                    help='run one allocator (default: all four rows of Table 3.2)')
+    ap.add_argument('--allocator', choices=list(ALLOCATORS),
+                    help='run one allocator (default: the four rows of Table 3.2, then optimal '
+                    'without and with the ±100 N limit)')
+    ap.add_argument('--seed', type=int, metavar='N',
+                    help="override the scenario's noise seed (integer >= 0)")
     ap.add_argument('--force-limit', type=float, metavar='N',
                     help='symmetric force limit [N] for the saturation handler (> 0)')
     ap.add_argument('--json', action='store_true', help='print JSON (one object per run)')
@@ -105,6 +116,8 @@ def main(argv=None) -> int:
     if args.backend == 'offline' and (args.processes or args.record or
                                       args.domain_id is not None):
         ap.error('--processes, --record and --domain-id need --backend ros')
+    if args.seed is not None and args.seed < 0:
+        ap.error(f'--seed must be an integer >= 0, got {args.seed}')
     if args.domain_id is not None and not 0 <= args.domain_id <= 101:
         ap.error(f'--domain-id must be in 0..101 (Fast DDS ports), got {args.domain_id}')
     rows = ROWS if args.allocator is None else [(args.allocator, args.force_limit)]
@@ -112,6 +125,8 @@ def main(argv=None) -> int:
     try:
         for allocator, limit in rows:
             kw = {} if args.duration is None else {'duration_s': args.duration}
+            if args.seed is not None:
+                kw['seed'] = args.seed
             sc = load_scenario(args.scenario, allocator=allocator, **kw)
             sc = sc.with_force_limit(limit)
             if args.backend == 'offline':

@@ -2,13 +2,16 @@
 
 Per sample ``k``: ``output()`` gives ``v[k]`` from the state after ``k−1`` (strictly proper), the
 saturation handler turns it into the applied ``v̂[k]`` and the forces ``u[k]``, then
-``update(u0_1, u0_2, u1, u2, v_applied)`` advances the allocator.
+``update(u0_1, u0_2, u1, u2, v_applied, z)`` advances the allocator (``z``: the plant state of
+sample k; only :class:`~hfd_control.core.optimal.OptimalAllocator` uses it).
 
 * :class:`NoAllocator` — ``v = 0``.
 * :class:`SmbAllocator` — Zaccarian's static-model-based allocator (eq. 1.15): ``u = u0 + B⊥ w``,
   ``ẇ = −K_z B⊥ᵀ R u`` (forward Euler); ``w`` follows the applied value (no wind-up).
 * :class:`ProxyAllocator` — proxy-based allocator: ``v = H_ff u_D0 + H_fb u_D`` with
   ``u_D0 = β2 u0,1 − β1 u0,2`` and ``u_D = β2 u1 − β1 u2`` (eq. 3.2, 3.21).
+* :class:`~hfd_control.core.optimal.OptimalAllocator` — causal LQ-preview allocator (beyond the
+  thesis; its own module).
 """
 from __future__ import annotations
 
@@ -28,7 +31,7 @@ class NoAllocator:
     def output(self) -> float:
         return 0.0
 
-    def update(self, u0_1, u0_2, u1, u2, v_applied) -> None:
+    def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
         pass
 
     def reset(self) -> None:
@@ -54,7 +57,7 @@ class SmbAllocator:
     def output(self) -> float:
         return self.w
 
-    def update(self, u0_1, u0_2, u1, u2, v_applied) -> None:
+    def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
         self.w = v_applied - (self._g1 * u1 + self._g2 * u2)
 
     def reset(self) -> None:
@@ -137,7 +140,7 @@ class ProxyAllocator:
         self._v = float(self._Cv @ self.x)
         return self._v
 
-    def update(self, u0_1, u0_2, u1, u2, v_applied) -> None:
+    def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
         n = self._n
         xU = self._xU
         xU[:n] = self.x

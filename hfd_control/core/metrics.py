@@ -8,6 +8,8 @@
   plant, over a horizon zero-padded to at least twice the run (the projection is circular).
 * ``max_lowpass_force_N`` — the largest ``|u1|`` or ``|u2|`` after the 16 Hz Butterworth low-pass,
   the quantity the constraint handler bounds.
+* ``max_raw_force_N`` — ``[max |u1|, max |u2|]`` of the applied forces, the quantity the raw
+  limits bound (the Roh'lix nut carries 444 N, thesis §2.3.1).
 """
 from __future__ import annotations
 
@@ -56,6 +58,7 @@ def compute_metrics(scenario, t: np.ndarray, y_d: np.ndarray, z2: np.ndarray, u:
         'P_total_W': (e1 + e2) / duration,
         'P_opt_W': energy_floor(u, plant, m) / duration,
         'max_lowpass_force_N': float(np.max(np.abs(lp))),
+        'max_raw_force_N': [float(np.max(np.abs(u[:, 0]))), float(np.max(np.abs(u[:, 1])))],
     }
     if proxy is not None:
         out['proxy_energy_J'] = dt * float(np.sum(np.asarray(proxy) ** 2))

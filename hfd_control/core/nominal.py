@@ -55,5 +55,12 @@ class NominalController:
         return (self._m1 * a_d + self._b1 * v_d,
                 self._m2 * a_d + self._b2 * v_d + u_fb)
 
+    def feedforward(self, reference: np.ndarray) -> np.ndarray:
+        """The rigid-body feedforward (eq. 3.37) of a planned ``(y_d, v_d, a_d)`` sequence
+        ``(n, 3)`` [m, m/s, m/s²]: ``(n, 2)`` [N] — the part of ``u0`` known before the move."""
+        r = np.asarray(reference, dtype=float)
+        return np.column_stack([self._m1 * r[:, 2] + self._b1 * r[:, 1],
+                                self._m2 * r[:, 2] + self._b2 * r[:, 1]])
+
     def reset(self) -> None:
         self.pid.reset()

@@ -211,8 +211,9 @@ class Identified(NamedTuple):
     amplitudes: Tuple[float, ...]    # [N]
     pole: float                      # AR(1) pole of the residual (per sample)
     variance: float                  # [N²] of the residual
-    state: np.ndarray                # model state at the window's last sample (DC, harmonics,
-                                     # residual), in the layout of :func:`disturbance_model`
+    #: model state at the window's last sample (DC, harmonics, residual), in the layout of
+    #: :func:`disturbance_model`
+    state: np.ndarray
 
 
 def identify_disturbance(d: np.ndarray, dt: float, design: OptimalDesign) -> Identified:
@@ -272,6 +273,20 @@ def identify_disturbance(d: np.ndarray, dt: float, design: OptimalDesign) -> Ide
 # ---------------------------------------------------------------------------------------------
 # the allocator
 # ---------------------------------------------------------------------------------------------
+def null_lq_gain(null: DiscreteStateSpace, R: np.ndarray, epsilon: float):
+    """``(K, G)`` of the LQ problem ``min Σ (C x)ᵀ R (C x) + ε (r1 + r2) v²`` on the null-space
+    state (``x⁺ = A x + B v``): ``v = −K x``, ``G = ε (r1 + r2) + BᵀPB``. The saturation handler
+    uses the same ``K`` to model the allocator's reaction to its corrections."""
+    A, B, C = null.A, null.B, null.C
+    Rv = epsilon * float(R[0, 0] + R[1, 1])
+    P = sla.solve_discrete_are(A, B, C.T @ R @ C, np.array([[Rv]]))
+    G = float((Rv + B.T @ P @ B)[0, 0])
+    K = (B.T @ P @ A / G)[0]
+    if np.max(np.abs(np.linalg.eigvals(A - np.outer(B[:, 0], K)))) >= 1.0:
+        raise DesignError('optimal allocator: the LQ loop on the null space is not stable')
+    return K, G
+
+
 class OptimalAllocator:
     """Causal LQ-preview allocator (see the module docstring).
 
@@ -285,20 +300,15 @@ class OptimalAllocator:
 
     def __init__(self, null: DiscreteStateSpace, R: np.ndarray, loop: NominalLoop,
                  reference: np.ndarray, design: OptimalDesign = OptimalDesign(),
-                 default_pole: Optional[float] = None):
+                 default_pole: Optional[float] = None, model_recovery: bool = False):
         self.design = design
+        self.model_recovery = model_recovery
         self.dt = dt = null.dt
         self.loop = loop
         A, B, C = null.A, null.B, null.C
         self._An, self._Bn = A, B[:, 0]
-        Rv = design.epsilon * float(R[0, 0] + R[1, 1])
-        Q = C.T @ R @ C
-        P = sla.solve_discrete_are(A, B, Q, np.array([[Rv]]))
-        G = float((Rv + B.T @ P @ B)[0, 0])
-        self.K = (B.T @ P @ A / G)[0]
+        self.K, G = null_lq_gain(null, R, design.epsilon)
         self.Ac = A - np.outer(B[:, 0], self.K)
-        if np.max(np.abs(np.linalg.eigvals(self.Ac))) >= 1.0:
-            raise DesignError('optimal allocator: the LQ loop on the null space is not stable')
         self._g = B[:, 0] / G                      # G⁻¹ B_nᵀ
         self._CtR = C.T @ R                        # (n_n, 2)
         # Stein equation for the closed-loop part: S_cl = CᵀR C_e + A_cᵀ S_cl A_e
@@ -449,6 +459,8 @@ class OptimalAllocator:
         # the window's fit, one sample on: the prior x̂_d[k|k−1] of the next update
         self._set_model(model, model.A @ found.state)
         self.redesigns += 1
+        if found.frequencies:
+            self.last_frequencies = found.frequencies
 
     # -- per-sample interface ---------------------------------------------------------------
     def output(self) -> float:
@@ -463,7 +475,11 @@ class OptimalAllocator:
         XU = self._XU
         XU[:nX] = self._X
         z1, z2, dz1, dz2 = z
-        XU[nX:nX + 9] = (u0_1, u0_2, u1, u2, v_applied, z1, z2, dz1, dz2)
+        # with model recovery the LQ state follows the allocator's own v, not the handler's v̂:
+        # a low-pass correction v̂ − v is the handler's to plan and unwind over its horizon, and
+        # the LQ would fight it (measured: 46.8 W at ±100 N without, 1.02 W with)
+        XU[nX:nX + 9] = (u0_1, u0_2, u1, u2, self._v if self.model_recovery else v_applied,
+                         z1, z2, dz1, dz2)
         XU[nX + 9:] = self._E[k if k < self._n_ref else self._n_ref]
         out = self._M @ XU
         self._X = out[:nX]
@@ -491,6 +507,7 @@ class OptimalAllocator:
         self.mismatches = 0
         self.identifications = 0
         self.redesigns = 0
+        self.last_frequencies: Tuple[float, ...] = ()
         self.proxy = (0.0, 0.0)
         # v[0]: plant at rest, the first reference sample ahead
         xi1 = self._Br @ self._ref[0]

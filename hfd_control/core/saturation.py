@@ -188,6 +188,143 @@ def penalised_qp(H: np.ndarray, q: np.ndarray, A: np.ndarray, lo: np.ndarray, hi
     return theta, viol, converged
 
 
+class RawForceGovernor:
+    """Hard bound on the raw forces ``|u_i| ≤ L_i`` through the null space (a command governor).
+
+    At sample k it adds to the wanted ``v[k]`` the smallest correction ``δ`` such that, were
+    ``δ`` held from now on and the allocator's wish continue at its low-frequency level
+    ``v_f`` (``v`` through a first-order low-pass at the null space's bandwidth), the forecast
+    forces
+
+    .. math:: u[k+j] = \\hat u_0[k+j] + C A^j x[k] + C A^{j-1} B\\, v[k]
+              + C \\Big(\\sum_{i<j-1} A^i\\Big) B\\, v_f
+              + C \\Big(\\sum_{i<j} A^i\\Big) B\\, \\delta, \\qquad j \\in \\text{grid},
+
+    stay inside the limits; ``û0`` is the planned feedforward (``ff``, exact for the rigid-body
+    FF of eq. 3.37) plus the current feedback part held. Each grid point bounds ``δ`` to an
+    interval; their intersection is the admissible set. The wish is not held at ``v[k]``:
+    measured on the reference run, that forecast governed half of the samples and cost PB
+    9.1 W. When the set is empty — a near-term violation that no ``δ`` can reach through the
+    strictly proper map — the earliest grid points are dropped until it is not, and the
+    sample is counted (:attr:`infeasible_count`); the handler's final clamp is the last guard.
+    A static map (``B⊥``, SMB) bounds ``w`` exactly at ``j = 0``.
+    """
+
+    def __init__(self, null: DiscreteStateSpace, limits: Tuple[float, float],
+                 ff: Optional[np.ndarray] = None, horizon_s: Optional[float] = None,
+                 wish_cutoff_hz: float = 16.0, wish: str = 'held', aim_N: float = 0.01):
+        self.limits = np.asarray(limits, dtype=float)
+        self.infeasible_count = 0
+        self.active_count = 0
+        dt = null.dt
+        self._static = null.n_states == 0
+        if self._static:
+            grid = np.array([0])
+            M = np.zeros((2, 0))
+            h = null.D[:, 0].copy()              # u = u0 + D (v + δ): w bounded exactly
+            sv = np.zeros(2)
+            g = h.copy()
+        else:
+            A, B, C = null.A, null.B[:, 0], null.C
+            if horizon_s is None:       # the map's settling time: slowest mode down to 1 %
+                rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+                H = int(np.ceil(np.log(0.01) / np.log(rho))) if 0 < rho < 1 else 1000
+            else:
+                H = int(round(horizon_s / dt))
+            H = max(2, H)
+            grid = np.unique(np.round(np.geomspace(1, H, 24)).astype(int))
+            want = set(grid.tolist())
+            Phi, hs, ss, gs = [], [], [], []
+            Aj, Sj = np.eye(A.shape[0]), np.zeros(A.shape[0])   # A^(j-1), Σ_{i<j-1} A^i B
+            for j in range(1, H + 1):
+                if j in want:
+                    Phi.append(C @ (A @ Aj))
+                    hs.append(C @ (Aj @ B))
+                    ss.append(C @ Sj)
+                    gs.append(C @ (Sj + Aj @ B))
+                Sj = Sj + Aj @ B
+                Aj = A @ Aj
+            Phi = np.array(Phi)
+            M = np.vstack([Phi[:, 0], Phi[:, 1]])
+            h = np.concatenate([np.array(hs)[:, 0], np.array(hs)[:, 1]])
+            sv = np.concatenate([np.array(ss)[:, 0], np.array(ss)[:, 1]])
+            g = np.concatenate([np.array(gs)[:, 0], np.array(gs)[:, 1]])
+        n = len(grid)
+        self._grid = grid
+        # y = [x; v; v_f; fb1; fb2] -> forecast without δ (plus the planned feedforward)
+        fb = np.zeros((2 * n, 2))
+        fb[:n, 0] = fb[n:, 1] = 1.0
+        self._M = np.hstack([M, h[:, None], sv[:, None], fb])
+        self._g = g
+        self._hi = np.repeat(self.limits - aim_N, n)   # aim just inside: the clamp stays idle
+        self._nx = M.shape[1]
+        self._y = np.zeros(self._nx + 4)
+        self._a = 0.0 if wish == 'held' else float(np.exp(-2 * np.pi * wish_cutoff_hz * dt))
+        if ff is None:
+            ffg = np.zeros((1, 2 * n))
+            self._ff = np.zeros((1, 2))
+        else:
+            ff = np.asarray(ff, dtype=float)
+            idx = np.minimum(np.arange(len(ff))[:, None] + grid[None, :], len(ff) - 1)
+            ffg = np.hstack([ff[idx, 0], ff[idx, 1]])             # ff at k + grid, per k
+            self._ff = ff
+        self._n_ff = len(self._ff)
+        # the same, scaled by the limits: the common case is one product and two reductions
+        self._Ms = self._M / self._hi[:, None]
+        gs = self._g / self._hi
+        with np.errstate(divide='ignore'):
+            self._ig = np.where(gs != 0, 1.0 / np.where(gs != 0, gs, 1.0), 0.0)
+            self._aig = np.where(gs != 0, np.abs(self._ig), np.inf)   # g = 0: no bound
+        self._ffs = ffg / self._hi[None, :]
+        self._free = np.zeros(2 * n)
+        self._k = 0
+        self._vf = 0.0
+
+    def govern(self, u0_1: float, u0_2: float, x: Optional[np.ndarray], v: float) -> float:
+        """The applied ``v̂`` for the wanted ``v`` with the map's state ``x`` at sample k."""
+        k = self._k
+        if k >= self._n_ff:
+            k = self._n_ff - 1
+        self._k += 1
+        now = self._ff[k]
+        vf = self._vf = self._a * self._vf + (1.0 - self._a) * v
+        y = self._y
+        nx = self._nx
+        if nx:
+            y[:nx] = x
+        y[nx:] = (v, vf, u0_1 - now[0], u0_2 - now[1])
+        free = np.dot(self._Ms, y, out=self._free)     # forecast / limit, per row
+        free += self._ffs[k]
+        if -1.0 <= free.min() and free.max() <= 1.0:
+            return v                                  # nothing to correct
+        # −1 ≤ f + g δ ≤ 1 per row (scaled): δ ∈ [−|1/g| − f/g, |1/g| − f/g]
+        t = free * self._ig
+        lo = -self._aig - t
+        up = self._aig - t
+        self.active_count += 1
+        d_lo, d_hi = float(lo.max()), float(up.min())
+        if d_lo <= d_hi:
+            return v + min(max(0.0, d_lo), d_hi)
+        # infeasible: drop the earliest grid points until the rest is admissible
+        self.infeasible_count += 1
+        n = len(self._grid)
+        lo_t = np.maximum(lo[:n], lo[n:])[::-1]
+        up_t = np.minimum(up[:n], up[n:])[::-1]
+        run_lo = np.maximum.accumulate(lo_t)[::-1]    # max over grid points j..end
+        run_hi = np.minimum.accumulate(up_t)[::-1]
+        ok = np.flatnonzero(run_lo <= run_hi)
+        if ok.size == 0:
+            return v
+        s = ok[0]
+        return v + min(max(0.0, float(run_lo[s])), float(run_hi[s]))
+
+    def reset(self) -> None:
+        self._k = 0
+        self._vf = 0.0
+        self.infeasible_count = 0
+        self.active_count = 0
+
+
 class SaturationHandler:
     """``step(u0_1, u0_2, v) -> (u1, u2, v̂)``: forces for sample k and the applied ``v̂[k]``.
 
@@ -199,8 +336,16 @@ class SaturationHandler:
 
     def __init__(self, null: DiscreteStateSpace, limits: Optional[ForceLimits] = None,
                  lowpass: Optional[DiscreteStateSpace] = None,
-                 horizon: Optional[RecedingHorizon] = None, weights=(1.0, 1.0)):
+                 horizon: Optional[RecedingHorizon] = None, weights=(1.0, 1.0),
+                 raw_limits: Optional[Tuple[float, float]] = None,
+                 feedforward: Optional[np.ndarray] = None,
+                 feedback_gain: Optional[np.ndarray] = None):
         self.null = null
+        # an allocator that feeds its null-space state back (the optimal one: v = −K x + ...)
+        # reacts to a correction δ; the correction's model is then the closed loop A − B K and
+        # the wish without that reaction, v_free = v + K x_δ, drives the handler's copy of N
+        self._K = None if feedback_gain is None or not np.any(feedback_gain) else \
+            np.asarray(feedback_gain, dtype=float).reshape(-1)
         self.limits = limits
         self.infeasible_count = 0
         self.delta = 0.0
@@ -210,10 +355,32 @@ class SaturationHandler:
             raise ConfigError('a dynamic null-space map must be strictly proper (D = 0): '
                               'u[k] = u0[k] + C x[k] uses no v[k]')
         self.forecaster: Optional[PipelineForecaster] = None
+        self._Z: Optional[DiscreteStateSpace] = None
         if limits is not None:
             if horizon is None:
                 raise ConfigError('force limits need a receding horizon (RecedingHorizon)')
             self._setup(lowpass, horizon, np.asarray(weights, dtype=float))
+        # raw limits: the governor where v can move force, the final clamp always
+        self.raw_limits = None if raw_limits is None else np.asarray(raw_limits, dtype=float)
+        self.raw_clamped_count = 0
+        self.raw_clamp_max_N = 0.0
+        self.governor: Optional[RawForceGovernor] = None
+        if raw_limits is not None and (not self._static or np.any(null.D != 0)):
+            self.governor = RawForceGovernor(null, raw_limits, feedforward)
+            if self._Z is None and not self._static:      # the governor's correction δ -> Δu
+                self._Z = DiscreteStateSpace(self._closed(null.A), null.B, null.C, null.D,
+                                             null.dt)
+        self._nN = null.n_states
+        self._z_idle = True               # Z's state is exactly zero (no correction so far)
+
+    def _closed(self, A: np.ndarray) -> np.ndarray:
+        """``A`` (null-space states first) with the allocator's feedback ``−B K`` closed."""
+        if self._K is None:
+            return A
+        A = A.copy()
+        n = self.null.n_states
+        A[:n, :n] -= np.outer(self.null.B[:, 0], self._K)
+        return A
 
     def _setup(self, lowpass, hz: RecedingHorizon, weights):
         null, lim = self.null, self.limits
@@ -228,6 +395,7 @@ class SaturationHandler:
         self.forecaster = PipelineForecaster(null, F, grid, hz.lags)
         # δ -> [Δu1, Δu2, F Δu1, F Δu2]: the v column of the same structure
         A, B, C, D = null_and_lowpass(null, F)
+        A = self._closed(A)
         Z = DiscreteStateSpace(A, B[:, 2:], C, D[:, 2:], null.dt)
         self._Z = Z
         # free response at the grid points from the state at k (no new δ), flat per output
@@ -264,19 +432,45 @@ class SaturationHandler:
     # -- per sample ------------------------------------------------------------------------------
     def step(self, u0_1: float, u0_2: float, v: float):
         if self._static:
+            if self.governor is not None:
+                v = self.governor.govern(u0_1, u0_2, None, v)
             d = self._D
-            u1, u2 = u0_1 + d[0] * v, u0_2 + d[1] * v
-        else:
-            out = self.null.step((v,))            # output before update: C x[k] (D = 0)
-            u1, u2 = u0_1 + float(out[0]), u0_2 + float(out[1])
-        if self.limits is None:
-            return u1, u2, v
-        self.forecaster.update((u0_1, u0_2, v))
-        if self._count == 0:
-            self.delta = self._solve()
-        self._count = (self._count + 1) % self.horizon.period
-        dz = self._Z.step((self.delta,))
-        return u1 + float(dz[0]), u2 + float(dz[1]), v + self.delta
+            return self._clamp(u0_1 + d[0] * v, u0_2 + d[1] * v) + (v,)
+        x_now = self.null.x
+        Z = self._Z
+        v_free = v
+        if self._K is not None and not self._z_idle:
+            v_free = v + float(self._K @ Z.x[:self._nN])
+        out = self.null.step((v_free,))           # output before update: C x[k] (D = 0)
+        u1, u2 = u0_1 + float(out[0]), u0_2 + float(out[1])
+        if Z is None:
+            return self._clamp(u1, u2) + (v,)
+        delta = 0.0
+        if self.limits is not None:
+            self.forecaster.update((u0_1, u0_2, v_free))
+            if self._count == 0:
+                self.delta = self._solve()
+            self._count = (self._count + 1) % self.horizon.period
+            delta = self.delta
+        idle = self._z_idle and delta == 0.0
+        if self.governor is not None:
+            x_tot = x_now if idle else x_now + Z.x[:self._nN]
+            delta = self.governor.govern(u0_1, u0_2, x_tot, v + delta) - v
+        if idle and delta == 0.0:
+            return self._clamp(u1, u2) + (v,)        # no correction pending: Z stays at 0
+        dz = Z.step((delta,))
+        self._z_idle = False
+        return self._clamp(u1 + float(dz[0]), u2 + float(dz[1])) + (v + delta,)
+
+    def _clamp(self, u1: float, u2: float):
+        """The last guard of the raw limits: clip, count, remember the largest excess [N]."""
+        lim = self.raw_limits
+        if lim is None or (-lim[0] <= u1 <= lim[0] and -lim[1] <= u2 <= lim[1]):
+            return u1, u2
+        c1, c2 = min(max(u1, -lim[0]), lim[0]), min(max(u2, -lim[1]), lim[1])
+        self.raw_clamped_count += 1
+        self.raw_clamp_max_N = max(self.raw_clamp_max_N, abs(u1 - c1), abs(u2 - c2))
+        return c1, c2
 
     def _solve(self) -> float:
         """First move of the receding-horizon correction for sample k [N]."""
@@ -304,6 +498,12 @@ class SaturationHandler:
         self.delta = 0.0
         if self.limits is not None:
             self.forecaster.reset()
-            self._Z.reset()
             self._count = 0
+        if self._Z is not None:
+            self._Z.reset()
+        self._z_idle = True
+        if self.governor is not None:
+            self.governor.reset()
         self.infeasible_count = 0
+        self.raw_clamped_count = 0
+        self.raw_clamp_max_N = 0.0

@@ -10,7 +10,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Tuple
 
 import yaml
 
@@ -18,10 +18,13 @@ from .allocator_design import PbDesign
 from .disturbance import DisturbanceConfig, Harmonic
 from .errors import ConfigError
 from .nominal import PidGains
+from .optimal import OptimalDesign
 from .plant import MotorParams, PlantParams
 from .trajectory import TrajectoryLimits
 
-ALLOCATORS = ('none', 'smb', 'pb')
+ALLOCATORS = ('none', 'smb', 'pb', 'optimal')
+#: allocators with a dynamic null space, i.e. the ones the constraint handler can correct
+NULL_SPACE_ALLOCATORS = ('pb', 'optimal')
 
 
 def _find_default() -> Path:
@@ -57,6 +60,10 @@ class SaturationConfig:
     margin: float = 1.5                   # [N] the bounds are tightened by this much
     objective: str = 'bound'              # 'bound' | 'energy' (see core.saturation)
     calibration_seed_offset: int = 1000   # forecast calibrated on a run with seed + this
+    # [N] hard bound on the raw |u1|, |u2| (screw drive, linear motor); None: none. 444 N is what
+    # the Roh'lix nut carries without slip (thesis §2.3.1); 1000 N for the linear motor is an
+    # assumption of ours (the thesis gives no figure for the IL18-100A3): set your drive's own.
+    raw_limit: Optional[Tuple[float, float]] = (444.0, 1000.0)
 
     def __post_init__(self):
         if self.force_limit is not None and not (math.isfinite(self.force_limit)
@@ -79,6 +86,13 @@ class SaturationConfig:
         if self.objective not in ('bound', 'energy'):
             raise ConfigError("saturation.objective must be 'bound' or 'energy', "
                               f'got {self.objective!r}')
+        if self.raw_limit is not None and not (
+                len(self.raw_limit) == 2
+                and all(isinstance(x, float) and math.isfinite(x) and x > self.margin
+                        for x in self.raw_limit)):
+            raise ConfigError('saturation.raw_limit_N must be null or [screw_drive, '
+                              f'linear_motor], two numbers > margin_N ({self.margin} N), got '
+                              f'{self.raw_limit!r}')
         if self.calibration_seed_offset < 1:
             raise ConfigError('saturation.calibration_seed_offset must be an integer >= 1 (the '
                               'forecast is calibrated on an independent noise seed), '
@@ -100,6 +114,7 @@ class Scenario:
     controller: PidGains = field(default_factory=PidGains)
     smb: SmbDesign = field(default_factory=SmbDesign)
     pb: PbDesign = field(default_factory=PbDesign)
+    optimal: OptimalDesign = field(default_factory=OptimalDesign)
     saturation: SaturationConfig = field(default_factory=SaturationConfig)
     source: str = '<defaults>'
 
@@ -114,12 +129,14 @@ class Scenario:
         if self.duration_s is not None and not (math.isfinite(self.duration_s)
                                                 and self.duration_s > 0):
             raise ConfigError(f'duration_s must be > 0 s or null, got {self.duration_s!r}')
-        if self.saturation.force_limit is not None and self.allocator != 'pb':
+        if self.saturation.force_limit is not None and \
+                self.allocator not in NULL_SPACE_ALLOCATORS:
             raise ConfigError(
-                f'saturation.force_limit_N is supported with allocator pb only, got allocator '
-                f'{self.allocator!r}: without an allocator there is no null space to move force '
-                'into, and the SMB allocator integrates the applied forces (eq. 1.15), so it '
-                'would wind up against the correction; use allocator pb or force_limit_N: null')
+                'saturation.force_limit_N is supported with allocator pb or optimal only, got '
+                f'allocator {self.allocator!r}: without an allocator there is no null space to '
+                'move force into, and the SMB allocator integrates the applied forces (eq. '
+                '1.15), so it would wind up against the correction; use allocator pb or '
+                'optimal, or force_limit_N: null')
 
     @property
     def dt(self) -> float:
@@ -168,7 +185,13 @@ _PB = {'hv_order': ('hv_order', None), 'hv_cutoff_hz': ('hv_cutoff_hz', 1.0),
 _SAT = {'force_limit_N': ('force_limit', 1.0), 'lowpass_hz': ('lowpass_hz', 1.0),
         'horizon_s': ('horizon_s', 1.0), 'solve_period_s': ('solve_period_s', 1.0),
         'margin_N': ('margin', 1.0), 'objective': ('objective', str),
-        'calibration_seed_offset': ('calibration_seed_offset', None)}
+        'calibration_seed_offset': ('calibration_seed_offset', None),
+        'raw_limit_N': ('raw_limit', 'pair')}
+_OPT = {'epsilon': ('epsilon', 1.0), 'window_s': ('window_s', 1.0),
+        'reidentify_s': ('reidentify_s', 1.0), 'max_harmonics': ('max_harmonics', None),
+        'peak_ratio': ('peak_ratio', 1.0), 'max_frequency_hz': ('max_frequency_hz', 1.0),
+        'dc_drift': ('dc_drift', 1.0), 'harmonic_drift_hz': ('harmonic_drift_hz', 1.0),
+        'u0_tolerance_N': ('u0_tolerance_N', 1.0), 'min_force_N': ('min_force_N', 1.0)}
 
 
 def _number(value):
@@ -207,6 +230,12 @@ def _section(data: Any, where: str, table: Dict[str, tuple], cls, nullable=()):
             if not isinstance(value, str):
                 raise ConfigError(f'{where}.{key} must be a string, got {value!r}')
             kwargs[name] = value
+        elif scale == 'pair':
+            pair = [_number(x) for x in value] if isinstance(value, list) else None
+            if pair is None or len(pair) != 2 or any(x is None for x in pair):
+                raise ConfigError(f'{where}.{key} must be null or a list of two numbers '
+                                  f'[screw_drive, linear_motor], got {value!r}')
+            kwargs[name] = (float(pair[0]), float(pair[1]))
         elif scale is None:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f'{where}.{key} must be an integer, got {value!r}')
@@ -243,10 +272,10 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
                    for i, h in enumerate(harmonics))
         dcfg = dataclasses.replace(dcfg, harmonics=hs)
     alloc = dict(data.get('allocator') or {})
-    unknown = sorted(set(alloc) - {'kind', 'smb', 'pb'})
+    unknown = sorted(set(alloc) - {'kind', 'smb', 'pb', 'optimal'})
     if unknown:
         raise ConfigError(f'allocator: unknown key(s) {", ".join(unknown)}; '
-                          'allowed: kind, pb, smb')
+                          'allowed: kind, optimal, pb, smb')
     kw: Dict[str, Any] = dict(
         plant=_section(data.get('plant'), 'plant', _PLANT, PlantParams),
         motors=_section(data.get('motors'), 'motors', _MOTORS, MotorParams),
@@ -255,8 +284,9 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
         controller=_section(data.get('controller'), 'controller', _PID, PidGains),
         smb=_section(alloc.get('smb'), 'allocator.smb', _SMB, SmbDesign),
         pb=_section(alloc.get('pb'), 'allocator.pb', _PB, PbDesign, nullable=('k_al',)),
+        optimal=_section(alloc.get('optimal'), 'allocator.optimal', _OPT, OptimalDesign),
         saturation=_section(data.get('saturation'), 'saturation', _SAT, SaturationConfig,
-                            nullable=('force_limit_N',)),
+                            nullable=('force_limit_N', 'raw_limit_N')),
         source=source,
     )
     if 'kind' in alloc:

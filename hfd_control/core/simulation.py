@@ -12,6 +12,7 @@ One sample ``k`` (SPEC §4)::
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from dataclasses import dataclass
@@ -25,10 +26,11 @@ from .disturbance import disturbance_sequence
 from .filters import lowpass_block
 from .metrics import compute_metrics
 from .nominal import NominalController
-from .nullspace import static_null_space, zero_map
+from .nullspace import dynamic_null_space, static_null_space, zero_map
+from .optimal import NominalLoop, OptimalAllocator, null_lq_gain
 from .plant import TwoMassPlant
 from .saturation import ForceLimits, RecedingHorizon, SaturationHandler
-from .trajectory import TrajectoryGenerator
+from .trajectory import TrajectoryGenerator, profile
 
 
 @dataclass
@@ -62,15 +64,28 @@ class Loop:
         return self.scenario.n_steps
 
 
+def planned_reference(sc, extra: int = 0) -> np.ndarray:
+    """The planned ``(y_d, v_d, a_d)`` of every sample (and ``extra`` more), ``(n, 3)``."""
+    t = np.arange(sc.n_steps + extra) * sc.dt
+    return np.column_stack(profile(sc.trajectory, t))
+
+
 def build_allocator(sc, plant: TwoMassPlant):
     """``(allocator, null_space_map, design)`` for ``sc.allocator``."""
+    if sc.allocator == 'optimal':
+        null = dynamic_null_space(plant, sc.pb.hv_order, sc.pb.hv_cutoff_hz)
+        ctrl = NominalController(sc.plant, sc.controller, sc.dt)
+        alloc = OptimalAllocator(null, sc.motors.R, NominalLoop.build(plant.model, ctrl),
+                                 planned_reference(sc), sc.optimal,
+                                 model_recovery=sc.saturation.force_limit is not None)
+        return alloc, null.copy(), None
     if sc.allocator == 'none':
         return NoAllocator(), zero_map(sc.dt), None
     if sc.allocator == 'smb':
         return SmbAllocator(sc.motors.R, sc.smb.kz, sc.dt), static_null_space(sc.dt), None
     blocks, design = discrete_pb_blocks(plant, sc.motors, sc.pb)
     # the anti-windup copy only acts when v is bounded (v̂ = v otherwise): leave it out then
-    bounded = sc.saturation.force_limit is not None
+    bounded = sc.saturation.force_limit is not None or sc.saturation.raw_limit is not None
     alloc = ProxyAllocator(blocks['beta'], blocks['hff'], blocks['hfb'], blocks['null'],
                            anti_windup=sc.pb.anti_windup and bounded)
     # the saturation handler owns its own copy of the null-space map
@@ -80,13 +95,19 @@ def build_allocator(sc, plant: TwoMassPlant):
 def build_saturation(sc, null) -> SaturationHandler:
     """The handler of ``sc``; with a force limit its forecast is calibrated here."""
     cfg = sc.saturation
+    raw = dict(raw_limits=cfg.raw_limit,
+               feedforward=NominalController(sc.plant, sc.controller, sc.dt).feedforward(
+                   planned_reference(sc, extra=1)) if cfg.raw_limit is not None else None)
+    if sc.allocator == 'optimal' and cfg.force_limit is None:
+        # it sees v̂ and feeds its null-space state back (v = −K x + ...): model its reaction
+        raw['feedback_gain'] = null_lq_gain(null, sc.motors.R, sc.optimal.epsilon)[0]
     if cfg.force_limit is None:
-        return SaturationHandler(null)
+        return SaturationHandler(null, **raw)
     horizon = RecedingHorizon.from_seconds(sc.dt, cfg.horizon_s, cfg.solve_period_s,
                                            cfg.margin, cfg.objective)
     sat = SaturationHandler(null, ForceLimits.symmetric(cfg.force_limit),
                             lowpass_block(cfg.lowpass_hz, sc.dt), horizon,
-                            weights=np.diag(sc.motors.R))
+                            weights=np.diag(sc.motors.R), **raw)
     log = calibration_log(sc)
     sat.forecaster.fit(log.u0, log.v[:, 0])
     return sat
@@ -96,11 +117,13 @@ _CALIBRATION: Dict[str, 'SampleLog'] = {}
 
 
 def calibration_log(sc) -> 'SampleLog':
-    """The unconstrained run the forecast is fitted on: ``sc`` without limits, with the
-    independent noise seed ``seed + calibration_seed_offset`` and at least the whole move (so a
-    cut run forecasts like the full one); cached per scenario."""
+    """The unconstrained run the forecast is fitted on: ``sc`` without limits (low-passed and
+    raw: the allocators recover from every correction, so their wish is the unconstrained one),
+    with the independent noise seed ``seed + calibration_seed_offset`` and at least the whole
+    move (so a cut run forecasts like the full one); cached per scenario."""
     full = sc.replace(duration_s=None).duration
     cal = sc.with_force_limit(None).replace(
+        saturation=dataclasses.replace(sc.saturation, force_limit=None, raw_limit=None),
         seed=sc.seed + sc.saturation.calibration_seed_offset,
         duration_s=max(sc.duration, full))       # a cut run is calibrated like the whole one
     key = repr(cal)
@@ -157,7 +180,7 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
         u01, u02 = ctrl.step(yd, vd, ad, zk[1])
         vk = alloc.output()
         u1, u2, va = sat.step(u01, u02, vk)
-        alloc.update(u01, u02, u1, u2, va)
+        alloc.update(u01, u02, u1, u2, va, zk)
         plant.update(u1, u2, d_list[k])
         y_d.append(yd)
         z.append(zk)
@@ -194,5 +217,20 @@ def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> Ru
     metrics['wall_s'] = wall
     if loop.design is not None:
         metrics['K_AL'] = loop.design.k_al
-    metrics['infeasible_samples'] = loop.saturation.infeasible_count
+    sat = loop.saturation
+    metrics['infeasible_samples'] = sat.infeasible_count
+    metrics.update(saturation_counters(sat))
+    if sc.allocator == 'optimal':
+        metrics['u0_model_mismatches'] = loop.allocator.mismatches
+        metrics['harmonics_hz'] = list(loop.allocator.last_frequencies)
     return RunResult(metrics=metrics, log=log)
+
+
+def saturation_counters(sat: SaturationHandler) -> Dict[str, object]:
+    """The raw-limit counters of a run's handler (JSON keys)."""
+    gov = sat.governor
+    return {'raw_limit_N': None if sat.raw_limits is None else [float(x) for x in sat.raw_limits],
+            'raw_governed_samples': 0 if gov is None else gov.active_count,
+            'raw_infeasible_samples': 0 if gov is None else gov.infeasible_count,
+            'raw_clamped_samples': sat.raw_clamped_count,
+            'raw_clamp_max_N': sat.raw_clamp_max_N}
