@@ -431,31 +431,34 @@ class SaturationHandler:
 
     # -- per sample ------------------------------------------------------------------------------
     def step(self, u0_1: float, u0_2: float, v: float):
-        if self._static:
-            if self.governor is not None:
-                v = self.governor.govern(u0_1, u0_2, None, v)
-            d = self._D
-            return self._clamp(u0_1 + d[0] * v, u0_2 + d[1] * v) + (v,)
-        x_now = self.null.x
         Z = self._Z
-        v_free = v
-        if self._K is not None and not self._z_idle:
-            v_free = v + float(self._K @ Z.x[:self._nN])
-        out = self.null.step((v_free,))           # output before update: C x[k] (D = 0)
-        u1, u2 = u0_1 + float(out[0]), u0_2 + float(out[1])
-        if Z is None:
+        if self._static:
+            x_now = None
+            d = self._D
+            u1, u2 = u0_1 + d[0] * v, u0_2 + d[1] * v
+        else:
+            x_now = self.null.x
+            v_free = v
+            if self._K is not None and not self._z_idle:
+                v_free = v + float(self._K @ Z.x[:self._nN])
+            out = self.null.step((v_free,))       # output before update: C x[k] (D = 0)
+            u1, u2 = u0_1 + float(out[0]), u0_2 + float(out[1])
+        if self.limits is None and self.governor is None:
             return self._clamp(u1, u2) + (v,)
         delta = 0.0
         if self.limits is not None:
-            self.forecaster.update((u0_1, u0_2, v_free))
+            self.forecaster.update((u0_1, u0_2, v if self._static else v_free))
             if self._count == 0:
                 self.delta = self._solve()
             self._count = (self._count + 1) % self.horizon.period
             delta = self.delta
         idle = self._z_idle and delta == 0.0
         if self.governor is not None:
-            x_tot = x_now if idle else x_now + Z.x[:self._nN]
+            x_tot = x_now if (idle or self._static) else x_now + Z.x[:self._nN]
             delta = self.governor.govern(u0_1, u0_2, x_tot, v + delta) - v
+        if Z is None:                             # static map, governor only: u = u0 + D v̂
+            d = self._D
+            return self._clamp(u1 + d[0] * delta, u2 + d[1] * delta) + (v + delta,)
         if idle and delta == 0.0:
             return self._clamp(u1, u2) + (v,)        # no correction pending: Z stays at 0
         dz = Z.step((delta,))
