@@ -211,8 +211,9 @@ class Identified(NamedTuple):
     amplitudes: Tuple[float, ...]    # [N]
     pole: float                      # AR(1) pole of the residual (per sample)
     variance: float                  # [N²] of the residual
-    state: np.ndarray                # model state at the window's last sample (DC, harmonics,
-                                     # residual), in the layout of :func:`disturbance_model`
+    #: model state at the window's last sample (DC, harmonics, residual), in the layout of
+    #: :func:`disturbance_model`
+    state: np.ndarray
 
 
 def identify_disturbance(d: np.ndarray, dt: float, design: OptimalDesign) -> Identified:
@@ -270,6 +271,54 @@ def identify_disturbance(d: np.ndarray, dt: float, design: OptimalDesign) -> Ide
 
 
 # ---------------------------------------------------------------------------------------------
+# LQ on the null-space state and its preview sums (shared with causal_limit.py)
+# ---------------------------------------------------------------------------------------------
+def null_space_lq(null: DiscreteStateSpace, R: np.ndarray, epsilon: float
+                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(K, A_c, g)`` of the LQ problem ``min Σ uᵀRu + ε v²`` on ``x_n⁺ = A_n x_n + B_n v``,
+    ``u − u0 = C_n x_n``, with ``ε = epsilon (r1 + r2)``: ``K = G⁻¹B_nᵀPA_n``,
+    ``A_c = A_n − B_n K``, ``g = G⁻¹B_n`` (``G = ε + B_nᵀPB_n``, ``P`` from the DARE)."""
+    A, B, C = null.A, null.B, null.C
+    Rv = epsilon * float(R[0, 0] + R[1, 1])
+    Q = C.T @ R @ C
+    P = sla.solve_discrete_are(A, B, Q, np.array([[Rv]]))
+    G = float((Rv + B.T @ P @ B)[0, 0])
+    K = (B.T @ P @ A / G)[0]
+    Ac = A - np.outer(B[:, 0], K)
+    if np.max(np.abs(np.linalg.eigvals(Ac))) >= 1.0:
+        raise DesignError('optimal allocator: the LQ loop on the null space is not stable')
+    return K, Ac, B[:, 0] / G                      # g = G⁻¹ B_nᵀ
+
+
+def stein(Ac: np.ndarray, A_e: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """``S`` with ``S = Q + A_cᵀ S A_e`` (``Q``: n_n × n_e)."""
+    nn, ne = Q.shape
+    M = np.eye(nn * ne) - np.kron(A_e.T, Ac.T)
+    return np.linalg.solve(M, Q.reshape(-1, order='F')).reshape(nn, ne, order='F')
+
+
+def backward_preview(Ac: np.ndarray, r: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """``c[k] = A_cᵀ c[k+1] + W r[k]`` backwards over the plan; after it, the rest value
+    (``r`` held at ``r[-1]``); ``n + 3`` rows."""
+    n = len(r)
+    Act = Ac.T
+    nn = Act.shape[0]
+    tail = np.linalg.solve(np.eye(nn) - Act, W @ r[-1])
+    lam, V = np.linalg.eig(Act)                 # modes of the backward recursion
+    y_end = np.linalg.solve(V, tail)
+    f = np.linalg.solve(V, (r @ W.T).T)         # (nn, n)
+    y = np.empty((nn, n), dtype=complex)
+    for i in range(nn):
+        # y[k] = λ y[k+1] + f[k], run backwards from y[n] = y_end
+        out, _ = signal.lfilter([1.0], [1.0, -lam[i]], f[i, ::-1], zi=[lam[i] * y_end[i]])
+        y[i] = out[::-1]
+    c = np.empty((n + 3, nn))
+    c[:n] = np.real(V @ y).T
+    c[n:] = tail
+    return c
+
+
+# ---------------------------------------------------------------------------------------------
 # the allocator
 # ---------------------------------------------------------------------------------------------
 class OptimalAllocator:
@@ -289,18 +338,9 @@ class OptimalAllocator:
         self.design = design
         self.dt = dt = null.dt
         self.loop = loop
-        A, B, C = null.A, null.B, null.C
-        self._An, self._Bn = A, B[:, 0]
-        Rv = design.epsilon * float(R[0, 0] + R[1, 1])
-        Q = C.T @ R @ C
-        P = sla.solve_discrete_are(A, B, Q, np.array([[Rv]]))
-        G = float((Rv + B.T @ P @ B)[0, 0])
-        self.K = (B.T @ P @ A / G)[0]
-        self.Ac = A - np.outer(B[:, 0], self.K)
-        if np.max(np.abs(np.linalg.eigvals(self.Ac))) >= 1.0:
-            raise DesignError('optimal allocator: the LQ loop on the null space is not stable')
-        self._g = B[:, 0] / G                      # G⁻¹ B_nᵀ
-        self._CtR = C.T @ R                        # (n_n, 2)
+        self._An, self._Bn = null.A, null.B[:, 0]
+        self.K, self.Ac, self._g = null_space_lq(null, R, design.epsilon)
+        self._CtR = null.C.T @ R                   # (n_n, 2)
         # Stein equation for the closed-loop part: S_cl = CᵀR C_e + A_cᵀ S_cl A_e
         self._S_cl = self._stein(loop.A, self._CtR @ loop.C)
         W = self._CtR @ loop.D_r + self.Ac.T @ self._S_cl @ loop.B_r      # (n_n, 3)
@@ -321,29 +361,10 @@ class OptimalAllocator:
 
     # -- design helpers -------------------------------------------------------------------
     def _stein(self, A_e: np.ndarray, Q: np.ndarray) -> np.ndarray:
-        """``S`` with ``S = Q + A_cᵀ S A_e`` (``Q``: n_n × n_e)."""
-        nn, ne = Q.shape
-        M = np.eye(nn * ne) - np.kron(A_e.T, self.Ac.T)
-        return np.linalg.solve(M, Q.reshape(-1, order='F')).reshape(nn, ne, order='F')
+        return stein(self.Ac, A_e, Q)
 
     def _preview(self, r: np.ndarray, W: np.ndarray) -> np.ndarray:
-        """``c[k] = A_cᵀ c[k+1] + W r[k]`` backwards over the plan; after it, the rest value."""
-        n = len(r)
-        Act = self.Ac.T
-        nn = Act.shape[0]
-        tail = np.linalg.solve(np.eye(nn) - Act, W @ r[-1])
-        lam, V = np.linalg.eig(Act)                 # modes of the backward recursion
-        y_end = np.linalg.solve(V, tail)
-        f = np.linalg.solve(V, (r @ W.T).T)         # (nn, n)
-        y = np.empty((nn, n), dtype=complex)
-        for i in range(nn):
-            # y[k] = λ y[k+1] + f[k], run backwards from y[n] = y_end
-            out, _ = signal.lfilter([1.0], [1.0, -lam[i]], f[i, ::-1], zi=[lam[i] * y_end[i]])
-            y[i] = out[::-1]
-        c = np.empty((n + 3, nn))
-        c[:n] = np.real(V @ y).T
-        c[n:] = tail
-        return c
+        return backward_preview(self.Ac, r, W)
 
     def _set_model(self, model: DisturbanceModel, xd: Optional[np.ndarray] = None) -> None:
         """Switch to ``model`` with the disturbance state ``xd`` (default zero) and build the

@@ -1,0 +1,165 @@
+"""The causal limit ``P_causal``: the least Joule heat any causal allocator can reach (SPEC §6).
+
+Computed **after** a run from its logged ``u0`` [N] (n×2) and table disturbance ``d`` [N] (n).
+Through the exact null space ``u = u0 + N(z) v``
+(:func:`~hfd_control.core.nullspace.dynamic_null_space`) the table moves as with ``u = u0``
+whatever ``v`` is, so ``u0`` does not depend on the allocation and the limit is a function of
+the logged ``u0`` and ``d`` only.
+
+**Definition.** ``P_causal`` is the least heat ``dt Σ_{k<n} uᵀRu / T`` (eq. 3.31,
+``R = diag(Km1⁻², Km2⁻²)``) of ``u = u0 + N(z) v`` over the policies whose ``v[k+1]`` is chosen
+at sample ``k`` knowing
+
+* the plant state up to ``k``, hence the disturbance up to ``k − 1`` (the loop's own delay: the
+  allocator sends ``v[k+1]`` once ``u[k]`` and ``z[k]`` are in, and ``d[k−1]`` is what
+  ``z[k]`` reveals — the convention of :class:`~hfd_control.core.optimal.OptimalAllocator`);
+* the whole planned reference (previewed), hence ``u0``'s response to it;
+* the deterministic part of the disturbance ``d_det`` (DC and harmonics, with their on/off
+  window from the scenario's ``DisturbanceConfig``), previewed like the reference;
+
+but not the future noise ``d_noise = d − d_det``. That is predicted by its own known model, the
+ZOH first-order ``H_d``: ``η[k+1] = p η[k] + (1 − p) n[k]``, ``p = exp(−ω_d dt)``,
+``d_noise = w η`` with ``w`` the cut's window, so ``E[d_noise[i] | d up to j] =
+w[i] p^{i−j} d_noise[j]`` (zero before the cut: the onset value is not predictable).
+
+**Realisation** (the LQ-preview machinery of :mod:`~hfd_control.core.optimal`, reused). With
+``K, A_c, g`` of :func:`~hfd_control.core.optimal.null_space_lq` the optimum for a known future
+is ``v[m] = −K x_n[m] − gᵀ b[m+1]``, ``b[m] = C_nᵀR u0[m] + A_cᵀ b[m+1]`` (``u0 = 0`` after the
+run). The disturbance enters only through ``u0``'s response to it (the nominal loop
+:class:`~hfd_control.core.optimal.NominalLoop`, ``ξ⁺ = Aξ + B_r r + B_d d``), so with
+``S = C_nᵀRC + A_cᵀ S A`` (Stein) and ``W_d = A_cᵀ S B_d`` the part of ``b[m+1]`` due to
+``d[i]`` is ``S A^{m−i} B_d d[i]`` for ``i ≤ m`` and ``c_d[m+1]``,
+``c_d[q] = A_cᵀ c_d[q+1] + W_d d[q]``, for ``i > m``. By certainty equivalence (LQ, Gaussian
+noise, information not affected by ``v``) the causal optimum uses
+``b̂[m+1] = b[m+1] − Δ[m]``, where ``Δ[m]`` is the future-noise part of ``b[m+1]`` minus its
+prediction from ``d_noise[j]``, ``j = m − L`` (``L = info_lag = 2`` for the loop's delay:
+``v[m]`` is chosen at sample ``m − 1`` knowing ``d`` up to ``m − 2``)::
+
+    Δ[m] = Σ_{i=j+1..m} S A^{m−i} B_d (d_n[i] − w[i] p^{i−j} d_n[j])
+           + c_dn[m+1] − p^{m+1−j} d_n[j] ψ[m+1],       ψ[q] = W_d w[q] + p A_cᵀ ψ[q+1]
+
+(``c_dn`` the ``c_d`` of ``d_noise``). ``Δ = 0`` is the oracle (the true future of ``d``), which
+reaches the non-causal floor :func:`~hfd_control.core.metrics.energy_floor` (test: within 1 %).
+Everything is a handful of backward/forward first-order recursions (``scipy.signal.lfilter`` on
+the modes of ``A_c``): ~0.1 s for 56,200 samples.
+
+Two approximations, both far below the figures reported: the model's response of ``u0`` to the
+noise is taken over an infinite horizon while the logged ``u0`` stops at the end of the run
+(matters only for noise in the last few ms of a run; the cut ends before the move does), and
+the ``ε v²`` penalty of the LQ design (``OptimalDesign.epsilon``).
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Dict, Optional
+
+import numpy as np
+from scipy import signal
+
+from .disturbance import disturbance_sequence
+from .errors import ConfigError
+from .metrics import energy_floor
+from .nominal import NominalController
+from .nullspace import dynamic_null_space
+from .optimal import NominalLoop, OptimalDesign, backward_preview, null_space_lq, stein
+from .plant import TwoMassPlant
+
+
+def _forward(Ac: np.ndarray, b: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """States ``x[m]`` (n×n_x) of ``x[m+1] = A_c x[m] + b f[m]``, ``x[0] = 0``, on the modes."""
+    lam, V = np.linalg.eig(Ac)
+    bm = np.linalg.solve(V, b.astype(complex))
+    y = np.empty((len(lam), len(f)), dtype=complex)
+    for i, li in enumerate(lam):
+        y[i] = signal.lfilter([0.0, bm[i]], [1.0, -li], f.astype(complex))
+    return np.real(V @ y).T
+
+
+def _check(name: str, a, shape) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    if a.shape != shape:
+        raise ConfigError(f'causal_limit: {name} must have shape {shape}, got {a.shape}')
+    if not np.all(np.isfinite(a)):
+        bad = int(np.flatnonzero(~np.isfinite(a.reshape(len(a), -1)).any(axis=1))[0])
+        raise ConfigError(f'causal_limit: {name} must be finite, got {a[bad]!r} at sample {bad}')
+    return a
+
+
+def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
+                 design: Optional[OptimalDesign] = None, info_lag: int = 2,
+                 oracle: bool = False) -> Dict[str, float]:
+    """Causal limit of a run (see the module docstring) from its logged signals.
+
+    ``u0`` [N] (n×2) and ``d`` [N] (n) as logged (``SampleLog.u0``, ``SampleLog.d``) for
+    ``scenario`` (its rate, motors, controller gains and ``disturbance``); ``plant`` the run's
+    :class:`TwoMassPlant` (built from ``scenario`` if omitted); ``design`` gives ``epsilon``;
+    ``info_lag`` the samples between the last known ``d`` and the ``v`` it informs (2: the loop's
+    own delay; 1 is one sample better informed than any loop can be); ``oracle`` uses the true
+    future of ``d`` (non-causal: reproduces the floor).
+
+    Returns ``P_causal_W`` (or the oracle's heat with ``oracle=True``), ``P_floor_W`` (the
+    non-causal floor of ``u0``), ``P_noise_share_W`` = ``P_causal_W − P_floor_W`` (the price of
+    not knowing the noise), ``P1_causal_W``, ``P2_causal_W`` (per motor), ``noise_pole``
+    (``p``), ``info_lag``.
+    """
+    sc = scenario
+    dt = sc.dt
+    d = np.asarray(d, dtype=float)
+    if d.ndim != 1:
+        raise ConfigError(f'causal_limit: d must be one value per sample (n,), got {d.shape}')
+    n = len(d)
+    if n < 2:
+        raise ConfigError(f'causal_limit: the run needs at least 2 samples, got {n}')
+    d = _check('d', d, (n,))
+    u0 = _check('u0', u0, (n, 2))
+    if not (isinstance(info_lag, (int, np.integer)) and 0 <= info_lag <= 1000):
+        raise ConfigError(f'causal_limit: info_lag must be an integer in 0..1000 samples, '
+                          f'got {info_lag!r}')
+    design = design or OptimalDesign()
+    plant = plant or TwoMassPlant(sc.plant, dt)
+    R = sc.motors.R
+    null = dynamic_null_space(plant)
+    K, Ac, g = null_space_lq(null, R, design.epsilon)
+    CtR = null.C.T @ R                                          # (n_n, 2)
+    Bn = null.B[:, 0]
+    # b[m] for m = 0..n (u0 = 0 after the run): the oracle's preview
+    b = backward_preview(Ac, np.vstack([u0, np.zeros((1, 2))]), CtR)[:n + 1]
+    bhat = b[1:n + 1].copy()                                    # b̂[m] = b[m+1] − Δ[m]
+    cfg = sc.disturbance
+    p = float(np.exp(-2 * np.pi * cfg.noise_cutoff * dt))
+    if not oracle:
+        quiet = dataclasses.replace(cfg, noise_sigma=0.0)
+        d_det = disturbance_sequence(quiet, dt, n, sc.seed)
+        w = disturbance_sequence(dataclasses.replace(quiet, dc=1.0, harmonics=()), dt, n, 0)
+        dn = d - d_det
+        loop = NominalLoop.build(plant.model, NominalController(sc.plant, sc.controller, dt))
+        S = stein(Ac, loop.A, CtR @ loop.C)                     # (n_n, n_loop)
+        Wd = (Ac.T @ S @ loop.B_d)[:, None]                     # (n_n, 1)
+        z1 = np.zeros(1)
+        c_dn = backward_preview(Ac, np.concatenate([dn, z1])[:, None], Wd)[:n + 1]
+        psi = backward_preview(p * Ac, np.concatenate([w, z1])[:, None], Wd)[:n + 1]
+        m = np.arange(n)
+        j = m - info_lag
+        pad = info_lag + 1                                      # index i of d lives at i + pad
+        dn_p = np.concatenate([np.zeros(pad), dn, np.zeros(pad)])
+        w_p = np.concatenate([np.zeros(pad), w, np.zeros(pad)])
+        dn_j = dn_p[j + pad]                                    # the last known noise value
+        delta = c_dn[1:] - (p ** (info_lag + 1) * dn_j)[:, None] * psi[1:]
+        s_l = S @ loop.B_d                                      # S A^l B_d, l = 0
+        for lag in range(info_lag):                             # i = m − lag, j < i ≤ m
+            i = m - lag
+            e = dn_p[i + pad] - w_p[i + pad] * p ** (info_lag - lag) * dn_j
+            delta += e[:, None] * s_l
+            s_l = S @ (np.linalg.matrix_power(loop.A, lag + 1) @ loop.B_d)
+        bhat -= delta
+    # v[m] = −K x_n[m] − gᵀ b̂[m];  x_n[m+1] = A_c x_n[m] − B_n gᵀ b̂[m]
+    x = _forward(Ac, Bn, -(bhat @ g))
+    u = u0 + x @ null.C.T
+    duration = n * dt
+    e1 = dt * float(np.sum((u[:, 0] / sc.motors.Km1) ** 2))
+    e2 = dt * float(np.sum((u[:, 1] / sc.motors.Km2) ** 2))
+    floor = energy_floor(u0, plant, sc.motors) / duration
+    total = (e1 + e2) / duration
+    return {'P_causal_W': total, 'P_floor_W': floor, 'P_noise_share_W': total - floor,
+            'P1_causal_W': e1 / duration, 'P2_causal_W': e2 / duration,
+            'noise_pole': p, 'info_lag': int(info_lag)}
