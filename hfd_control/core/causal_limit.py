@@ -81,7 +81,8 @@ def _check(name: str, a, shape) -> np.ndarray:
         raise ConfigError(f'causal_limit: {name} must have shape {shape}, got {a.shape}')
     if not np.all(np.isfinite(a)):
         bad = int(np.flatnonzero(~np.isfinite(a.reshape(len(a), -1)).any(axis=1))[0])
-        raise ConfigError(f'causal_limit: {name} must be finite, got {a[bad]!r} at sample {bad}')
+        raise ConfigError(f'causal_limit: {name} must be finite, got {a[bad].tolist()!r} '
+                          f'at sample {bad}')
     return a
 
 
