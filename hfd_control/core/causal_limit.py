@@ -41,7 +41,8 @@ prediction from ``d_noise[j]``, ``j = m − L`` (``L = info_lag = 2`` for the lo
 (``c_dn`` the ``c_d`` of ``d_noise``). ``Δ = 0`` is the oracle (the true future of ``d``), which
 reaches the non-causal floor :func:`~hfd_control.core.metrics.energy_floor` (test: within 1 %).
 Everything is a handful of backward/forward first-order recursions (``scipy.signal.lfilter`` on
-the modes of ``A_c``): ~0.1 s for 56,200 samples.
+the modes of ``A_c``): ~0.35 s for 56,200 samples here, most of it the floor's FFT and the
+system set-up (``test/bench/bench_causal_limit.py``).
 
 Two approximations, both far below the figures reported: the model's response of ``u0`` to the
 noise is taken over an infinite horizon while the logged ``u0`` stops at the end of the run
@@ -123,12 +124,12 @@ def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
     K, Ac, g = null_space_lq(null, R, design.epsilon)
     CtR = null.C.T @ R                                          # (n_n, 2)
     Bn = null.B[:, 0]
-    # b[m] for m = 0..n (u0 = 0 after the run): the oracle's preview
-    b = backward_preview(Ac, np.vstack([u0, np.zeros((1, 2))]), CtR)[:n + 1]
-    bhat = b[1:n + 1].copy()                                    # b̂[m] = b[m+1] − Δ[m]
     cfg = sc.disturbance
     p = float(np.exp(-2 * np.pi * cfg.noise_cutoff * dt))
-    if not oracle:
+    if oracle:
+        # b[m] for m = 0..n (u0 = 0 after the run): b̂[m] = b[m+1]
+        bhat = backward_preview(Ac, np.vstack([u0, np.zeros((1, 2))]), CtR)[1:n + 1]
+    else:
         quiet = dataclasses.replace(cfg, noise_sigma=0.0)
         d_det = disturbance_sequence(quiet, dt, n, sc.seed)
         w = disturbance_sequence(dataclasses.replace(quiet, dc=1.0, harmonics=()), dt, n, 0)
@@ -136,23 +137,23 @@ def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
         loop = NominalLoop.build(plant.model, NominalController(sc.plant, sc.controller, dt))
         S = stein(Ac, loop.A, CtR @ loop.C)                     # (n_n, n_loop)
         Wd = (Ac.T @ S @ loop.B_d)[:, None]                     # (n_n, 1)
-        z1 = np.zeros(1)
-        c_dn = backward_preview(Ac, np.concatenate([dn, z1])[:, None], Wd)[:n + 1]
-        psi = backward_preview(p * Ac, np.concatenate([w, z1])[:, None], Wd)[:n + 1]
+        # b − c_dn in one backward pass (inputs [u0, d_noise], weights [C_nᵀR, −W_d])
+        b_c = backward_preview(Ac, np.vstack([np.column_stack([u0, dn]), np.zeros((1, 3))]),
+                               np.hstack([CtR, -Wd]))[1:n + 1]
+        psi = backward_preview(p * Ac, np.append(w, 0.0)[:, None], Wd)[1:n + 1]
         m = np.arange(n)
         j = m - info_lag
         pad = info_lag + 1                                      # index i of d lives at i + pad
         dn_p = np.concatenate([np.zeros(pad), dn, np.zeros(pad)])
         w_p = np.concatenate([np.zeros(pad), w, np.zeros(pad)])
         dn_j = dn_p[j + pad]                                    # the last known noise value
-        delta = c_dn[1:] - (p ** (info_lag + 1) * dn_j)[:, None] * psi[1:]
+        bhat = b_c + (p ** (info_lag + 1) * dn_j)[:, None] * psi    # b̂[m] = b[m+1] − Δ[m]
         s_l = S @ loop.B_d                                      # S A^l B_d, l = 0
         for lag in range(info_lag):                             # i = m − lag, j < i ≤ m
             i = m - lag
             e = dn_p[i + pad] - w_p[i + pad] * p ** (info_lag - lag) * dn_j
-            delta += e[:, None] * s_l
+            bhat -= e[:, None] * s_l
             s_l = S @ (np.linalg.matrix_power(loop.A, lag + 1) @ loop.B_d)
-        bhat -= delta
     # v[m] = −K x_n[m] − gᵀ b̂[m];  x_n[m+1] = A_c x_n[m] − B_n gᵀ b̂[m]
     x = _forward(Ac, Bn, -(bhat @ g))
     u = u0 + x @ null.C.T
