@@ -41,8 +41,8 @@ prediction from ``d_noise[j]``, ``j = m − L`` (``L = info_lag = 2`` for the lo
 (``c_dn`` the ``c_d`` of ``d_noise``). ``Δ = 0`` is the oracle (the true future of ``d``), which
 reaches the non-causal floor :func:`~hfd_control.core.metrics.energy_floor` (test: within 1 %).
 Everything is a handful of backward/forward first-order recursions (``scipy.signal.lfilter`` on
-the modes of ``A_c``): ~0.35 s for 56,200 samples here, most of it the floor's FFT and the
-system set-up (``test/bench/bench_causal_limit.py``).
+the modes of ``A_c``): ~0.35 s for 56,200 samples here, floor and set-up included
+(``test/bench/bench_causal_limit.py``).
 
 Two approximations, both far below the figures reported: the model's response of ``u0`` to the
 noise is taken over an infinite horizon while the logged ``u0`` stops at the end of the run
