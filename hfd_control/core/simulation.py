@@ -27,7 +27,7 @@ from .filters import lowpass_block
 from .metrics import compute_metrics
 from .nominal import NominalController
 from .nullspace import dynamic_null_space, static_null_space, zero_map
-from .optimal import NominalLoop, OptimalAllocator, null_lq_gain
+from .optimal import NominalLoop, OptimalAllocator, null_space_lq
 from .plant import TwoMassPlant
 from .saturation import ForceLimits, RecedingHorizon, SaturationHandler
 from .trajectory import TrajectoryGenerator, profile
@@ -100,7 +100,7 @@ def build_saturation(sc, null) -> SaturationHandler:
                    planned_reference(sc, extra=1)) if cfg.raw_limit is not None else None)
     if sc.allocator == 'optimal' and cfg.force_limit is None:
         # it sees v̂ and feeds its null-space state back (v = −K x + ...): model its reaction
-        raw['feedback_gain'] = null_lq_gain(null, sc.motors.R, sc.optimal.epsilon)[0]
+        raw['feedback_gain'] = null_space_lq(null, sc.motors.R, sc.optimal.epsilon)[0]
     if cfg.force_limit is None:
         return SaturationHandler(null, **raw)
     horizon = RecedingHorizon.from_seconds(sc.dt, cfg.horizon_s, cfg.solve_period_s,
