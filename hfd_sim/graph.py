@@ -28,6 +28,10 @@ import numpy as np
 from hfd_control.core.errors import HfdError
 from hfd_control.nodes.base import spin_for, spin_until_done
 
+#: the saturation node's counters on /hfd/diagnostics that a run's JSON reports
+SATURATION_COUNTERS = ('infeasible_samples', 'raw_governed_samples', 'raw_infeasible_samples',
+                       'raw_clamped_samples')
+
 NODE_MODULES = {
     'trajectory': 'hfd_control.nodes.trajectory',
     'controller': 'hfd_control.nodes.controller',
@@ -143,15 +147,14 @@ class _RecAllocator:
     def output(self):
         return self._b.output()
 
-    def update(self, u0_1, u0_2, u1, u2, v_applied):
-        self._b.update(u0_1, u0_2, u1, u2, v_applied)
+    def update(self, u0_1, u0_2, u1, u2, v_applied, z=None):
+        self._b.update(u0_1, u0_2, u1, u2, v_applied, z)
         s = self._s
         s.proxy[s.k_alloc] = self._b.proxy
         s.k_alloc += 1
 
-    @property
-    def proxy(self):
-        return self._b.proxy
+    def __getattr__(self, name):
+        return getattr(self._b, name)
 
 
 class _RecPlant:
@@ -173,7 +176,7 @@ class _RecPlant:
 
 
 def _metrics(sc, loop, sig: _Signals, wall_s: float, backend: str,
-             infeasible: Optional[int]) -> Dict[str, Any]:
+             counters: Dict[str, Any]) -> Dict[str, Any]:
     from hfd_control.core.simulation import SampleLog, result_metrics
     n = sc.n_steps
     log = SampleLog(t=np.arange(n) * sc.dt, y_d=sig.y_d, z=sig.z, u0=sig.u0, u=sig.u,
@@ -182,7 +185,9 @@ def _metrics(sc, loop, sig: _Signals, wall_s: float, backend: str,
     out['wall_s'] = wall_s
     if loop.design is not None:
         out['K_AL'] = loop.design.k_al
-    out['infeasible_samples'] = infeasible
+    out.update(counters)             # the saturation handler's (infeasible, raw limits)
+    raw = sc.saturation.raw_limit
+    out.setdefault('raw_limit_N', None if raw is None else [float(x) for x in raw])
     out['rtf'] = sc.duration / wall_s if wall_s > 0 else float('inf')
     out['backend'] = backend
     return out
@@ -272,7 +277,10 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     loop.plant, loop.saturation = plant, saturation
-    return _metrics(sc, loop, sig, wall, 'ros', saturation.infeasible_count)
+    from hfd_control.core.simulation import saturation_counters
+    counters = {'infeasible_samples': saturation.infeasible_count}
+    counters.update(saturation_counters(saturation))
+    return _metrics(sc, loop, sig, wall, 'ros', counters)
 
 
 def _recorder(sc, record: str, ctx):
@@ -301,7 +309,7 @@ class _Probe:
         self.got = {'ref': 0, 'z': 0, 'u': 0, 'proxy': 0}
         self.t_first: Optional[float] = None
         self.t_last: Optional[float] = None
-        self.infeasible: Optional[int] = None
+        self.counters: Dict[str, Any] = {'infeasible_samples': None}
         self.diag_after_end = 0
         self.last_status: Dict[str, str] = {}
         self.node = Node('hfd_probe', context=ctx)
@@ -309,6 +317,7 @@ class _Probe:
         sub(JointState, m.TOPIC_REFERENCE, self._on_ref, m.SAMPLED_QOS, raw=True)
         sub(JointState, m.TOPIC_JOINT_STATES, self._on_z, m.SAMPLED_QOS, raw=True)
         sub(JointState, m.TOPIC_FORCE_CMD, self._on_u, m.SAMPLED_QOS, raw=True)
+        sub(JointState, m.TOPIC_NOMINAL_FORCE, self._on_u0, m.SAMPLED_QOS, raw=True)
         self.want_proxy = sc.allocator == 'pb'
         # always subscribed: plant_sim waits for `extra_subscribers` on the proxy too
         sub(JointState, m.TOPIC_PROXY, self._on_proxy, m.SAMPLED_QOS, raw=True)
@@ -333,6 +342,11 @@ class _Probe:
             self.sig.z[k] = values
             self.got['z'] += 1
 
+    def _on_u0(self, data):
+        values, k = self._take(self.m.FORCE, data)
+        if values:
+            self.sig.u0[k] = values
+
     def _on_u(self, data):
         values, k = self._take(self.m.FORCE, data)
         if values:
@@ -356,7 +370,8 @@ class _Probe:
             if st.name == 'hfd/saturation':
                 values = parse_status(st)
                 if self.t_last is not None:
-                    self.infeasible = int(values.get('infeasible_samples', 0))
+                    self.counters = {key: int(values.get(key, 0)) for key in
+                                     SATURATION_COUNTERS}
                     self.diag_after_end += 1
 
     def complete(self) -> bool:
@@ -501,7 +516,7 @@ def run_processes(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         rclpy.try_shutdown(context=ctx)
     shutil.rmtree(tmp, ignore_errors=True)    # kept (node logs) when the run failed
     bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
-    out = _metrics(sc, loop, probe.sig, wall, 'ros-processes', probe.infeasible)
+    out = _metrics(sc, loop, probe.sig, wall, 'ros-processes', probe.counters)
     out['exit_codes'] = codes
     if bad:
         out['unclean_exit'] = bad

@@ -34,12 +34,13 @@ PUBLISHES = m.topic_docs(m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_DISTURBANC
 #: Nodes of the lock-step graph and what the plant needs from each.
 GRAPH_NODES = ('trajectory', 'controller', 'allocator', 'saturation')
 #: Topics that recorders and probes (``extra_subscribers``) subscribe to.
-EXTRA_TOPICS = (m.TOPIC_JOINT_STATES, m.TOPIC_REFERENCE, m.TOPIC_FORCE_CMD, m.TOPIC_PROXY)
+EXTRA_TOPICS = (m.TOPIC_JOINT_STATES, m.TOPIC_REFERENCE, m.TOPIC_NOMINAL_FORCE,
+                m.TOPIC_FORCE_CMD, m.TOPIC_PROXY)
 #: node status name -> (topic, matched subscribers it must report, + extra_subscribers?): the
 #: writer side of every hop must be matched before sample 0, or the first samples are lost.
 GRAPH_MATCHES = {
     'hfd/trajectory': ((m.TOPIC_REFERENCE, 1, True),),
-    'hfd/controller': ((m.TOPIC_NOMINAL_FORCE, 2, False),),
+    'hfd/controller': ((m.TOPIC_NOMINAL_FORCE, 2, True),),
     'hfd/allocator': ((m.TOPIC_ALLOCATION, 1, False), (m.TOPIC_PROXY, 0, True)),
     'hfd/saturation': ((m.TOPIC_FORCE_CMD, 2, True), (m.TOPIC_ALLOCATION_APPLIED, 1, False)),
 }
@@ -53,6 +54,12 @@ GRAPH_TOPICS = (
     (m.TOPIC_FORCE_CMD, 1, 2, 'saturation -> plant_sim, allocator'),
     (m.TOPIC_ALLOCATION_APPLIED, 1, 1, 'saturation -> allocator'),
 )
+
+
+def state_readers(scenario) -> int:
+    """Subscribers of ``/hfd/joint_states`` in the graph besides the controller: the
+    optimal allocator reads the plant state of every sample."""
+    return 1 if scenario.allocator == 'optimal' else 0
 
 
 class PlantSimNode(HfdNode):
@@ -104,13 +111,17 @@ class PlantSimNode(HfdNode):
         """What the lock-step graph still lacks (empty when complete)."""
         extra = self.values['extra_subscribers']
         missing = []
+        # the optimal allocator reads the joint states too (core.optimal: needs_state)
+        readers = state_readers(self.loop.scenario)
         for topic, n_pub, n_sub, who in GRAPH_TOPICS:
             extra_here = extra if topic in EXTRA_TOPICS else 0
+            if topic == m.TOPIC_JOINT_STATES:
+                n_sub += readers
             if self.count_publishers(topic) < n_pub:
                 missing.append(f'a publisher of {topic} ({who})')
             if self.count_subscribers(topic) < n_sub + extra_here:
                 missing.append(f'{n_sub + extra_here} subscriber(s) of {topic} ({who})')
-        if self._pub_js.get_subscription_count() < 1 + extra:
+        if self._pub_js.get_subscription_count() < 1 + readers + extra:
             missing.append(f'matched subscriber(s) of {m.TOPIC_JOINT_STATES}')
         if self._pub_clock.get_subscription_count() < 1:
             missing.append(f'matched subscriber of {m.TOPIC_CLOCK}')

@@ -8,6 +8,7 @@ then the optimal allocator without and with the ±100 N limit.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from typing import List, Optional, Tuple
@@ -23,32 +24,39 @@ THESIS_TABLE_3_2 = {
     ('pb', None): (22.73, 8.96, 0.047, 1.108, 1.155),
     ('pb', 100.0): (22.73, 8.96, 0.034, 1.396, 1.430),
 }
-ROWS: List[Tuple[str, Optional[float]]] = list(THESIS_TABLE_3_2) + [('optimal', None),
-                                                                    ('optimal', 100.0)]
+#: (allocator, low-passed force limit [N], raw limits on): the thesis rows under the thesis'
+#: conditions (no raw force limit: the thesis bounds only low-passed forces), then the rows on
+#: the machine, with the Roh'lix nut's 444 N (the scenario's saturation.raw_limit_N)
+ROWS: List[Tuple[str, Optional[float], bool]] = (
+    [key + (False,) for key in THESIS_TABLE_3_2]
+    + [('pb', None, True), ('optimal', None, True), ('optimal', 100.0, True)])
 LABELS = {('none', None): 'no allocator', ('smb', None): 'SMB allocator',
           ('pb', None): 'PB allocator', ('optimal', None): 'optimal allocator'}
 
 
-def _label(allocator, limit):
+def _label(allocator, limit, raw=None):
     name = {'none': 'no', 'optimal': 'optimal'}.get(allocator, allocator.upper())
-    return LABELS.get((allocator, limit),
-                      f'{name} allocator' + (f' ±{limit:g} N' if limit else ''))
+    label = LABELS.get((allocator, limit),
+                       f'{name} allocator' + (f' ±{limit:g} N' if limit else ''))
+    return label + (f', raw≤{raw[0]:g}' if raw else '')
 
 
 def format_table(results) -> str:
-    head = (f'{"":22s} {"max err":>9s} {"RMS err":>9s} {"P1":>8s} {"P2":>8s} {"P_total":>8s} '
+    head = (f'{"":30s} {"max err":>9s} {"RMS err":>9s} {"P1":>8s} {"P2":>8s} {"P_total":>8s} '
             f'{"P_opt":>7s} {"P_caus":>7s} {"P/P_opt":>8s} {"LP |u|":>7s} {"raw|u1|":>7s}'
             f'   thesis P_total\n'
-            f'{"":22s} {"[µm]":>9s} {"[µm]":>9s} {"[W]":>8s} {"[W]":>8s} {"[W]":>8s} '
+            f'{"":30s} {"[µm]":>9s} {"[µm]":>9s} {"[W]":>8s} {"[W]":>8s} {"[W]":>8s} '
             f'{"[W]":>7s} {"[W]":>7s} {"":>8s} {"[N]":>7s} {"[N]":>7s}\n')
     lines = []
     for m in results:
         key = (m['allocator'], m['force_limit_N'])
-        ref = THESIS_TABLE_3_2.get(key)
+        raw = m.get('raw_limit_N')
+        ref = THESIS_TABLE_3_2.get(key) if raw is None else None
         lines.append(
-            f'{_label(*key):22s} {m["max_err_um"]:9.2f} {m["rms_err_um"]:9.2f} {m["P1_W"]:8.3f} '
+            f'{_label(*key, raw):30s} {m["max_err_um"]:9.2f} {m["rms_err_um"]:9.2f} '
+            f'{m["P1_W"]:8.3f} '
             f'{m["P2_W"]:8.3f} {m["P_total_W"]:8.3f} {m["P_opt_W"]:7.3f} '
-            + (f'{m["P_causal_W"]:7.3f} ' if 'P_causal_W' in m else f'{"-":>7s} ')
+            + (f'{m["P_causal_W"]:7.3f} ' if m.get('P_causal_W') is not None else f'{"-":>7s} ')
             + f'{m["P_total_W"] / m["P_opt_W"]:8.1f} {m["max_lowpass_force_N"]:7.1f} '
             f'{m["max_raw_force_N"][0]:7.1f}   ' + (f'{ref[4]:.3f}' if ref else '-'))
     first = results[0]
@@ -58,9 +66,8 @@ def format_table(results) -> str:
     foot = (f'\nbackend {backend}; rate {first["rate_hz"]:g} Hz, seed {first["seed"]}, duration '
             f'{first["duration_s"]:.3f} s, {first["steps"]} samples\nP_opt = non-causal energy '
             f'floor of the same table motion; P_caus = causal limit (README "Limits"); LP |u| = '
-            f'largest 16 Hz low-passed force; raw|u1| = largest screw-drive force (limit '
-            + ('none' if first.get('raw_limit_N') is None else f'{first["raw_limit_N"][0]:g} N')
-            + ')')
+            f'largest 16 Hz low-passed force; raw|u1| = largest screw-drive force; raw≤L: the '
+            f'raw limit of u1 in N (rows without it: thesis conditions)')
     return head + '\n'.join(lines) + foot
 
 
@@ -84,6 +91,11 @@ def main(argv=None) -> int:
     ap.add_argument('--allocator', choices=list(ALLOCATORS),
                     help='run one allocator (default: the four rows of Table 3.2, then optimal '
                     'without and with the ±100 N limit)')
+    ap.add_argument('--raw-limit', type=float, nargs=2, metavar=('U1', 'U2'),
+                    help='raw force limits [N] of the screw drive and the linear motor '
+                    "(default: the scenario's saturation.raw_limit_N, 444 1000)")
+    ap.add_argument('--no-raw-limit', action='store_true',
+                    help='no raw force limit (the thesis conditions)')
     ap.add_argument('--seed', type=int, metavar='N',
                     help="override the scenario's noise seed (integer >= 0)")
     ap.add_argument('--force-limit', type=float, metavar='N',
@@ -120,22 +132,30 @@ def main(argv=None) -> int:
         ap.error(f'--seed must be an integer >= 0, got {args.seed}')
     if args.domain_id is not None and not 0 <= args.domain_id <= 101:
         ap.error(f'--domain-id must be in 0..101 (Fast DDS ports), got {args.domain_id}')
-    rows = ROWS if args.allocator is None else [(args.allocator, args.force_limit)]
+    if args.raw_limit is not None and (args.no_raw_limit
+                                       or not all(x > 0 for x in args.raw_limit)):
+        ap.error('--raw-limit needs two numbers > 0 N and excludes --no-raw-limit, got '
+                 f'{args.raw_limit}')
+    rows = ROWS if args.allocator is None else [(args.allocator, args.force_limit, True)]
     results = []
     try:
-        for allocator, limit in rows:
+        for allocator, limit, raw in rows:
             kw = {} if args.duration is None else {'duration_s': args.duration}
             if args.seed is not None:
                 kw['seed'] = args.seed
             sc = load_scenario(args.scenario, allocator=allocator, **kw)
             sc = sc.with_force_limit(limit)
+            if args.no_raw_limit or not raw or args.raw_limit is not None:
+                lim = tuple(args.raw_limit) if args.raw_limit is not None and raw else None
+                sc = sc.replace(saturation=dataclasses.replace(sc.saturation, raw_limit=lim))
             if args.backend == 'offline':
                 m = run_offline(sc).metrics
             else:
                 from hfd_sim.graph import run_ros
                 record = None
                 if args.record:
-                    suffix = f'_{limit:g}N' if limit else ''
+                    suffix = (f'_{limit:g}N' if limit else '') + ('_raw' if raw and
+                                                                  len(rows) > 1 else '')
                     record = args.record if len(rows) == 1 else \
                         f'{args.record.rstrip("/")}/{allocator}{suffix}'
                 m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
@@ -143,7 +163,8 @@ def main(argv=None) -> int:
             m['backend'] = args.backend
             results.append(m)
             if not args.json:
-                print(f'  ran {_label(allocator, limit)}: {m["wall_s"]:.2f} s wall',
+                print(f'  ran {_label(allocator, limit, sc.saturation.raw_limit)}: '
+                      f'{m["wall_s"]:.2f} s wall',
                       file=sys.stderr)
     except HfdError as exc:
         print(f'error: {exc}', file=sys.stderr)

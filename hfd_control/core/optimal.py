@@ -331,6 +331,8 @@ class OptimalAllocator:
     """
 
     kind = 'optimal'
+    #: ``update`` needs the plant state ``z`` of the sample (the node subscribes to it)
+    needs_state = True
 
     def __init__(self, null: DiscreteStateSpace, R: np.ndarray, loop: NominalLoop,
                  reference: np.ndarray, design: OptimalDesign = OptimalDesign(),

@@ -22,6 +22,7 @@ import numpy as np
 
 from .allocator_design import discrete_pb_blocks
 from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
+from .causal_limit import causal_limit
 from .disturbance import disturbance_sequence
 from .filters import lowpass_block
 from .metrics import compute_metrics
@@ -203,7 +204,18 @@ def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> 
     head = {'allocator': sc.allocator, 'force_limit_N': sc.saturation.force_limit,
             'rate_hz': sc.rate_hz, 'seed': sc.seed, 'steps': len(log.t)}
     head.update(m)
+    head['P_causal_W'] = run_causal_limit(sc, log, plant)
     return head
+
+
+def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None
+                     ) -> Optional[float]:
+    """``P_causal`` of the run (:mod:`~hfd_control.core.causal_limit`), or None where the logged
+    ``u0`` is not the nominal loop's (SMB's static ``B⊥`` is not an exact null space) or a
+    sample is missing from the log."""
+    if sc.allocator == 'smb' or len(log.t) < 16 or not np.all(np.isfinite(log.d)):
+        return None
+    return float(causal_limit(sc, log.u0, log.d, plant, sc.optimal)['P_causal_W'])
 
 
 def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> RunResult:

@@ -1,4 +1,5 @@
-"""Allocator node: publishes ``v[k]``; updates on ``u0[k]``, ``u[k]``, ``v̂[k]``.
+"""Allocator node: publishes ``v[k]``; updates on ``u0[k]``, ``u[k]``, ``v̂[k]`` (and, for the
+optimal allocator, the plant state ``z[k]`` of ``/hfd/joint_states``).
 
 ``v[k]`` depends only on the allocator state after sample k-1 (its filters are strictly proper),
 so it is published as soon as the update with sample k-1 is done; ``v`` of the first sample goes
@@ -14,10 +15,12 @@ from hfd_control.nodes.base import HfdNode, node_main
 
 U0_QUEUE = 64   # nominal forces waiting for their u and v_applied (lock-step: at most 2)
 
-SUMMARY = ('Control allocator of the scenario (allocator:=pb proxy-based, smb, none). Publishes '
-           'the null-space command v[k] [N] as soon as it has updated with sample k-1; updates '
-           'its proxy u_D0, u_D [sqrt(W)] and filters once u0[k], u[k] and v_applied[k] are in.')
-SUBSCRIBES = m.topic_docs(m.TOPIC_NOMINAL_FORCE, m.TOPIC_FORCE_CMD, m.TOPIC_ALLOCATION_APPLIED)
+SUMMARY = ('Control allocator of the scenario (allocator:=pb proxy-based, optimal causal LQ '
+           'preview, smb, none). Publishes the null-space command v[k] [N] as soon as it has '
+           'updated with sample k-1; updates its proxy u_D0, u_D [sqrt(W)] and filters once '
+           'u0[k], u[k] and v_applied[k] (optimal: and the joint state z[k]) are in.')
+SUBSCRIBES = m.topic_docs(m.TOPIC_NOMINAL_FORCE, m.TOPIC_FORCE_CMD, m.TOPIC_ALLOCATION_APPLIED,
+                          m.TOPIC_JOINT_STATES)
 PUBLISHES = m.topic_docs(m.TOPIC_ALLOCATION, m.TOPIC_PROXY, m.TOPIC_DIAGNOSTICS)
 
 
@@ -45,6 +48,13 @@ class AllocatorNode(HfdNode):
                                  m.SAMPLED_QOS, raw=True)
         self.create_subscription(JointState, m.TOPIC_ALLOCATION_APPLIED, self._on_applied,
                                  m.SAMPLED_QOS, raw=True)
+        # the optimal allocator reads the plant state of each sample: (stamp, z) in a short queue
+        self._needs_state = bool(getattr(self.allocator, 'needs_state', False))
+        self._z_queue: Deque[Tuple[int, Tuple[float, ...]]] = deque(maxlen=U0_QUEUE)
+        if self._needs_state:
+            self._gate_z = self.gate()
+            self.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_joint_states,
+                                     m.SAMPLED_QOS, raw=True)
         self.counters.state = 'running'
 
     def _publish_v(self, t_ns: int) -> None:
@@ -79,6 +89,13 @@ class AllocatorNode(HfdNode):
         self._va = va[0]
         self._try_update()
 
+    def _on_joint_states(self, data: bytes) -> None:
+        got = self.receive(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._gate_z, data)
+        if got is None:
+            return
+        self._z_queue.append(got)
+        self._try_update()
+
     def _try_update(self) -> None:
         queue = self._u0_queue
         t_ns = self._u_ns
@@ -88,9 +105,17 @@ class AllocatorNode(HfdNode):
             queue.popleft()
         if not queue or queue[0][0] != t_ns:
             return
+        z = None
+        if self._needs_state:
+            zq = self._z_queue
+            while zq and zq[0][0] < t_ns:
+                zq.popleft()
+            if not zq or zq[0][0] != t_ns:
+                return                        # the joint state of sample k is not in yet
+            z = zq.popleft()[1]
         (u0_1, u0_2) = queue.popleft()[1]
         u1, u2 = self._u
-        self.allocator.update(u0_1, u0_2, u1, u2, self._va)
+        self.allocator.update(u0_1, u0_2, u1, u2, self._va, z)
         self._publish_v(t_ns + self.dt_ns)
         if self._pub_proxy.get_subscription_count():
             u_d0, u_d = self.allocator.proxy

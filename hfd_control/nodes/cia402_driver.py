@@ -147,7 +147,8 @@ class Cia402DriverNode(HfdNode):
                     missing.append(f'{n_sub} subscriber(s) of {topic} ({who})')
         if self._sub_cmd.get_publisher_count() < 1:
             missing.append(f'a publisher of {m.TOPIC_FORCE_CMD}')
-        if self._pub_js.get_subscription_count() < 1 + self.values['extra_subscribers']:
+        readers = 1 if self.loop.scenario.allocator == 'optimal' else 0   # it reads z too
+        if self._pub_js.get_subscription_count() < 1 + readers + self.values['extra_subscribers']:
             missing.append(f'subscriber(s) of {m.TOPIC_JOINT_STATES}')
         if self.lockstep and self._pub_clock.get_subscription_count() < 1:
             missing.append(f'a subscriber of {m.TOPIC_CLOCK}')

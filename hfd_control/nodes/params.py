@@ -13,7 +13,7 @@ from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 
-ALLOCATORS = ('none', 'smb', 'pb')
+from hfd_control.core.scenario import ALLOCATORS
 
 
 class Param(NamedTuple):
@@ -32,7 +32,7 @@ class Param(NamedTuple):
 COMMON: List[Param] = [
     Param('scenario_file', '', 'scenario YAML; empty = the installed reference scenario '
           '(config/scenarios/thesis_table_3_2.yaml)', read_only=True),
-    Param('allocator', 'pb', 'allocator of the scenario: none, smb or pb',
+    Param('allocator', 'pb', 'allocator of the scenario: none, smb, pb or optimal',
           choices=ALLOCATORS, read_only=True),
     Param('force_limit_N', 0.0, 'symmetric limit on u1 and u2 [N]; 0 = the scenario\'s limits',
           lo=0.0, hi=1.0e6, read_only=True),
