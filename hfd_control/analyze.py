@@ -9,8 +9,8 @@ from ``/hfd/reference`` (y_d), ``/hfd/joint_states`` (z), ``/hfd/nominal_force``
 ``/hfd/proxy`` (u_D0, u_D) and ``/hfd/disturbance`` (d), and the metrics are computed by the same
 function as the run's own JSON (:func:`hfd_control.core.simulation.result_metrics`), so they agree
 to rounding. Keys that are not signals: ``wall_s`` is the span of the receive times of
-``/hfd/force_cmd`` [s]; ``K_AL`` comes from the scenario's allocator design; ``infeasible_samples``
-from the saturation node's last ``/hfd/diagnostics`` status, else the run description (an
+``/hfd/force_cmd`` [s]; ``K_AL`` comes from the scenario's allocator design;
+``infeasible_samples`` and the raw-limit counters from the saturation node's last ``/hfd/diagnostics`` status, else the run description (an
 offline bag), else ``None``.
 
 ``--plot DIR`` writes ``fig_3_7_error_forces.png`` (tracking error, u1, u2 over time, one line per
@@ -84,7 +84,7 @@ class BagRun(NamedTuple):
     scenario: Any
     log: Any                 # hfd_control.core.simulation.SampleLog
     wall_s: float | None     # receive-time span of /hfd/force_cmd [s]
-    infeasible_samples: int | None
+    counters: dict[str, Any]   # the saturation handler's: core.simulation.SATURATION_COUNTERS
 
     @property
     def label(self) -> str:
@@ -119,7 +119,8 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
         bar = Progress(bag.message_count(wanted), f'reading {Path(path).name}') \
             if progress else None
         u_times: list[int] = []
-        infeasible = None
+        from hfd_control.core.simulation import counters_from_values
+        counters = None
         fast = _fast_decoders()
         for i, raw in enumerate(bag.messages(wanted)):
             if bar is not None and i % 2000 == 0:
@@ -144,8 +145,7 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
             if raw.topic == '/hfd/diagnostics':
                 for status in msg.status:
                     if status.name == 'hfd/saturation':
-                        value = parse_status(status).get('infeasible_samples')
-                        infeasible = int(value) if value is not None else infeasible
+                        counters = counters_from_values(parse_status(status))
                 continue
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             k, rest = divmod(stamp, dt_ns)
@@ -165,9 +165,10 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
             counts[raw.topic][k] += 1
         if bar is not None:
             bar.close()
-        stored = bag.run_data().get('hfd.infeasible_samples')
-        if infeasible is None and stored not in (None, '', 'None'):
-            infeasible = int(stored)
+        if counters is None:                       # an offline bag: stored with the run
+            stored = bag.run_data()
+            counters = counters_from_values({k[4:]: v for k, v in stored.items()
+                                             if k.startswith('hfd.')})
     for topic in REQUIRED:
         bad = np.flatnonzero(counts[topic] != 1)
         if bad.size:
@@ -175,7 +176,7 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
                                f'sample {bad[0]} ({bad.size} samples not exactly once)')
     log = SampleLog(t=np.arange(n) * sc.dt, **arrays)
     wall = (max(u_times) - min(u_times)) * 1e-9 if u_times else None
-    return BagRun(Path(path), sc, log, wall, infeasible)
+    return BagRun(Path(path), sc, log, wall, counters)
 
 
 def _fast_decoders() -> dict[str, tuple[Any, str, int]]:
@@ -201,7 +202,7 @@ def run_metrics(run: BagRun) -> dict[str, Any]:
     out['wall_s'] = run.wall_s
     if sc.allocator == 'pb':
         out['K_AL'] = design_pb(sc.plant, sc.motors, sc.pb).k_al
-    out['infeasible_samples'] = run.infeasible_samples
+    out.update(run.counters)
     return out
 
 

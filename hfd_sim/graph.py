@@ -26,11 +26,9 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from hfd_control.core.errors import HfdError
+from hfd_control.core.simulation import counters_from_values
 from hfd_control.nodes.base import spin_for, spin_until_done
 
-#: the saturation node's counters on /hfd/diagnostics that a run's JSON reports
-SATURATION_COUNTERS = ('infeasible_samples', 'raw_governed_samples', 'raw_infeasible_samples',
-                       'raw_clamped_samples')
 
 NODE_MODULES = {
     'trajectory': 'hfd_control.nodes.trajectory',
@@ -186,8 +184,6 @@ def _metrics(sc, loop, sig: _Signals, wall_s: float, backend: str,
     if loop.design is not None:
         out['K_AL'] = loop.design.k_al
     out.update(counters)             # the saturation handler's (infeasible, raw limits)
-    raw = sc.saturation.raw_limit
-    out.setdefault('raw_limit_N', None if raw is None else [float(x) for x in raw])
     out['rtf'] = sc.duration / wall_s if wall_s > 0 else float('inf')
     out['backend'] = backend
     return out
@@ -278,9 +274,7 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         rclpy.try_shutdown(context=ctx)
     loop.plant, loop.saturation = plant, saturation
     from hfd_control.core.simulation import saturation_counters
-    counters = {'infeasible_samples': saturation.infeasible_count}
-    counters.update(saturation_counters(saturation))
-    return _metrics(sc, loop, sig, wall, 'ros', counters)
+    return _metrics(sc, loop, sig, wall, 'ros', saturation_counters(saturation))
 
 
 def _recorder(sc, record: str, ctx):
@@ -309,7 +303,7 @@ class _Probe:
         self.got = {'ref': 0, 'z': 0, 'u': 0, 'proxy': 0}
         self.t_first: Optional[float] = None
         self.t_last: Optional[float] = None
-        self.counters: Dict[str, Any] = {'infeasible_samples': None}
+        self.counters: Dict[str, Any] = counters_from_values({})
         self.diag_after_end = 0
         self.last_status: Dict[str, str] = {}
         self.node = Node('hfd_probe', context=ctx)
@@ -370,8 +364,7 @@ class _Probe:
             if st.name == 'hfd/saturation':
                 values = parse_status(st)
                 if self.t_last is not None:
-                    self.counters = {key: int(values.get(key, 0)) for key in
-                                     SATURATION_COUNTERS}
+                    self.counters = counters_from_values(values)
                     self.diag_after_end += 1
 
     def complete(self) -> bool:

@@ -8,7 +8,6 @@ then the optimal allocator without and with the ±100 N limit.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from typing import List, Optional, Tuple
@@ -147,7 +146,7 @@ def main(argv=None) -> int:
             sc = sc.with_force_limit(limit)
             if args.no_raw_limit or not raw or args.raw_limit is not None:
                 lim = tuple(args.raw_limit) if args.raw_limit is not None and raw else None
-                sc = sc.replace(saturation=dataclasses.replace(sc.saturation, raw_limit=lim))
+                sc = sc.with_raw_limit(lim)
             if args.backend == 'offline':
                 m = run_offline(sc).metrics
             else:

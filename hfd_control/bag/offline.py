@@ -41,8 +41,9 @@ def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> d
     topics = [m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_DISTURBANCE, m.TOPIC_REFERENCE,
               m.TOPIC_NOMINAL_FORCE, m.TOPIC_ALLOCATION, m.TOPIC_FORCE_CMD,
               m.TOPIC_ALLOCATION_APPLIED] + ([m.TOPIC_PROXY] if pb else [])
+    from hfd_control.core.simulation import SATURATION_COUNTERS
     writer = BagWriter(path, compression=compression, run_data=run_data(
-        sc, origin='offline', infeasible_samples=str(res.metrics['infeasible_samples'])))
+        sc, origin='offline', **{key: str(res.metrics[key]) for key in SATURATION_COUNTERS}))
     for topic in topics:
         writer.add_topic(topic, 'rosgraph_msgs/msg/Clock' if topic == m.TOPIC_CLOCK else JS)
     dt_ns = m.dt_to_ns(sc.dt)

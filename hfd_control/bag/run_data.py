@@ -24,6 +24,7 @@ def run_data(scenario: Any, **extra: str) -> dict[str, str]:
     source = Path(scenario.source)
     text = source.read_text() if source.is_file() else ''
     limit = scenario.saturation.force_limit
+    raw = scenario.saturation.raw_limit
     data = {
         'scenario_yaml': text,
         'scenario_source': str(scenario.source),
@@ -32,6 +33,7 @@ def run_data(scenario: Any, **extra: str) -> dict[str, str]:
         'duration_s': '' if scenario.duration_s is None else repr(float(scenario.duration_s)),
         'rate_hz': repr(float(scenario.rate_hz)),
         'seed': str(scenario.seed),
+        'raw_limit_N': 'null' if raw is None else f'{float(raw[0])!r},{float(raw[1])!r}',
         'n_steps': str(scenario.n_steps),
         'scenario_repr': repr(scenario),
     }
@@ -56,6 +58,10 @@ def scenario_from_run_data(data: Mapping[str, str]) -> Any:
     sc = sc.replace(allocator=get('allocator'),
                     duration_s=float(get('duration_s')) if get('duration_s') else None)
     sc = sc.with_force_limit(float(get('force_limit_N')) if get('force_limit_N') else None)
+    if get('seed'):
+        sc = sc.replace(seed=int(get('seed')))
+    raw = get('raw_limit_N')         # absent from bags recorded before raw limits: none then
+    sc = sc.with_raw_limit(None if raw in ('', 'null') else [float(x) for x in raw.split(',')])
     stored = get('scenario_repr')
     if stored and repr(sc) != stored:
         fields = [f.name for f in dataclasses.fields(sc)]

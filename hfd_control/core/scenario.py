@@ -159,6 +159,12 @@ class Scenario:
     def with_force_limit(self, limit: Optional[float]) -> 'Scenario':
         return self.replace(saturation=dataclasses.replace(self.saturation, force_limit=limit))
 
+    def with_raw_limit(self, limits: Optional[Tuple[float, float]]) -> 'Scenario':
+        """The scenario with raw force limits ``[screw_drive, linear_motor]`` [N]; None: the
+        thesis conditions (only low-passed forces bounded)."""
+        raw = None if limits is None else (float(limits[0]), float(limits[1]))
+        return self.replace(saturation=dataclasses.replace(self.saturation, raw_limit=raw))
+
 
 # ---------------------------------------------------------------------------------------------
 # YAML mapping: file key -> (dataclass field, scale to SI)

@@ -204,6 +204,8 @@ def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> 
     head = {'allocator': sc.allocator, 'force_limit_N': sc.saturation.force_limit,
             'rate_hz': sc.rate_hz, 'seed': sc.seed, 'steps': len(log.t)}
     head.update(m)
+    raw = sc.saturation.raw_limit
+    head['raw_limit_N'] = None if raw is None else [float(x) for x in raw]
     head['P_causal_W'] = run_causal_limit(sc, log, plant)
     return head
 
@@ -229,20 +231,38 @@ def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> Ru
     metrics['wall_s'] = wall
     if loop.design is not None:
         metrics['K_AL'] = loop.design.k_al
-    sat = loop.saturation
-    metrics['infeasible_samples'] = sat.infeasible_count
-    metrics.update(saturation_counters(sat))
+    metrics.update(saturation_counters(loop.saturation))
     if sc.allocator == 'optimal':
         metrics['u0_model_mismatches'] = loop.allocator.mismatches
         metrics['harmonics_hz'] = list(loop.allocator.last_frequencies)
     return RunResult(metrics=metrics, log=log)
 
 
+#: the saturation handler's counters a run reports (JSON keys, diagnostics values, bag run data)
+SATURATION_COUNTERS = ('infeasible_samples', 'raw_governed_samples', 'raw_infeasible_samples',
+                       'raw_clamped_samples', 'raw_clamp_max_N')
+
+
 def saturation_counters(sat: SaturationHandler) -> Dict[str, object]:
-    """The raw-limit counters of a run's handler (JSON keys)."""
+    """The counters of a run's handler (:data:`SATURATION_COUNTERS`): solves left infeasible by
+    the low-pass correction, samples the raw-force governor corrected or found infeasible, and
+    samples the final clamp cut (with the largest cut [N])."""
     gov = sat.governor
-    return {'raw_limit_N': None if sat.raw_limits is None else [float(x) for x in sat.raw_limits],
+    return {'infeasible_samples': sat.infeasible_count,
             'raw_governed_samples': 0 if gov is None else gov.active_count,
             'raw_infeasible_samples': 0 if gov is None else gov.infeasible_count,
             'raw_clamped_samples': sat.raw_clamped_count,
-            'raw_clamp_max_N': sat.raw_clamp_max_N}
+            'raw_clamp_max_N': float(sat.raw_clamp_max_N)}
+
+
+def counters_from_values(values) -> Dict[str, object]:
+    """:data:`SATURATION_COUNTERS` as numbers from strings (a diagnostics status, a bag's run
+    data); a missing one is None."""
+    out: Dict[str, object] = {}
+    for key in SATURATION_COUNTERS:
+        text = values.get(key)
+        if text in (None, '', 'None'):
+            out[key] = None
+        else:
+            out[key] = float(text) if key.endswith('_N') else int(float(text))
+    return out

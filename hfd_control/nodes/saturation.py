@@ -67,12 +67,8 @@ class SaturationNode(HfdNode):
 
     def diagnostic_values(self):
         """Samples where the force bounds could not all be met (core counter)."""
-        sat = self.saturation
-        gov = sat.governor
-        return [('infeasible_samples', sat.infeasible_count),
-                ('raw_governed_samples', 0 if gov is None else gov.active_count),
-                ('raw_infeasible_samples', 0 if gov is None else gov.infeasible_count),
-                ('raw_clamped_samples', sat.raw_clamped_count)]
+        from hfd_control.core.simulation import saturation_counters
+        return list(saturation_counters(self.saturation).items())
 
     def _step(self) -> None:
         t_ns = self._u0_ns

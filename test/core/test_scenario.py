@@ -29,7 +29,7 @@ def test_default_file_is_thesis_table_3_2():
     ({'saturation': {'solve_period_s': 0.03}}, 'solve_period_s must be > 0 s and <= horizon_s'),
     ({'saturation': {'calibration_seed_offset': 0}}, 'calibration_seed_offset must be an integer'),
     ({'allocator': {'kind': 'smb'}, 'saturation': {'force_limit_N': 100.0}},
-     'force_limit_N is supported with allocator pb only'),
+     'force_limit_N is supported with allocator pb or optimal only'),
 ])
 def test_bad_values_name_the_field(data, fragment):
     with pytest.raises(ConfigError) as exc:

@@ -1,6 +1,7 @@
 """The reference scenario at 10 kHz against thesis Table 3.2 (issue 2 "Must show").
 
-Reference values: thesis Table 3.2 (simulation). Tolerances are those the issue states.
+Reference values: thesis Table 3.2 (simulation). Tolerances are those the issue states. The
+thesis bounds no raw force, so these rows run under its conditions (``raw_limit_N: null``).
 """
 import dataclasses
 
@@ -14,7 +15,8 @@ THESIS_NONE = dict(max_err_um=22.73, rms_err_um=8.96, P_total_W=21.982)   # Tabl
 
 @pytest.fixture(scope='module')
 def rows():
-    return {key: run_offline(load_scenario(allocator=key[0], force_limit=key[1])).metrics
+    return {key: run_offline(load_scenario(allocator=key[0], force_limit=key[1])
+                             .with_raw_limit(None)).metrics
             for key in (('none', None), ('smb', None), ('pb', None), ('pb', 100.0))}
 
 
@@ -70,7 +72,7 @@ def test_pb_constrained_lowpass_bound(rows):
 def test_energy_objective_holds_the_bound_below_the_bound_objective(rows):
     # saturation.objective 'energy' also re-assigns the predictable low-frequency force PB
     # leaves on the linear motor (README "Constraint handler": 1.263 W against 1.996 W, seed 0)
-    sc = load_scenario(allocator='pb', force_limit=100.0)
+    sc = load_scenario(allocator='pb', force_limit=100.0).with_raw_limit(None)
     sc = sc.replace(saturation=dataclasses.replace(sc.saturation, objective='energy'))
     m = run_offline(sc).metrics
     assert m['max_lowpass_force_N'] <= 100.5
