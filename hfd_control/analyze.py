@@ -10,8 +10,8 @@ from ``/hfd/reference`` (y_d), ``/hfd/joint_states`` (z), ``/hfd/nominal_force``
 function as the run's own JSON (:func:`hfd_control.core.simulation.result_metrics`), so they agree
 to rounding. Keys that are not signals: ``wall_s`` is the span of the receive times of
 ``/hfd/force_cmd`` [s]; ``K_AL`` comes from the scenario's allocator design;
-``infeasible_samples`` and the raw-limit counters from the saturation node's last ``/hfd/diagnostics`` status, else the run description (an
-offline bag), else ``None``.
+``infeasible_samples`` and the raw-limit counters from the saturation node's last
+``/hfd/diagnostics`` status, else the run description (an offline bag), else ``None``.
 
 ``--plot DIR`` writes ``fig_3_7_error_forces.png`` (tracking error, u1, u2 over time, one line per
 bag; like thesis Fig. 3.7) and ``fig_3_8_force_spectra.png`` (amplitude spectra of u1 and u2;
