@@ -52,7 +52,7 @@ class OptimalDesign:
     cut and rate.
     """
 
-    epsilon: float = 1e-6          # LQ penalty on v² relative to (r1 + r2) [-]
+    epsilon: float = 1e-4          # LQ penalty on v² relative to (r1 + r2) [-]
     window_s: float = 0.4          # identification window of the measured d [s]
     reidentify_s: float = 0.05     # time between two identifications [s]
     max_harmonics: int = 8         # harmonics kept per identification
