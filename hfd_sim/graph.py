@@ -174,7 +174,7 @@ class _RecPlant:
 
 
 def _metrics(sc, loop, sig: _Signals, wall_s: float, backend: str,
-             counters: Dict[str, Any]) -> Dict[str, Any]:
+             counters: Dict[str, Any], allocator: Dict[str, Any]) -> Dict[str, Any]:
     from hfd_control.core.simulation import SampleLog, result_metrics
     n = sc.n_steps
     log = SampleLog(t=np.arange(n) * sc.dt, y_d=sig.y_d, z=sig.z, u0=sig.u0, u=sig.u,
@@ -184,6 +184,7 @@ def _metrics(sc, loop, sig: _Signals, wall_s: float, backend: str,
     if loop.design is not None:
         out['K_AL'] = loop.design.k_al
     out.update(counters)             # the saturation handler's (infeasible, raw limits)
+    out.update(allocator)            # the optimal allocator's (model mismatches, harmonics)
     out['rtf'] = sc.duration / wall_s if wall_s > 0 else float('inf')
     out['backend'] = backend
     return out
@@ -273,8 +274,9 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     loop.plant, loop.saturation = plant, saturation
-    from hfd_control.core.simulation import saturation_counters
-    return _metrics(sc, loop, sig, wall, 'ros', saturation_counters(saturation))
+    from hfd_control.core.simulation import allocator_counters, saturation_counters
+    return _metrics(sc, loop, sig, wall, 'ros', saturation_counters(saturation),
+                    allocator_counters(loop.allocator))
 
 
 def _recorder(sc, record: str, ctx):
@@ -304,6 +306,7 @@ class _Probe:
         self.t_first: Optional[float] = None
         self.t_last: Optional[float] = None
         self.counters: Dict[str, Any] = counters_from_values({})
+        self.allocator: Dict[str, Any] = {}
         self.diag_after_end = 0
         self.last_status: Dict[str, str] = {}
         self.node = Node('hfd_probe', context=ctx)
@@ -361,6 +364,13 @@ class _Probe:
         for st in msg.status:
             self.last_status[st.name] = st.message + ' ' + ', '.join(
                 f'{kv.key}={kv.value}' for kv in st.values if kv.key != 'state')
+            if st.name == 'hfd/allocator' and self.t_last is not None:
+                values = parse_status(st)
+                if 'u0_model_mismatches' in values:
+                    self.allocator = {
+                        'u0_model_mismatches': int(float(values['u0_model_mismatches'])),
+                        'harmonics_hz': [float(x) for x in
+                                         str(values.get('harmonics_hz', '')).split()]}
             if st.name == 'hfd/saturation':
                 values = parse_status(st)
                 if self.t_last is not None:
@@ -509,7 +519,7 @@ def run_processes(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         rclpy.try_shutdown(context=ctx)
     shutil.rmtree(tmp, ignore_errors=True)    # kept (node logs) when the run failed
     bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
-    out = _metrics(sc, loop, probe.sig, wall, 'ros-processes', probe.counters)
+    out = _metrics(sc, loop, probe.sig, wall, 'ros-processes', probe.counters, probe.allocator)
     out['exit_codes'] = codes
     if bad:
         out['unclean_exit'] = bad

@@ -6,6 +6,8 @@
   ``u`` is projected onto the optimal control subspace,
   ``u_opt = (I − n (nᴴRn)⁻¹ nᴴR) u``, ``n = [−N2(z); N1(z)]`` the exact null space of the sampled
   plant, over a horizon zero-padded to at least twice the run (the projection is circular).
+* ``P_opt_max_raw_force_N`` — ``[max |u1|, max |u2|]`` of those floor forces: where it exceeds
+  the raw limits, the floor is not reachable on the machine.
 * ``max_lowpass_force_N`` — the largest ``|u1|`` or ``|u2|`` after the 16 Hz Butterworth low-pass,
   the quantity the constraint handler bounds.
 * ``max_raw_force_N`` — ``[max |u1|, max |u2|]`` of the applied forces, the quantity the raw
@@ -21,8 +23,9 @@ from .filters import lowpass_apply
 from .plant import MotorParams, TwoMassPlant
 
 
-def energy_floor(u: np.ndarray, plant: TwoMassPlant, motors: MotorParams) -> float:
-    """Lowest Joule heat [J] of any force pair that moves the table as ``u`` [N] (N×2) does."""
+def floor_forces(u: np.ndarray, plant: TwoMassPlant, motors: MotorParams) -> np.ndarray:
+    """The forces [N] (L×2, L ≥ 2n + 1 with the zero padding) of the energy floor: ``u`` (N×2)
+    projected frequency by frequency onto the optimal control subspace (same table motion)."""
     n = len(u)
     L = 1 << int(np.ceil(np.log2(2 * n + 1)))
     U = np.fft.fft(u, n=L, axis=0)
@@ -32,8 +35,13 @@ def energy_floor(u: np.ndarray, plant: TwoMassPlant, motors: MotorParams) -> flo
     r = np.diag(motors.R)
     num = np.sum(np.conj(nv) * r * U, axis=1)
     den = np.sum(np.abs(nv) ** 2 * r, axis=1)
-    U_opt = U - nv * (num / den)[:, None]
-    return float(plant.dt * np.sum(np.abs(U_opt) ** 2 * r) / L)
+    return np.real(np.fft.ifft(U - nv * (num / den)[:, None], axis=0))
+
+
+def energy_floor(u: np.ndarray, plant: TwoMassPlant, motors: MotorParams) -> float:
+    """Lowest Joule heat [J] of any force pair that moves the table as ``u`` [N] (N×2) does."""
+    u_opt = floor_forces(u, plant, motors)
+    return float(plant.dt * np.sum(u_opt ** 2 * np.diag(motors.R)))
 
 
 def compute_metrics(scenario, t: np.ndarray, y_d: np.ndarray, z2: np.ndarray, u: np.ndarray,
@@ -48,6 +56,7 @@ def compute_metrics(scenario, t: np.ndarray, y_d: np.ndarray, z2: np.ndarray, u:
     e1 = dt * float(np.sum((u[:, 0] / m.Km1) ** 2))
     e2 = dt * float(np.sum((u[:, 1] / m.Km2) ** 2))
     plant = plant or TwoMassPlant(scenario.plant, dt)
+    u_opt = floor_forces(u, plant, m)
     lp = lowpass_apply(u, scenario.saturation.lowpass_hz, dt)
     out = {
         'duration_s': duration,
@@ -56,7 +65,8 @@ def compute_metrics(scenario, t: np.ndarray, y_d: np.ndarray, z2: np.ndarray, u:
         'P1_W': e1 / duration,
         'P2_W': e2 / duration,
         'P_total_W': (e1 + e2) / duration,
-        'P_opt_W': energy_floor(u, plant, m) / duration,
+        'P_opt_W': float(plant.dt * np.sum(u_opt ** 2 * np.diag(m.R))) / duration,
+        'P_opt_max_raw_force_N': [float(x) for x in np.max(np.abs(u_opt), axis=0)],
         'max_lowpass_force_N': float(np.max(np.abs(lp))),
         'max_raw_force_N': [float(np.max(np.abs(u[:, 0]))), float(np.max(np.abs(u[:, 1])))],
     }

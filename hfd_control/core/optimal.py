@@ -473,10 +473,19 @@ class OptimalAllocator:
         # the window's fit, one sample on: the prior x̂_d[k|k−1] of the next update
         self._set_model(model, model.A @ found.state)
         self.redesigns += 1
-        if found.frequencies:
-            self.last_frequencies = found.frequencies
+        self._held[self._freq_key] = self._held.get(self._freq_key, 0) + self._k - self._since
+        self._freq_key, self._since = tuple(round(f, 1) for f in found.frequencies), self._k
 
     # -- per-sample interface ---------------------------------------------------------------
+    @property
+    def last_frequencies(self) -> Tuple[float, ...]:
+        """The harmonics [Hz] of the disturbance model used for the most samples so far (the
+        empty model only if no harmonic was ever found)."""
+        held = dict(self._held)
+        held[self._freq_key] = held.get(self._freq_key, 0) + self._k - self._since
+        found = {f: n for f, n in held.items() if f}
+        return max(found, key=found.get) if found else ()
+
     def output(self) -> float:
         return self._v
 
@@ -521,7 +530,9 @@ class OptimalAllocator:
         self.mismatches = 0
         self.identifications = 0
         self.redesigns = 0
-        self.last_frequencies: Tuple[float, ...] = ()
+        self._held: dict = {}                    # harmonics [Hz] -> samples they were used
+        self._freq_key: Tuple[float, ...] = ()
+        self._since = 0
         self.proxy = (0.0, 0.0)
         # v[0]: plant at rest, the first reference sample ahead
         xi1 = self._Br @ self._ref[0]

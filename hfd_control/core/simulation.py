@@ -234,10 +234,19 @@ def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> Ru
     if loop.design is not None:
         metrics['K_AL'] = loop.design.k_al
     metrics.update(saturation_counters(loop.saturation))
-    if sc.allocator == 'optimal':
-        metrics['u0_model_mismatches'] = loop.allocator.mismatches
-        metrics['harmonics_hz'] = list(loop.allocator.last_frequencies)
+    metrics.update(allocator_counters(loop.allocator))
     return RunResult(metrics=metrics, log=log)
+
+
+def allocator_counters(alloc) -> Dict[str, object]:
+    """What the optimal allocator reports (JSON keys; empty for the others): samples whose
+    received ``u0`` differed from its model of the nominal loop by more than the tolerance
+    (the allocator is configured for another controller or plant), and the harmonics it
+    identified last [Hz]."""
+    if getattr(alloc, 'kind', None) != 'optimal':
+        return {}
+    return {'u0_model_mismatches': int(alloc.mismatches),
+            'harmonics_hz': [round(float(f), 3) for f in alloc.last_frequencies]}
 
 
 #: the saturation handler's counters a run reports (JSON keys, diagnostics values, bag run data)

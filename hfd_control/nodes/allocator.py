@@ -57,6 +57,12 @@ class AllocatorNode(HfdNode):
                                      m.SAMPLED_QOS, raw=True)
         self.counters.state = 'running'
 
+    def diagnostic_values(self):
+        """The optimal allocator's model mismatches and identified harmonics."""
+        from hfd_control.core.simulation import allocator_counters
+        return [(k, ' '.join(map(str, v)) if isinstance(v, list) else v)
+                for k, v in allocator_counters(self.allocator).items()]
+
     def _publish_v(self, t_ns: int) -> None:
         self._next_ns = t_ns
         self._pub_v.publish(m.ALLOCATION.encode(t_ns, self.allocator.output()))

@@ -5,6 +5,8 @@ offline run's (the issue asks for P_total_W within 1e-9 relative and the errors 
 equality is the stronger check and holds). Short runs keep the suite fast; the full 5.62 s run
 is ``test/bench/bench_ros_rtf.py``.
 """
+import dataclasses
+
 import pytest
 
 from hfd_control.core.simulation import run_offline
@@ -37,7 +39,19 @@ def test_in_process_equals_offline(ros, allocator, limit):
     assert_same(out, off)
 
 
-@pytest.mark.parametrize('allocator', ['none', 'smb', 'pb'])
+def test_optimal_in_process_equals_offline(ros):
+    # the cut moved to 0.1 s so that 0.35 s cover its onset and the identification of its
+    # harmonic (issue 9: "lock-step graph equal to offline to 1e-9"); the allocator node also
+    # reads /hfd/joint_states
+    sc = short_scenario('optimal', 0.35)
+    sc = sc.replace(disturbance=dataclasses.replace(sc.disturbance, t_on=0.1))
+    off = run_offline(sc).metrics
+    out = run_inprocess(sc, domain_id=ros.domain_id)
+    assert_same(out, off)
+    assert out['raw_governed_samples'] == off['raw_governed_samples']
+
+
+@pytest.mark.parametrize('allocator', ['none', 'smb', 'pb', 'optimal'])
 def test_processes_equal_offline(ros, allocator):
     sc = short_scenario(allocator, 0.05)
     off = run_offline(sc).metrics
