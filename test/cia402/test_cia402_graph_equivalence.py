@@ -8,8 +8,9 @@
    within the hard bound B_e = ‖T‖₁ q_z + ‖G2 S‖₁ q2/2 + ‖G1 S‖₁ q1/2 (4.7 µm at 1 kHz);
    powers within (2 rms(u) σ_Δu + σ_Δu²)/Km².
 
-Allocator 'none': at 1 kHz the PB allocator of the 10 kHz design commands |u1| up to 2.8 kN,
-beyond the screw drive's 444 N, which the driver rightly rejects (OUT_OF_RANGE).
+Allocator 'none' for the exactness check. PB without a raw limit commands |u1| up to ~900 N,
+beyond the screw drive's 444 N, which the driver rightly rejects (OUT_OF_RANGE); with the raw
+limit (the default, issue 9) PB and the optimal allocator run through it (last test).
 """
 import os
 
@@ -97,3 +98,28 @@ def test_same_tracking_and_power_as_plant_sim_within_quantisation(runs):
     print(f"\n1 kHz none: plant_sim {sim['max_err_um']:.3f}/{sim['rms_err_um']:.3f} um "
           f"{sim['P_total_W']:.4f} W; cia402 {hw['max_err_um']:.3f}/{hw['rms_err_um']:.3f} um "
           f"{hw['P_total_W']:.4f} W; tolerances {bound_um:.2f} um, {tol1:.2e} W, {tol2:.3f} W")
+
+
+@pytest.mark.parametrize('allocator', ['pb', 'optimal'])
+def test_null_space_allocators_run_through_the_driver(allocator):
+    # issue 9: with the raw limit (444 N on the screw drive, the driver's force_limit_N) PB and
+    # the optimal allocator run through the driver to the end without a fault; tracking within
+    # 2 % of plant_sim, power within 2 % or within the quantisation's a-priori tolerance
+    from hfd_sim.graph import run_ros
+    sc = load_scenario(SCENARIO, allocator=allocator)
+    cfg = load_config()
+    hw = run_ros(sc, plant='cia402', domain_id=next_domain())
+    sim = run_ros(sc, domain_id=next_domain())
+    assert hw['steps'] == sim['steps'] == 5620                 # no fault stopped the run
+    assert hw['max_raw_force_N'][0] <= 444.0
+    for key in ('max_err_um', 'rms_err_um'):
+        assert hw[key] == pytest.approx(sim[key], rel=0.02), key
+    b = quantisation_bounds(PRESETS[1000.0], 1000.0, cfg)
+    km = (sc.motors.Km1, sc.motors.Km2)
+    rms_u = np.array([km[0] * np.sqrt(hw['P1_W']), km[1] * np.sqrt(hw['P2_W'])])  # eq. 3.31
+    tol1, tol2 = b.power_tolerance_W(rms_u, km)
+    assert abs(hw['P_total_W'] - sim['P_total_W']) <= max(0.02 * sim['P_total_W'], tol1 + tol2)
+    print(f"\n1 kHz {allocator}: plant_sim {sim['max_err_um']:.3f}/{sim['rms_err_um']:.3f} um "
+          f"{sim['P_total_W']:.4f} W; cia402 {hw['max_err_um']:.3f}/{hw['rms_err_um']:.3f} um "
+          f"{hw['P_total_W']:.4f} W; 2 % = {0.02 * sim['P_total_W']:.4f} W, quantisation "
+          f"{tol1 + tol2:.4f} W")
