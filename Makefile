@@ -25,6 +25,7 @@ test: setup
 bench: setup
 	$(PY) test/bench/bench_offline.py
 	$(PY) test/bench/bench_causal_limit.py
+	$(PY) test/bench/bench_optimal.py
 	$(PY) test/bench/bench_ros_rtf.py
 
 clean:
