@@ -41,10 +41,10 @@ def _label(allocator, limit, raw=None):
 
 
 def format_table(results) -> str:
-    head = (f'{"":30s} {"max err":>9s} {"RMS err":>9s} {"P1":>8s} {"P2":>8s} {"P_total":>8s} '
+    head = (f'{"":34s} {"max err":>9s} {"RMS err":>9s} {"P1":>8s} {"P2":>8s} {"P_total":>8s} '
             f'{"P_opt":>7s} {"P_caus":>7s} {"P/P_opt":>8s} {"LP |u|":>7s} {"raw|u1|":>7s}'
             f'   thesis P_total\n'
-            f'{"":30s} {"[µm]":>9s} {"[µm]":>9s} {"[W]":>8s} {"[W]":>8s} {"[W]":>8s} '
+            f'{"":34s} {"[µm]":>9s} {"[µm]":>9s} {"[W]":>8s} {"[W]":>8s} {"[W]":>8s} '
             f'{"[W]":>7s} {"[W]":>7s} {"":>8s} {"[N]":>7s} {"[N]":>7s}\n')
     lines = []
     for m in results:
@@ -52,7 +52,7 @@ def format_table(results) -> str:
         raw = m.get('raw_limit_N')
         ref = THESIS_TABLE_3_2.get(key) if raw is None else None
         lines.append(
-            f'{_label(*key, raw):30s} {m["max_err_um"]:9.2f} {m["rms_err_um"]:9.2f} '
+            f'{_label(*key, raw):34s} {m["max_err_um"]:9.2f} {m["rms_err_um"]:9.2f} '
             f'{m["P1_W"]:8.3f} '
             f'{m["P2_W"]:8.3f} {m["P_total_W"]:8.3f} {m["P_opt_W"]:7.3f} '
             + (f'{m["P_causal_W"]:7.3f} ' if m.get('P_causal_W') is not None else f'{"-":>7s} ')

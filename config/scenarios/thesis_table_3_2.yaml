@@ -45,7 +45,7 @@ controller:             # nominal PID on u2 (eq. 3.38, Table 3.1), Tustin; RB fe
   tf_s: 1.39e-4
 
 allocator:
-  kind: pb              # none | smb | pb   (python -m hfd_sim.run --allocator overrides)
+  kind: pb              # none | smb | pb | optimal   (python -m hfd_sim.run --allocator overrides)
   smb:
     kz: 1000.0          # Zaccarian's K_z (eq. 1.15), B_perp = [1, -1]/sqrt(2)
   pb:                   # proxy-based allocator, §3.4.2.2
@@ -61,8 +61,20 @@ allocator:
     use_ff: true
     use_fb: true
     anti_windup: true   # model-recovery anti-windup of H_fb when v is bounded
+  optimal:              # causal LQ-preview allocator (README "The optimal allocator"); nothing
+                        # here describes a disturbance: the cut's structure is identified online
+    epsilon: 1.0e-4     # LQ penalty on v^2 relative to r1 + r2 (> 0); costs < 0.5 % of the floor
+    window_s: 0.4       # identification window of the measured cut force (> 0)
+    reidentify_s: 0.05  # time between two identifications (> 0, <= window_s)
+    max_harmonics: 8    # harmonics kept per identification (0 .. 32)
+    peak_ratio: 30.0    # a harmonic stands this far above its spectral neighbourhood (> 1)
+    max_frequency_hz: 500.0  # upper end of the harmonic search (also <= 0.4 * rate_hz)
+    dc_drift: 1.0e-3    # DC random-walk variance per sample, relative to the residual's
+    harmonic_drift_hz: 0.5   # amplitude/phase bandwidth allowed to each harmonic
+    u0_tolerance_N: 1.0e-3   # |u0 received - u0 of the model| counted as a mismatch
+    min_force_N: 1.0e-3 # a window whose |d| stays below this is not identified (before the cut)
 
-saturation:             # constraint handler (§3.3.3), PB only
+saturation:             # constraint handler (§3.3.3): pb and optimal; raw limits for every allocator
   force_limit_N: null   # symmetric bound on |u1| and |u2|; null = none (--force-limit overrides)
   lowpass_hz: 16.0      # bounds act on the forces low-passed at this cutoff (> 0)
   horizon_s: 0.040      # receding horizon of the correction (> 0)
@@ -70,3 +82,6 @@ saturation:             # constraint handler (§3.3.3), PB only
   margin_N: 1.5         # bounds tightened by this much for the forecast error (>= 0)
   objective: bound      # bound: least heat of the correction; energy: of the whole low-passed force
   calibration_seed_offset: 1000  # forecast fitted on an unconstrained run with seed + this (!= 0)
+  raw_limit_N: [444.0, 1000.0]   # hard raw |u1|, |u2| [screw_drive, linear_motor]; null = the
+                        # thesis conditions. 444 N: the Roh'lix nut (thesis §2.3.1); 1000 N for
+                        # the linear motor is our assumption (no figure in the thesis)
