@@ -246,28 +246,46 @@ rosbag2_bagfile_information:
       \ 30.0 # wd / (2*pi)\n  t_on_s: 1.0\n  t_off_s: 4.5\n\ncontroller:         \
       \    # nominal PID on u2 (eq. 3.38, Table 3.1), Tustin; RB feedforward eq. (3.37)\n\
       \  kp_N_per_m: 7.46e+6\n  ki_N_per_m_s: 4.07e+6\n  kd_N_s_per_m: 1.01e+5\n \
-      \ tf_s: 1.39e-4\n\nallocator:\n  kind: pb              # none | smb | pb   (python\
-      \ -m hfd_sim.run --allocator overrides)\n  smb:\n    kz: 1000.0          # Zaccarian's\
-      \ K_z (eq. 1.15), B_perp = [1, -1]/sqrt(2)\n  pb:                   # proxy-based\
-      \ allocator, \xA73.4.2.2\n    hv_order: 3         # D_d: Butterworth order of\
-      \ H_v = D_ol/D_d (eq. 3.39)\n    hv_cutoff_hz: 16.0  # allocator bandwidth\n\
-      \    omega0_hz: 10.0     # W_d resonance (eq. 3.41)\n    zeta: 0.01\n    epsilon_rad_s:\
-      \ 1.0e-5\n    k_al: null          # FB gain; null = K_crit / gain_margin from\
-      \ the roots of theta(s)\n    gain_margin: 2.0    # > 1; 2.0 = 6 dB below the\
-      \ gain where theta(s) becomes unstable\n    h0_order: 6         # H0 of eq.\
-      \ (3.43), Butterworth; >= hv_order + 2\n    h0_cutoff_hz: 100.0 # not given\
-      \ in the thesis; see README \"Design choices\"\n    use_ff: true\n    use_fb:\
-      \ true\n    anti_windup: true   # model-recovery anti-windup of H_fb when v\
-      \ is bounded\n\nsaturation:             # constraint handler (\xA73.3.3), PB\
-      \ only\n  force_limit_N: null   # symmetric bound on |u1| and |u2|; null = none\
-      \ (--force-limit overrides)\n  lowpass_hz: 16.0      # bounds act on the forces\
-      \ low-passed at this cutoff (> 0)\n  horizon_s: 0.040      # receding horizon\
-      \ of the correction (> 0)\n  solve_period_s: 0.001 # time between two solves\
-      \ (> 0, <= horizon_s / 2; at least one sample)\n  margin_N: 1.5         # bounds\
-      \ tightened by this much for the forecast error (>= 0)\n  objective: bound \
-      \     # bound: least heat of the correction; energy: of the whole low-passed\
-      \ force\n  calibration_seed_offset: 1000  # forecast fitted on an unconstrained\
-      \ run with seed + this (!= 0)\n"
+      \ tf_s: 1.39e-4\n\nallocator:\n  kind: pb              # none | smb | pb | optimal\
+      \   (python -m hfd_sim.run --allocator overrides)\n  smb:\n    kz: 1000.0  \
+      \        # Zaccarian's K_z (eq. 1.15), B_perp = [1, -1]/sqrt(2)\n  pb:     \
+      \              # proxy-based allocator, \xA73.4.2.2\n    hv_order: 3       \
+      \  # D_d: Butterworth order of H_v = D_ol/D_d (eq. 3.39)\n    hv_cutoff_hz:\
+      \ 16.0  # allocator bandwidth\n    omega0_hz: 10.0     # W_d resonance (eq.\
+      \ 3.41)\n    zeta: 0.01\n    epsilon_rad_s: 1.0e-5\n    k_al: null         \
+      \ # FB gain; null = K_crit / gain_margin from the roots of theta(s)\n    gain_margin:\
+      \ 2.0    # > 1; 2.0 = 6 dB below the gain where theta(s) becomes unstable\n\
+      \    h0_order: 6         # H0 of eq. (3.43), Butterworth; >= hv_order + 2\n\
+      \    h0_cutoff_hz: 100.0 # not given in the thesis; see README \"Design choices\"\
+      \n    use_ff: true\n    use_fb: true\n    anti_windup: true   # model-recovery\
+      \ anti-windup of H_fb when v is bounded\n  optimal:              # causal LQ-preview\
+      \ allocator (README \"The optimal allocator\"); nothing\n                  \
+      \      # here describes a disturbance: the cut's structure is identified online\n\
+      \    epsilon: 1.0e-4     # LQ penalty on v^2 relative to r1 + r2 (> 0); costs\
+      \ < 0.5 % of the floor\n    window_s: 0.4       # identification window of the\
+      \ measured cut force (> 0)\n    reidentify_s: 0.05  # time between two identifications\
+      \ (> 0, <= window_s)\n    max_harmonics: 8    # harmonics kept per identification\
+      \ (0 .. 32)\n    peak_ratio: 30.0    # a harmonic stands this far above its\
+      \ spectral neighbourhood (> 1)\n    max_frequency_hz: 500.0  # upper end of\
+      \ the harmonic search (also <= 0.4 * rate_hz)\n    dc_drift: 1.0e-3    # DC\
+      \ random-walk variance per sample, relative to the residual's\n    harmonic_drift_hz:\
+      \ 0.5   # amplitude/phase bandwidth allowed to each harmonic\n    u0_tolerance_N:\
+      \ 1.0e-3   # |u0 received - u0 of the model| counted as a mismatch\n    min_force_N:\
+      \ 1.0e-3 # a window whose |d| stays below this is not identified (before the\
+      \ cut)\n\nsaturation:             # constraint handler (\xA73.3.3): pb and optimal;\
+      \ raw limits for every allocator\n  force_limit_N: null   # symmetric bound\
+      \ on |u1| and |u2|; null = none (--force-limit overrides)\n  lowpass_hz: 16.0\
+      \      # bounds act on the forces low-passed at this cutoff (> 0)\n  horizon_s:\
+      \ 0.040      # receding horizon of the correction (> 0)\n  solve_period_s: 0.001\
+      \ # time between two solves (> 0, <= horizon_s / 2; at least one sample)\n \
+      \ margin_N: 1.5         # bounds tightened by this much for the forecast error\
+      \ (>= 0)\n  objective: bound      # bound: least heat of the correction; energy:\
+      \ of the whole low-passed force\n  calibration_seed_offset: 1000  # forecast\
+      \ fitted on an unconstrained run with seed + this (!= 0)\n  raw_limit_N: [444.0,\
+      \ 1000.0]   # hard raw |u1|, |u2| [screw_drive, linear_motor]; null = the\n\
+      \                        # thesis conditions. 444 N: the Roh'lix nut (thesis\
+      \ \xA72.3.1); 1000 N for\n                        # the linear motor is our\
+      \ assumption (no figure in the thesis)\n"
     hfd.scenario_source: /work/main/config/scenarios/thesis_table_3_2.yaml
     hfd.allocator: pb
     hfd.force_limit_N: ''
@@ -285,7 +303,7 @@ rosbag2_bagfile_information:
       kd=101000.0, tf=0.000139), smb=SmbDesign(kz=1000.0), pb=PbDesign(hv_order=3,
       hv_cutoff_hz=16.0, omega0_hz=10.0, zeta=0.01, epsilon=1e-05, k_al=None, gain_margin=2.0,
       h0_order=6, h0_cutoff_hz=100.0, use_ff=True, use_fb=True, anti_windup=True),
-      optimal=OptimalDesign(epsilon=1e-06, window_s=0.4, reidentify_s=0.05, max_harmonics=8,
+      optimal=OptimalDesign(epsilon=0.0001, window_s=0.4, reidentify_s=0.05, max_harmonics=8,
       peak_ratio=30.0, max_frequency_hz=500.0, dc_drift=0.001, harmonic_drift_hz=0.5,
       u0_tolerance_N=0.001, min_force_N=0.001), saturation=SaturationConfig(force_limit=None,
       lowpass_hz=16.0, horizon_s=0.04, solve_period_s=0.001, margin=1.5, objective='bound',
