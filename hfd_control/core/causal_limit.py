@@ -66,6 +66,11 @@ from .optimal import NominalLoop, OptimalDesign, backward_preview, null_space_lq
 from .plant import TwoMassPlant
 
 
+#: the LQ penalty of the limit (relative to r1 + r2): negligible, and not the allocator's design
+#: (with the true future it reproduces the floor to 1e-6)
+LIMIT_EPSILON = 1e-6
+
+
 def _forward(Ac: np.ndarray, b: np.ndarray, f: np.ndarray) -> np.ndarray:
     """States ``x[m]`` (n×n_x) of ``x[m+1] = A_c x[m] + b f[m]``, ``x[0] = 0``, on the modes."""
     lam, V = np.linalg.eig(Ac)
@@ -117,7 +122,7 @@ def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
     if not (isinstance(info_lag, (int, np.integer)) and 0 <= info_lag <= 1000):
         raise ConfigError(f'causal_limit: info_lag must be an integer in 0..1000 samples, '
                           f'got {info_lag!r}')
-    design = design or OptimalDesign()
+    design = design or OptimalDesign(epsilon=LIMIT_EPSILON)
     plant = plant or TwoMassPlant(sc.plant, dt)
     R = sc.motors.R
     null = dynamic_null_space(plant)

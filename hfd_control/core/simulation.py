@@ -28,7 +28,7 @@ from .filters import lowpass_block
 from .metrics import compute_metrics
 from .nominal import NominalController
 from .nullspace import dynamic_null_space, static_null_space, zero_map
-from .optimal import NominalLoop, OptimalAllocator, OptimalDesign, null_space_lq
+from .optimal import NominalLoop, OptimalAllocator, null_space_lq
 from .plant import TwoMassPlant
 from .saturation import ForceLimits, RecedingHorizon, SaturationHandler
 from .trajectory import TrajectoryGenerator, profile
@@ -217,9 +217,7 @@ def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None
     sample is missing from the log."""
     if sc.allocator == 'smb' or len(log.t) < 16 or not np.all(np.isfinite(log.d)):
         return None
-    # a fixed, negligible penalty on v (not the allocator's design): the limit is the run's
-    return float(causal_limit(sc, log.u0, log.d, plant, OptimalDesign(epsilon=1e-6))
-                 ['P_causal_W'])
+    return float(causal_limit(sc, log.u0, log.d, plant)['P_causal_W'])
 
 
 def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> RunResult:

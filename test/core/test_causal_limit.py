@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from hfd_control.core.causal_limit import causal_limit
+from hfd_control.core.causal_limit import LIMIT_EPSILON, causal_limit
 from hfd_control.core.disturbance import disturbance_sequence
 from hfd_control.core.errors import ConfigError
 from hfd_control.core.metrics import energy_floor
 from hfd_control.core.nominal import NominalController
 from hfd_control.core.nullspace import dynamic_null_space
-from hfd_control.core.optimal import NominalLoop, OptimalDesign, null_space_lq
+from hfd_control.core.optimal import NominalLoop, null_space_lq
 from hfd_control.core.plant import TwoMassPlant
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import run_offline
@@ -96,7 +96,7 @@ def _brute_force(sc, u0, d, plant, lag):
     n, dt = len(d), sc.dt
     null = dynamic_null_space(plant)
     R = sc.motors.R
-    K, Ac, g = null_space_lq(null, R, OptimalDesign().epsilon)
+    K, Ac, g = null_space_lq(null, R, LIMIT_EPSILON)
     loop = NominalLoop.build(plant.model, NominalController(sc.plant, sc.controller, dt))
     cfg = sc.disturbance
     quiet = dataclasses.replace(cfg, noise_sigma=0.0)
