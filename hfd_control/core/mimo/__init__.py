@@ -1,0 +1,1 @@
+"""Proxy-based control allocation for any over-actuated LTI plant (thesis Ch. 4-5)."""
