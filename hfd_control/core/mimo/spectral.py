@@ -168,4 +168,5 @@ def cancel(num, den, rtol: float = 1e-6):
             rn.pop(match[0])
         else:
             keep_d.append(r)
-    return kn / kd * np.real(np.poly(rn)), np.real(np.poly(keep_d))
+    return (np.atleast_1d(kn / kd * np.real(np.poly(rn))),
+            np.atleast_1d(np.real(np.poly(keep_d))))
