@@ -14,14 +14,14 @@ from pathlib import Path
 import numpy as np
 
 from .core.errors import HfdError
-from .core.mimo import polymat as pm
 from .core.mimo.scenario import load_scenario
 from .core.mimo.simulation import ALLOCATORS, build_system, metrics, simulate
 from .core.mimo.spectral import cancel
 
 # thesis Table 4.1 (max |Δy|, P̄_total, P1, P2, P3, P_total), for the side-by-side print
 THESIS_TABLE_4_1 = {
-    'thesis_4_4_step': {'none': (0, 263, 309, 21, 0, 331), 'smb': (1.00, 5.2, 0.04, 0.08, 1.92, 2.04),
+    'thesis_4_4_step': {'none': (0, 263, 309, 21, 0, 331),
+                        'smb': (1.00, 5.2, 0.04, 0.08, 1.92, 2.04),
                         'pb': (3e-5, 8.88, 0.07, 0.05, 1.94, 2.06)},
     'thesis_4_4_sine': {'none': (0, 14.87, 9.90, 0.11, 0, 10.02),
                         'smb': (0.46, 8.52, 7.68, 0.20, 0.08, 7.97),

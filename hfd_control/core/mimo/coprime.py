@@ -122,7 +122,9 @@ def minimal_null_basis(NG, rtol: float = 1e-9, max_degree: int | None = None) ->
             U_, _, _ = np.linalg.svd(resid, full_matrices=False)
             for c in range(min(need, nr - len(basis))):
                 vec = U_[:, c].reshape(k + 1, nu)
-                basis.append(vec / np.max(np.abs(vec)))
+                vec = vec / np.max(np.abs(vec))
+                vec[np.abs(vec) < 1e3 * np.finfo(float).eps] = 0.0    # rounding residue
+                basis.append(vec)
         if len(basis) >= nr:
             break
     if len(basis) < nr:

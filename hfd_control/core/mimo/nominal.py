@@ -29,7 +29,7 @@ class LqgDesign:
     r: tuple = (1.0, 1.0)           # weights on the driven inputs
     process_noise: float = 1.0      # variance of the disturbance-channel noise
     state_noise: float = 1e-3       # variance on every state
-    measurement_noise: float = 1e-2 # variance of the output noise
+    measurement_noise: float = 1e-2  # variance of the output noise
 
     def __post_init__(self):
         if len(self.r) != len(self.inputs):

@@ -202,7 +202,8 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> LtiScena
     pbd = dict(alloc.get('pb') or {})
     _known(pbd, 'allocator.pb', tuple(f.name for f in fields(MimoPbDesign)))
     for key, value in pbd.items():
-        pbd[key] = int(value) if key == 'prefilter_order' else _number(value, f'allocator.pb.{key}')
+        pbd[key] = (int(value) if key == 'prefilter_order'
+                    else _number(value, f'allocator.pb.{key}'))
     return LtiScenario(name=str(data.get('name', Path(source).stem)), plant=plant,
                        disturbance=profile, dt=dt, duration=duration, steady_window=window,
                        nominal=lqg, smb_kz=kz, pb=MimoPbDesign(**pbd))

@@ -65,7 +65,23 @@ def _freq_scale(P) -> float:
 
 def stable_factor(V) -> np.ndarray:
     """Minimum-phase ``Φ`` with ``Φ*Φ = V*V`` for a column-reduced polynomial ``V``
-    (``m × n``, ``m ≥ n``) with no zeros on the imaginary axis (Riccati construction above)."""
+    (``m × n``, ``m ≥ n``) with no zeros on the imaginary axis (Riccati construction above).
+
+    Scaled first: ``V(s) = V̂(s/w) diag(c)`` (``w`` the roots' geometric mean, ``c`` the
+    column sizes), so ``Φ(s) = Φ̂(s/w) diag(c)``; the HFD's coefficients span 1e-5..1e13.
+    """
+    V = pm.trim(pm.as_polymat(V))
+    w = _freq_scale(V)
+    L = V.shape[2]
+    up = w ** np.arange(L - 1, -1, -1)
+    Vh = V * up
+    c = np.max(np.abs(Vh), axis=(0, 2))
+    phi_h = _stable_factor_scaled(Vh / c[None, :, None])
+    Lp = phi_h.shape[2]
+    return phi_h / w ** np.arange(Lp - 1, -1, -1) * c[None, :, None]
+
+
+def _stable_factor_scaled(V) -> np.ndarray:
     V = pm.trim(pm.as_polymat(V))
     m, n, Lv = V.shape
     c = pm.col_degrees(V)
@@ -73,14 +89,15 @@ def stable_factor(V) -> np.ndarray:
     if np.linalg.matrix_rank(Dv) < n:
         raise DesignError('spectral factorisation needs a column-reduced basis (its leading '
                           'column coefficient matrix has full column rank)')
-    w = _freq_scale(V)
+    w = 1.0
     blocks_A, cols_C = [], []
     Delta = np.zeros((n, n, int(c.max()) + 1))
     for j in range(n):
         delta = np.poly(-w * np.ones(c[j])) if c[j] > 0 else np.ones(1)
         Delta[j, j, Delta.shape[2] - len(delta):] = delta
-        rem = pm.pad(V[:, j:j + 1], max(Lv, len(delta)))[:, 0] - np.outer(Dv[:, j],
-                                                                           pm.pad(delta[None, None], max(Lv, len(delta)))[0, 0])
+        Lj = max(Lv, len(delta))
+        rem = pm.pad(V[:, j:j + 1], Lj)[:, 0] - np.outer(Dv[:, j],
+                                                         pm.pad(delta[None, None], Lj)[0, 0])
         if c[j] > 0:
             Aj = np.zeros((c[j], c[j]))
             Aj[:-1, 1:] = np.eye(c[j] - 1)
