@@ -113,3 +113,33 @@ def test_hfd_is_the_n2_case_of_the_same_code():
     # Ψ is ψ(s) up to the scale of D (Popov: monic G1n), eq. (3.33)
     psi = np.trim_zeros(d.psi[0, 0], 'f')
     assert np.allclose(psi * plant.g1n[0], ref.psi, rtol=1e-9)
+
+
+def test_general_plant_two_outputs_four_inputs_full_R():
+    """Any n_u > n_y and any SPD R (here 2 outputs, 4 inputs, R with off-diagonal terms, a
+    seeded random stable plant): G [N; −D] = 0, Π = ΨΨ* (eq. 4.22), [β_p, −β_r][N; −D] = Ψ*
+    (eq. 4.19 with 4.13: Ψ⁻¹ X* R X = Ψ⁻¹ Π), and |u_D|² = δuᵀRδu on the null space (eq. 4.21)."""
+    rng = np.random.default_rng(3)
+    n, nu, ny = 4, 4, 2
+    A = rng.normal(size=(n, n))
+    A -= (np.max(np.linalg.eigvals(A).real) + 0.5) * np.eye(n)
+    B, C = rng.normal(size=(n, nu)), rng.normal(size=(ny, n))
+    M = rng.normal(size=(nu, nu))
+    R = M @ M.T + nu * np.eye(nu)
+    NG, _ = numerator_matrix(A, B, C, np.zeros((ny, nu)))
+    d = proxy_design(right_coprime_fraction(NG, ny), R)
+    X = d.fraction.X
+    assert X.shape[:2] == (nu, nu - ny)
+    for s in (0.3j, 1.5 + 0.7j, 4j):
+        Xs = pm.evaluate(X, s)
+        assert np.abs(pm.evaluate(NG, s) @ Xs).max() < 1e-9 * np.abs(pm.evaluate(NG, s)).max()
+        psi, psi_adj = pm.evaluate(d.psi, s), pm.evaluate(pm.adjoint(d.psi), s)
+        pi = pm.evaluate(d.pi, s)
+        assert np.abs(psi @ psi_adj - pi).max() < 1e-8 * np.abs(pi).max()
+        assert np.abs(d.proxy_response(s) @ Xs - psi_adj).max() < 1e-8 * np.abs(psi_adj).max()
+        if s.real == 0:
+            du = Xs @ (rng.normal(size=2) + 1j * rng.normal(size=2))
+            ud = d.proxy_response(s) @ du
+            ref = np.vdot(du, R @ du).real
+            assert abs(np.vdot(ud, ud).real - ref) < 1e-8 * ref
+    assert np.all(np.roots(d.den).real < 0)
