@@ -53,3 +53,14 @@ def test_per_sample_equals_composite(system, kind):
     assert np.abs(y_all - ref['y']).max() <= rel * np.abs(ref['y']).max()
     if kind == 'pb':
         assert np.abs(alloc.proxy - ref['u_D'][-1]).max() <= rel * np.abs(ref['u_D']).max()
+
+
+def test_mimo_core_imports_without_rclpy():
+    """STYLE §1 for the new package: the MIMO core and its CLI import with rclpy unavailable."""
+    import subprocess
+    import sys
+    code = ('import sys; sys.modules["rclpy"] = None\n'
+            'import hfd_control.core.mimo.blocks, hfd_control.core.mimo.simulation\n'
+            'import hfd_control.mimo\n'
+            'assert "rclpy" not in {m for m in sys.modules if sys.modules[m] is not None}\n')
+    subprocess.run([sys.executable, '-c', code], check=True, timeout=60)
