@@ -40,12 +40,6 @@ def pad(P, length: int) -> np.ndarray:
     return out
 
 
-def add(*mats) -> np.ndarray:
-    """Sum of polynomial matrices of equal shape."""
-    L = max(as_polymat(m).shape[2] for m in mats)
-    return sum(pad(m, L) for m in mats)
-
-
 def mul(P, Q) -> np.ndarray:
     """Product ``P(s) Q(s)``."""
     P, Q = as_polymat(P), as_polymat(Q)
@@ -90,11 +84,6 @@ def col_degrees(P, tol: float = 0.0) -> np.ndarray:
     P = as_polymat(P)
     return np.array([max(entry_degree(P[i, j], tol) for i in range(P.shape[0]))
                      for j in range(P.shape[1])])
-
-
-def row_degrees(P, tol: float = 0.0) -> np.ndarray:
-    """Row degrees (−1 for a zero row)."""
-    return col_degrees(as_polymat(P).transpose(1, 0, 2), tol)
 
 
 def col_leading(P, degrees=None) -> np.ndarray:

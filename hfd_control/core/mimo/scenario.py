@@ -217,13 +217,3 @@ def load_scenario(path) -> LtiScenario:
     except OSError as exc:
         raise ConfigError(f'cannot read scenario {p}: {exc}') from exc
     return scenario_from_dict(data, str(p))
-
-
-def is_lti_scenario(path) -> bool:
-    """Whether a scenario file describes a generic LTI plant (``plant.kind: lti``)."""
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError):
-        return False
-    return isinstance(data, dict) and isinstance(data.get('plant'), dict) and \
-        data['plant'].get('kind') == 'lti'
