@@ -62,6 +62,15 @@ def test_case_b_pb_far_below_smb(results):
     assert abs(b['pb']['P_total_W'] - p_ocs) <= 0.05 * p_ocs
 
 
+def test_energy_excess_is_the_proxy_power_eq_4_21(results):
+    """Eq. (4.21) in steady state: runs with the same output have the same optimum, so
+    P_total − |u_D|² agrees between none and PB (to 0.1 %, the steady window's leakage)."""
+    for case in 'ab':
+        r = results[case]
+        opt = [r[k]['P_total_W'] - r[k]['proxy_power'] for k in ('none', 'pb')]
+        assert abs(opt[0] - opt[1]) <= 1e-3 * opt[1]
+
+
 def test_bad_scenario_names_the_field():
     with pytest.raises(ConfigError, match=r'plant\.R must be'):
         scenario_from_dict({'plant': {'kind': 'lti', 'A': [[-1.0]], 'B': [[1.0, 1.0]],

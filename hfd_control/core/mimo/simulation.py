@@ -82,7 +82,11 @@ def discrete_null_map(plant_d: Block, n_u: int, X0: np.ndarray, order: int,
     NGz, _ = numerator_matrix(plant_d.A, plant_d.B[:, :n_u], plant_d.C, plant_d.D[:, :n_u])
     frz = right_coprime_fraction(NGz)
     Xz = frz.X
-    T = np.linalg.lstsq(pm.evaluate(Xz, 1.0).real, X0, rcond=None)[0]
+    X1 = pm.evaluate(Xz, 1.0).real
+    T = np.linalg.lstsq(X1, X0, rcond=None)[0]
+    if np.abs(X1 @ T - X0).max() > 1e-6 * np.abs(X0).max():
+        raise DesignError('the sampled and the continuous null spaces differ at DC '
+                          '(G(z=1) should equal G(s=0) for a ZOH plant)')
     _, a = butterworth(order, cutoff_hz)
     az = np.real(np.poly(np.exp(np.roots(a) * dt)))
     num = -np.einsum('ikl,kj->ijl', Xz, T) * np.polyval(az, 1.0)
