@@ -142,8 +142,8 @@ class _RecAllocator:
     def __init__(self, block, sig):
         self._b, self._s = block, sig
 
-    def output(self):
-        return self._b.output()
+    def output(self, z=None):
+        return self._b.output(z)
 
     def update(self, u0_1, u0_2, u1, u2, v_applied, z=None):
         self._b.update(u0_1, u0_2, u1, u2, v_applied, z)

@@ -1,9 +1,10 @@
 """Control allocators behind one interface (thesis Fig. 3.1-3.2, §3.3, §3.4.2.2, eq. 1.15).
 
-Per sample ``k``: ``output()`` gives ``v[k]`` from the state after ``k−1`` (strictly proper), the
-saturation handler turns it into the applied ``v̂[k]`` and the forces ``u[k]``, then
-``update(u0_1, u0_2, u1, u2, v_applied, z)`` advances the allocator (``z``: the plant state of
-sample k; only :class:`~hfd_control.core.optimal.OptimalAllocator` uses it).
+Per sample ``k``: ``output(z)`` gives ``v[k]`` from the state after ``k−1`` (strictly proper;
+``z`` is the plant state of sample k, which only
+:class:`~hfd_control.core.optimal.OptimalAllocator` reads: ``needs_state``), the saturation
+handler turns it into the applied ``v̂[k]`` and the forces ``u[k]``, then
+``update(u0_1, u0_2, u1, u2, v_applied, z)`` advances the allocator.
 
 * :class:`NoAllocator` — ``v = 0``.
 * :class:`SmbAllocator` — Zaccarian's static-model-based allocator (eq. 1.15): ``u = u0 + B⊥ w``,
@@ -28,7 +29,7 @@ class NoAllocator:
     def __init__(self):
         self.proxy = (0.0, 0.0)
 
-    def output(self) -> float:
+    def output(self, z=None) -> float:
         return 0.0
 
     def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
@@ -54,7 +55,7 @@ class SmbAllocator:
         self.w = 0.0
         self.proxy = (0.0, 0.0)
 
-    def output(self) -> float:
+    def output(self, z=None) -> float:
         return self.w
 
     def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
@@ -136,7 +137,7 @@ class ProxyAllocator:
         self._v = 0.0
         self.proxy = (0.0, 0.0)
 
-    def output(self) -> float:
+    def output(self, z=None) -> float:
         self._v = float(self._Cv @ self.x)
         return self._v
 

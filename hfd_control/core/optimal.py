@@ -350,9 +350,9 @@ class OptimalAllocator:
         self._c = self._preview(np.asarray(reference, dtype=float), W)
         self._ref = np.asarray(reference, dtype=float)
         self._n_ref = n_ref = len(self._ref)
-        # per-sample exogenous inputs [r[k], r[k+1], c[k+2]]; one row more for after the plan
-        ref_ext = np.vstack([self._ref, self._ref[-1:], self._ref[-1:]])
-        self._E = np.hstack([ref_ext[:n_ref + 1], ref_ext[1:n_ref + 2], self._c[2:n_ref + 3]])
+        # per-sample exogenous inputs of output(): [r[k], c[k+1]]; one row more after the plan
+        ref_ext = np.vstack([self._ref, self._ref[-1:]])
+        self._E = np.hstack([ref_ext[:n_ref + 1], self._c[1:n_ref + 2]])
         # plant-side helpers
         self._bd_pinv = loop.b_d / float(loop.b_d @ loop.b_d)
         self._default_pole = (float(np.exp(-2 * np.pi * 16.0 * dt)) if default_pole is None
@@ -385,59 +385,60 @@ class OptimalAllocator:
         Q[:, :nl] = self._CtR @ loop.C
         S = self._stein(A_e, Q)
         Br = np.vstack([loop.B_r, np.zeros((nd, 3))])
-        # state X = [x_n, x_null, x_pid, x_d, x_prev, u_prev]; inputs U = [u0, u, v̂, z, r, r1, c]
+        # state X = [x_n, x_null, x_pid, x_d, x_prev, u_prev]
         sn, snull = slice(0, nn), slice(nn, nn + 4)
         sp = slice(snull.stop, snull.stop + nc)
         sd = slice(sp.stop, sp.stop + nd)
         sx, su = slice(sd.stop, sd.stop + 4), slice(sd.stop + 4, sd.stop + 6)
         nX = su.stop
-        iu0, iu, iv, iz = nX + np.arange(2), nX + 2 + np.arange(2), nX + 4, nX + 5 + np.arange(4)
-        ir, ir1, ic = nX + 9 + np.arange(3), nX + 12 + np.arange(3), nX + 15 + np.arange(nn)
-        nU = 15 + nn
-        rows = nX + 4
-        M = np.zeros((rows, nX + nU))
-        o_v, o_d, o_r = nX, nX + 1, nX + 2 + np.arange(2)
-        # d_meas = b_d⁺ (z − A_p x_prev − B_u u_prev)
-        Md = np.zeros(nX + nU)
+        # output(z[k]): inputs [z, r[k], c[k+1]] -> [x̂_d[k|k−1]; v[k]; d[k−1]]
+        iz, ir, ic = nX + np.arange(4), nX + 4 + np.arange(3), nX + 7 + np.arange(nn)
+        Mo = np.zeros((nd + 2, nX + 7 + nn))
+        # d[k−1] = b_d⁺ (z[k] − A_p x_prev − B_u u_prev)   (exact for the ZOH plant)
+        Md = np.zeros(Mo.shape[1])
         Md[iz] = self._bd_pinv
         Md[sx] = -self._bd_pinv @ loop.A_p
         Md[su] = -self._bd_pinv @ loop.B_u
-        M[o_d] = Md
-        # x̂_d[k|k−1] = A_d (I − L C_d) x̂_d[k−1|k−2] + A_d L d_meas
-        Mxd = np.zeros((nd, nX + nU))
+        Mo[nd + 1] = Md
+        # x̂_d[k|k−1] = A_d (I − L C_d) x̂_d[k−1|k−2] + A_d L d[k−1]
+        Mxd = np.zeros((nd, Mo.shape[1]))
         Mxd[:, sd] = model.A @ (np.eye(nd) - np.outer(model.L, model.C))
         Mxd += np.outer(model.A @ model.L, Md)
-        M[sd] = Mxd
-        # ξ[k] = [z − x_null, x_pid, x̂_d[k|k−1]]
-        Mxi = np.zeros((ne, nX + nU))
+        Mo[:nd] = Mxd
+        # ξ[k] = [z − x_null, x_pid, x̂_d[k|k−1]];  b̂[k+1] = S (A_e ξ + B_r r[k]) + c[k+1]
+        Mxi = np.zeros((ne, Mo.shape[1]))
         Mxi[:4, iz] = np.eye(4)
         Mxi[:4, snull] = -np.eye(4)
         Mxi[4:nl, sp] = np.eye(nc)
         Mxi[nl:] = Mxd
-        # b̂[k+2] = S (A_e² ξ + A_e B_r r + B_r r1) + c[k+2]
-        Mb = S @ (A_e @ A_e) @ Mxi
-        Mb[:, ir] += S @ A_e @ Br
-        Mb[:, ir1] += S @ Br
+        Mb = S @ A_e @ Mxi
+        Mb[:, ir] += S @ Br
         Mb[:, ic] += np.eye(nn)
-        # x_n[k+1] = A_n x_n + B_n v̂ ;  v[k+1] = −K x_n[k+1] − G⁻¹B_nᵀ b̂[k+2]
-        Mxn = np.zeros((nn, nX + nU))
-        Mxn[:, sn] = self._An
-        Mxn[:, iv] = self._Bn
-        M[sn] = Mxn
-        M[o_v] = -self.K @ Mxn - self._g @ Mb
-        # x_null[k+1] = A_p x_null + B_u (u − u0);  x_pid[k+1] from ξ_cl and r
-        M[snull, snull] = loop.A_p
-        M[snull, iu] = loop.B_u
-        M[snull, iu0] = -loop.B_u
-        M[sp] = loop.A[4:] @ Mxi[:nl]
-        M[sp, ir[0]:ir[-1] + 1] += loop.B_r[4:]
-        M[sx, iz] = np.eye(4)
-        M[su, iu] = np.eye(2)
-        # u0 residual = C ξ_cl + D_r r − u0
-        Mr = loop.C @ Mxi[:nl]
-        Mr[:, ir] += loop.D_r
-        Mr[:, iu0] -= np.eye(2)
-        M[o_r] = Mr
+        # v[k] = −K x_n[k] − G⁻¹B_nᵀ b̂[k+1]
+        Mo[nd] = -self._g @ Mb
+        Mo[nd, sn] -= self.K
+        # update(k): inputs [u0, u, v̂, z, r[k]] -> [X(k+1); u0 residual]
+        ju0, ju, jv = nX + np.arange(2), nX + 2 + np.arange(2), nX + 4
+        jz, jr = nX + 5 + np.arange(4), nX + 9 + np.arange(3)
+        Mu = np.zeros((nX + 2, nX + 12))
+        Mu[sn, sn] = self._An                        # x_n[k+1] = A_n x_n + B_n v̂
+        Mu[sn, jv] = self._Bn
+        Mu[snull, snull] = loop.A_p                  # x_null[k+1] = A_p x_null + B_u (u − u0)
+        Mu[snull, ju] = loop.B_u
+        Mu[snull, ju0] = -loop.B_u
+        xi_cl = np.zeros((nl, nX + 12))              # ξ_cl[k] = [z − x_null, x_pid]
+        xi_cl[:4, jz] = np.eye(4)
+        xi_cl[:4, snull] = -np.eye(4)
+        xi_cl[4:, sp] = np.eye(nc)
+        Mu[sp] = loop.A[4:] @ xi_cl                  # the PID copy
+        Mu[sp, jr[0]:jr[-1] + 1] += loop.B_r[4:]
+        Mu[sd, sd] = np.eye(nd)                      # x̂_d is output()'s
+        Mu[sx, jz] = np.eye(4)
+        Mu[su, ju] = np.eye(2)
+        Mr = loop.C @ xi_cl                          # u0 residual = C ξ_cl + D_r r − u0
+        Mr[:, jr[0]:jr[-1] + 1] += loop.D_r
+        Mr[:, ju0] -= np.eye(2)
+        Mu[nX:] = Mr
         X = self._X if self.dmodel is not None else np.zeros(nX)
         newX = np.zeros(nX)
         if self.dmodel is not None:
@@ -445,10 +446,10 @@ class OptimalAllocator:
             newX[:os_.start] = X[:os_.start]
             newX[sd.stop:] = X[os_.stop:]
         newX[sd] = xd
-        self._X, self._sd, self._nX = newX, sd, nX
-        self._M, self._S, self._Br = M, S, Br
-        self._XU = np.zeros(nX + nU)
-        self._iu0 = nX
+        self._X, self._sd, self._nX, self._nd = newX, sd, nX, nd
+        self._Mo, self._Mu, self._S, self._Br = Mo, Mu, S, Br
+        self._XO = np.zeros(Mo.shape[1])
+        self._XU = np.zeros(Mu.shape[1])
         self.dmodel = model
 
     def _identify(self) -> None:
@@ -486,37 +487,49 @@ class OptimalAllocator:
         found = {f: n for f, n in held.items() if f}
         return max(found, key=found.get) if found else ()
 
-    def output(self) -> float:
-        return self._v
-
-    def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
+    def output(self, z=None) -> float:
+        """``v[k]`` from the state after sample ``k−1`` and the plant state ``z[k]``
+        ``(z1, z2, ż1, ż2)`` [m, m/s] of this sample (it measures ``d[k−1]``)."""
         if z is None:
             raise ConfigError('the optimal allocator needs the plant state z of every sample '
                               '(/hfd/joint_states)')
         k = self._k
-        nX = self._nX
-        XU = self._XU
-        XU[:nX] = self._X
+        nX, nd = self._nX, self._nd
+        XO = self._XO
+        XO[:nX] = self._X
         z1, z2, dz1, dz2 = z
-        # with model recovery the LQ state follows the allocator's own v, not the handler's v̂:
-        # a low-pass correction v̂ − v is the handler's to plan and unwind over its horizon, and
-        # the LQ would fight it (measured: 46.8 W at ±100 N without, 1.02 W with)
-        XU[nX:nX + 9] = (u0_1, u0_2, u1, u2, self._v if self.model_recovery else v_applied,
-                         z1, z2, dz1, dz2)
-        XU[nX + 9:] = self._E[k if k < self._n_ref else self._n_ref]
-        out = self._M @ XU
-        self._X = out[:nX]
-        self._v = float(out[nX])
-        r1, r2 = out[nX + 2], out[nX + 3]
-        tol = self.design.u0_tolerance_N
-        if r1 > tol or r1 < -tol or r2 > tol or r2 < -tol:
-            self.mismatches += 1
+        XO[nX:nX + 4] = (z1, z2, dz1, dz2)
+        XO[nX + 4:] = self._E[k if k < self._n_ref else self._n_ref]
+        out = self._Mo @ XO
+        self._X[self._sd] = out[:nd]
+        self._v = float(out[nd])
+        self._z = (z1, z2, dz1, dz2)
         if k > 0:
-            self._dbuf[self._pos] = out[nX + 1]
+            self._dbuf[self._pos] = out[nd + 1]
             self._pos = (self._pos + 1) % self._win
             self._count += 1
             if self._count % self._reid == 0:
                 self._identify()
+        return self._v
+
+    def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
+        """Advance with sample ``k`` (``z`` is the one :meth:`output` took; ignored here)."""
+        k = self._k
+        nX = self._nX
+        XU = self._XU
+        XU[:nX] = self._X
+        # with model recovery the LQ state follows the allocator's own v, not the handler's v̂:
+        # a low-pass correction v̂ − v is the handler's to plan and unwind over its horizon, and
+        # the LQ would fight it (measured: 46.8 W at ±100 N without, 1.02 W with)
+        XU[nX:nX + 5] = (u0_1, u0_2, u1, u2, self._v if self.model_recovery else v_applied)
+        XU[nX + 5:nX + 9] = self._z
+        XU[nX + 9:] = self._ref[k if k < self._n_ref else self._n_ref - 1]
+        out = self._Mu @ XU
+        self._X = out[:nX]
+        r1, r2 = out[nX], out[nX + 1]
+        tol = self.design.u0_tolerance_N
+        if r1 > tol or r1 < -tol or r2 > tol or r2 < -tol:
+            self.mismatches += 1
         self._k = k + 1
 
     def reset(self) -> None:
@@ -534,6 +547,5 @@ class OptimalAllocator:
         self._freq_key: Tuple[float, ...] = ()
         self._since = 0
         self.proxy = (0.0, 0.0)
-        # v[0]: plant at rest, the first reference sample ahead
-        xi1 = self._Br @ self._ref[0]
-        self._v = float(-self._g @ (self._S @ xi1 + self._c[1]))
+        self._v = 0.0
+        self._z = (0.0, 0.0, 0.0, 0.0)

@@ -5,7 +5,7 @@ One sample ``k`` (SPEC §4)::
     z = plant.output()                       # z[k]
     y_d, v_d, a_d = trajectory.sample(k)
     u0 = controller.step(y_d, v_d, a_d, z2)  # u0[k]
-    v = allocator.output()                   # from the allocator state after k−1
+    v = allocator.output(z)                  # from the allocator state after k−1 (and z[k])
     u1, u2, v̂ = saturation.step(*u0, v)      # u[k]
     allocator.update(*u0, u1, u2, v̂)
     plant.update(u1, u2, d[k])               # integrate to k+1
@@ -179,7 +179,7 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
         zk = plant.output()
         yd, vd, ad = traj.sample(k)
         u01, u02 = ctrl.step(yd, vd, ad, zk[1])
-        vk = alloc.output()
+        vk = alloc.output(zk)
         u1, u2, va = sat.step(u01, u02, vk)
         alloc.update(u01, u02, u1, u2, va, zk)
         plant.update(u1, u2, d_list[k])
@@ -210,6 +210,11 @@ def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> 
     return head
 
 
+#: samples between the last cut force the loop knows and the v it informs: v[k] is chosen with
+#: the plant state z[k], which reveals d[k−1] (core.optimal), so the limit is taken at lag 1
+LOOP_INFO_LAG = 1
+
+
 def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None
                      ) -> Optional[float]:
     """``P_causal`` of the run (:mod:`~hfd_control.core.causal_limit`), or None where the logged
@@ -217,7 +222,7 @@ def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None
     sample is missing from the log."""
     if sc.allocator == 'smb' or len(log.t) < 16 or not np.all(np.isfinite(log.d)):
         return None
-    return float(causal_limit(sc, log.u0, log.d, plant)['P_causal_W'])
+    return float(causal_limit(sc, log.u0, log.d, plant, info_lag=LOOP_INFO_LAG)['P_causal_W'])
 
 
 def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> RunResult:

@@ -1,9 +1,11 @@
-"""Allocator node: publishes ``v[k]``; updates on ``u0[k]``, ``u[k]``, ``v̂[k]`` (and, for the
-optimal allocator, the plant state ``z[k]`` of ``/hfd/joint_states``).
+"""Allocator node: publishes ``v[k]``; updates on ``u0[k]``, ``u[k]``, ``v̂[k]``.
 
 ``v[k]`` depends only on the allocator state after sample k-1 (its filters are strictly proper),
 so it is published as soon as the update with sample k-1 is done; ``v`` of the first sample goes
-out when the first nominal force arrives.
+out when the first nominal force arrives. The optimal allocator (``needs_state``) also reads the
+plant state ``z[k]`` of ``/hfd/joint_states`` for ``v[k]`` (it measures the cut force of sample
+k-1 from it): its ``v[k]`` goes out once that joint state is in too — in parallel with the
+controller's ``u0[k]``, so the critical path stays plant -> controller -> saturation -> plant.
 """
 from collections import deque
 from typing import Any, Deque, Optional, Tuple
@@ -51,6 +53,7 @@ class AllocatorNode(HfdNode):
         # the optimal allocator reads the plant state of each sample: (stamp, z) in a short queue
         self._needs_state = bool(getattr(self.allocator, 'needs_state', False))
         self._z_queue: Deque[Tuple[int, Tuple[float, ...]]] = deque(maxlen=U0_QUEUE)
+        self._v_pending: Optional[int] = None    # stamp whose v waits for its joint state
         if self._needs_state:
             self._gate_z = self.gate()
             self.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_joint_states,
@@ -65,7 +68,25 @@ class AllocatorNode(HfdNode):
 
     def _publish_v(self, t_ns: int) -> None:
         self._next_ns = t_ns
-        self._pub_v.publish(m.ALLOCATION.encode(t_ns, self.allocator.output()))
+        if not self._needs_state:
+            self._pub_v.publish(m.ALLOCATION.encode(t_ns, self.allocator.output()))
+            return
+        self._v_pending = t_ns
+        self._try_publish_v()
+
+    def _try_publish_v(self) -> None:
+        """v of the pending sample once its joint state is in (optimal allocator)."""
+        t_ns = self._v_pending
+        zq = self._z_queue
+        if t_ns is None:
+            return
+        while zq and zq[0][0] < t_ns:
+            zq.popleft()
+        if not zq or zq[0][0] != t_ns:
+            return
+        z = zq.popleft()[1]
+        self._v_pending = None
+        self._pub_v.publish(m.ALLOCATION.encode(t_ns, self.allocator.output(z)))
 
     def _on_nominal(self, data: bytes) -> None:
         got = self.receive(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._gate_u0, data)
@@ -100,7 +121,7 @@ class AllocatorNode(HfdNode):
         if got is None:
             return
         self._z_queue.append(got)
-        self._try_update()
+        self._try_publish_v()
 
     def _try_update(self) -> None:
         queue = self._u0_queue
@@ -111,17 +132,9 @@ class AllocatorNode(HfdNode):
             queue.popleft()
         if not queue or queue[0][0] != t_ns:
             return
-        z = None
-        if self._needs_state:
-            zq = self._z_queue
-            while zq and zq[0][0] < t_ns:
-                zq.popleft()
-            if not zq or zq[0][0] != t_ns:
-                return                        # the joint state of sample k is not in yet
-            z = zq.popleft()[1]
         (u0_1, u0_2) = queue.popleft()[1]
         u1, u2 = self._u
-        self.allocator.update(u0_1, u0_2, u1, u2, self._va, z)
+        self.allocator.update(u0_1, u0_2, u1, u2, self._va)
         self._publish_v(t_ns + self.dt_ns)
         if self._pub_proxy.get_subscription_count():
             u_d0, u_d = self.allocator.proxy
