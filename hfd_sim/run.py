@@ -9,11 +9,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from typing import List, Optional, Tuple
 
 from hfd_control.core.errors import HfdError
+from hfd_control.core.input_checks import check_graph_rate, check_resources
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import run_offline
+from hfd_sim.signals import Interrupted, stop_on_signals
 
 # thesis Table 3.2 (simulation): max err, RMS err [µm], P1, P2, P_total [W]
 THESIS_TABLE_3_2 = {
@@ -109,36 +112,73 @@ def main(argv=None) -> int:
         ap.error(f'--domain-id must be in 0..101 (Fast DDS ports), got {args.domain_id}')
     rows = ROWS if args.allocator is None else [(args.allocator, args.force_limit)]
     results = []
+    record = None
+    label = ''
+    t_start = time.monotonic()
     try:
-        for allocator, limit in rows:
-            kw = {} if args.duration is None else {'duration_s': args.duration}
-            sc = load_scenario(args.scenario, allocator=allocator, **kw)
-            sc = sc.with_force_limit(limit)
-            if args.backend == 'offline':
-                m = run_offline(sc).metrics
-            else:
-                from hfd_sim.graph import run_ros
+        with stop_on_signals():
+            for allocator, limit in rows:
+                label = _label(allocator, limit)
+                kw = {} if args.duration is None else {'duration_s': args.duration}
+                sc = load_scenario(args.scenario, allocator=allocator, **kw)
+                sc = sc.with_force_limit(limit)
+                backend = args.backend + ('-processes' if args.processes else '')
+                if args.backend == 'ros':
+                    check_graph_rate(sc)
+                estimate = check_resources(sc, backend)
+                if sc.n_steps > LONG_RUN_SAMPLES:
+                    print(f'  {label}: {estimate}', file=sys.stderr)
+                if args.backend == 'offline':
+                    m = run_offline(sc).metrics
+                else:
+                    from hfd_sim.graph import run_ros
+                    record = None
+                    if args.record:
+                        suffix = f'_{limit:g}N' if limit else ''
+                        record = args.record if len(rows) == 1 else \
+                            f'{args.record.rstrip("/")}/{allocator}{suffix}'
+                    m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
+                                domain_id=args.domain_id)
+                m['backend'] = args.backend
+                results.append(m)
                 record = None
-                if args.record:
-                    suffix = f'_{limit:g}N' if limit else ''
-                    record = args.record if len(rows) == 1 else \
-                        f'{args.record.rstrip("/")}/{allocator}{suffix}'
-                m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
-                            domain_id=args.domain_id)
-            m['backend'] = args.backend
-            results.append(m)
-            if not args.json:
-                print(f'  ran {_label(allocator, limit)}: {m["wall_s"]:.2f} s wall',
-                      file=sys.stderr)
+                if not args.json:
+                    print(f'  ran {label}: {m["wall_s"]:.2f} s wall', file=sys.stderr)
     except HfdError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    except Interrupted as exc:
+        print(interrupted_line(exc, label, time.monotonic() - t_start, args, record),
+              file=sys.stderr)
+        return exc.exit_code
     if args.json:
         out = results[0] if len(results) == 1 else results
         print(json.dumps(out, indent=None if len(results) == 1 else 1, default=_jsonable))
     else:
         print(format_table(results))
     return 0
+
+
+#: Runs longer than this many samples print their memory/time estimate first (1 min at 10 kHz).
+LONG_RUN_SAMPLES = 600_000
+
+
+def interrupted_line(exc: Interrupted, label: str, elapsed_s: float, args, record) -> str:
+    """The one line printed when a signal stopped the run: what ran, that the graph is down,
+    and what the bag holds (read back, so "indexed" is checked, not assumed)."""
+    what = 'every node process stopped' if args.processes else 'graph stopped'
+    line = f'stopped by {exc.name} after {elapsed_s:.1f} s during {label or "start-up"}'
+    if args.backend == 'ros':
+        line += f': {what}'
+    if record:
+        from hfd_control.bag.errors import BagError
+        from hfd_control.bag.reader import BagReader
+        try:
+            with BagReader(record) as bag:
+                line += f'; bag {record} finished: {bag.message_count()} messages, indexed'
+        except (BagError, OSError) as err:
+            line += f'; bag {record} NOT finished ({err})'
+    return line
 
 
 def _jsonable(x):

@@ -12,11 +12,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Optional
 
-import yaml
 
 from .allocator_design import PbDesign
 from .disturbance import DisturbanceConfig, Harmonic
 from .errors import ConfigError
+from .input_checks import (check_design, check_finite_fields, check_finite_tree, check_sampling,
+                           check_shapes, read_yaml_file)
 from .nominal import PidGains
 from .plant import MotorParams, PlantParams
 from .trajectory import TrajectoryLimits
@@ -120,6 +121,8 @@ class Scenario:
                 f'{self.allocator!r}: without an allocator there is no null space to move force '
                 'into, and the SMB allocator integrates the applied forces (eq. 1.15), so it '
                 'would wind up against the correction; use allocator pb or force_limit_N: null')
+        check_finite_fields(self)
+        check_sampling(self)
 
     @property
     def dt(self) -> float:
@@ -226,6 +229,8 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
     """Build a :class:`Scenario` from the YAML mapping (see the default file for the fields)."""
     if not isinstance(data, dict):
         raise ConfigError(f'{source}: a scenario must be a mapping, got {type(data).__name__}')
+    check_shapes(data, source)
+    check_finite_tree(data)
     top = {'rate_hz', 'seed', 'duration_s', 'plant', 'motors', 'trajectory', 'disturbance',
            'controller', 'allocator', 'saturation', 'description', 'base'}
     unknown = sorted(set(data) - top)
@@ -285,14 +290,9 @@ def _merge(base: Dict[str, Any], over: Dict[str, Any]) -> Dict[str, Any]:
 def _read_with_base(p: Path, chain) -> Dict[str, Any]:
     """The mapping of file ``p``; a ``base: FILE`` key (relative to ``p``) is read first and
     overridden key by key (mappings merge, lists and scalars replace)."""
-    if not p.exists():
-        raise ConfigError(f'scenario file not found: {p}')
     if p.resolve() in chain:
         raise ConfigError(f'{p}: circular base: ' + ' -> '.join(str(c) for c in chain))
-    try:
-        data = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f'{p}: not valid YAML: {exc}') from None
+    data = read_yaml_file(p) or {}
     if not isinstance(data, dict):
         raise ConfigError(f'{p}: a scenario must be a mapping, got {type(data).__name__}')
     base = data.pop('base', None)
@@ -318,4 +318,5 @@ def load_scenario(path=None, allocator: Optional[str] = None,
         sc = sc.with_force_limit(force_limit)
     if overrides:
         sc = sc.replace(**overrides)
+    check_design(sc)
     return sc
