@@ -26,7 +26,8 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from hfd_control.core.errors import HfdError
-from hfd_control.nodes.base import spin_for, spin_until_done
+from hfd_control.nodes.base import spin_for
+from hfd_sim.signals import Interrupted, check_stop, deferred, wake_on_stop
 
 NODE_MODULES = {
     'trajectory': 'hfd_control.nodes.trajectory',
@@ -255,7 +256,7 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         for node in nodes:
             executor.add_node(node)
         plant_node = nodes[4]
-        spin_until_done(executor, plant_node.finished)
+        _spin_until_finished(executor, plant_node.finished)
         if plant_node.error:
             raise SimulationError(plant_node.error)
         if not plant_node.finished.done():
@@ -265,6 +266,8 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         while sig.k_alloc < sc.n_steps and time.monotonic() < end:
             spin_for(executor, 0.01)
     finally:
+        if isinstance(sys.exc_info()[1], Interrupted) and len(nodes) > 4:
+            executor.remove_node(nodes[4])       # the plant stops stepping: the graph idles
         if record and len(nodes) > 5:
             nodes[5].finish(executor, sc.n_steps)
         executor.shutdown()
@@ -273,6 +276,24 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         rclpy.try_shutdown(context=ctx)
     loop.plant, loop.saturation = plant, saturation
     return _metrics(sc, loop, sig, wall, 'ros', saturation.infeasible_count)
+
+
+def _spin_until_finished(executor, finished) -> None:
+    """``spin_until_done(executor, finished)`` that a SIGINT/SIGTERM (hfd_sim.signals) ends:
+    the spin waits on a future completed by ``finished`` or by the signal handler."""
+    from rclpy.task import Future
+    done = Future()
+
+    def wake(*_):
+        if not done.done():
+            done.set_result(None)
+
+    finished.add_done_callback(wake)
+    with wake_on_stop(wake):
+        while not finished.done() and executor.context.ok():
+            check_stop()
+            executor.spin_until_future_complete(done, timeout_sec=0.5)
+            check_stop()
 
 
 def _recorder(sc, record: str, ctx):
@@ -349,14 +370,14 @@ class _Probe:
             self.got['proxy'] += 1
 
     def _on_diag(self, msg):
-        from hfd_control.nodes.diagnostics import parse_status
+        from hfd_control.nodes.diagnostics import parse_counts
         for st in msg.status:
             self.last_status[st.name] = st.message + ' ' + ', '.join(
                 f'{kv.key}={kv.value}' for kv in st.values if kv.key != 'state')
             if st.name == 'hfd/saturation':
-                values = parse_status(st)
+                values, _ = parse_counts(st)      # malformed values are left out
                 if self.t_last is not None:
-                    self.infeasible = int(values.get('infeasible_samples', 0))
+                    self.infeasible = values.get('infeasible_samples', 0)
                     self.diag_after_end += 1
 
     def complete(self) -> bool:
@@ -452,6 +473,7 @@ def run_processes(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         dead_deadline = deadline
         started = False
         while not probe.complete():
+            check_stop()
             spin_for(executor, 0.05)
             if not started and probe.t_first is not None:
                 started = True
@@ -511,7 +533,13 @@ def run_processes(sc, record: Optional[str] = None, domain_id: Optional[int] = N
 def run_ros(scenario, processes: bool = False, record: Optional[str] = None,
             domain_id: Optional[int] = None, plant: str = 'sim') -> Dict[str, Any]:
     """``--backend ros [--processes] [--plant sim|cia402]``: the lock-step node graph; offline
-    keys + ``rtf``. ``plant='cia402'``: the driver node and simulated drives (in-process)."""
+    keys + ``rtf``. ``plant='cia402'``: the driver node and simulated drives (in-process).
+    Under :func:`hfd_sim.signals.stop_on_signals` a SIGINT/SIGTERM stops it between two spins."""
+    with deferred():
+        return _run_ros(scenario, processes, record, domain_id, plant)
+
+
+def _run_ros(scenario, processes, record, domain_id, plant):
     if plant == 'cia402':
         if processes:
             raise SimulationError('--plant cia402 runs in one process only (the simulated '

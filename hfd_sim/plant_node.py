@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
-from hfd_control.nodes.diagnostics import parse_status
+from hfd_control.nodes.diagnostics import parse_counts
 from hfd_control.nodes.params import Param
 
 SUMMARY = ('Two-mass plant simulator (thesis eq. 2.9-2.11, ZOH at the scenario rate) owning '
@@ -82,7 +82,7 @@ class PlantSimNode(HfdNode):
         self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.SAMPLED_QOS)
         self._pub_js = self.sampled_publisher(m.TOPIC_JOINT_STATES)
         self._pub_d = self.sampled_publisher(m.TOPIC_DISTURBANCE)
-        self._peers: Dict[str, Dict[str, str]] = {}
+        self._peers: Dict[str, Dict[str, int]] = {}
         self.create_subscription(DiagnosticArray, m.TOPIC_DIAGNOSTICS, self._on_diagnostics,
                                  m.DIAGNOSTICS_QOS)
         self._sub = self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_force_cmd,
@@ -129,7 +129,10 @@ class PlantSimNode(HfdNode):
             return
         for st in msg.status:
             if st.name in GRAPH_MATCHES:
-                self._peers[st.name] = parse_status(st)
+                counts, bad = parse_counts(st)      # a foreign 'lots' is counted, not raised
+                self._peers[st.name] = counts
+                if bad:
+                    self.counters.reject(m.TOPIC_DIAGNOSTICS, 'malformed')
 
     def start(self) -> None:
         """Publish sample 0 (the graph must be complete)."""

@@ -54,3 +54,33 @@ def diagnostic_array(statuses, stamp) -> DiagnosticArray:
 def parse_status(status: DiagnosticStatus) -> Dict[str, str]:
     """``KeyValue`` list of a status as a dict (for tests and tools)."""
     return {kv.key: kv.value for kv in status.values}
+
+
+#: Keys of other nodes' statuses that are read as counts (>= 0 integers).
+COUNT_PREFIXES = ('matched/', 'accepted/', 'rejected/')
+COUNT_KEYS = ('infeasible_samples', 'sample')
+
+
+def parse_counts(status: DiagnosticStatus) -> Tuple[Dict[str, int], int]:
+    """The counts of another node's status as integers, and how many values were malformed.
+
+    ``/hfd/diagnostics`` is open to any node on the domain; a value such as ``lots`` where a
+    count belongs (``matched/<topic>``, ``infeasible_samples``, ...) used to raise in the
+    subscriber's callback and kill plant_sim. Here it is left out and counted, never raised.
+    """
+    out: Dict[str, int] = {}
+    bad = 0
+    for kv in status.values:
+        key = kv.key
+        if not (key.startswith(COUNT_PREFIXES) or key in COUNT_KEYS):
+            continue
+        try:
+            n = int(kv.value)
+        except (TypeError, ValueError):
+            bad += 1
+            continue
+        if n < 0:
+            bad += 1
+            continue
+        out[key] = n
+    return out, bad
