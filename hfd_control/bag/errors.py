@@ -17,5 +17,9 @@ class BagReadError(BagError):
     """A bag directory or its ``.mcap`` file is missing, malformed or not a ROS 2 bag."""
 
 
+class BagCorruptError(BagReadError):
+    """A chunk or the data section of an ``.mcap`` file fails its CRC (or does not decode)."""
+
+
 class RecoveryError(BagError):
     """A truncated ``.mcap`` file holds nothing that can be recovered."""

@@ -27,6 +27,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from hfd_control.bag.errors import BagError
 from hfd_control.bag.msgdefs import message_class
 from hfd_control.bag.reader import BagReader, RawMessage
 from hfd_control.bag.recorder import RECORDER_QOS, stamp_from_cdr
@@ -164,7 +165,7 @@ def main(args: list[str] | None = None) -> int:
         node.get_logger().info(f'published {n} messages')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, TimeoutError) as exc:
+    except (ValueError, TimeoutError, BagError, OSError) as exc:   # one line, no traceback
         print(f'player: {exc}', file=sys.stderr)
         return 1
     finally:

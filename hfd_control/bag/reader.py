@@ -11,6 +11,7 @@ import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
+from hfd_control.bag import integrity
 from hfd_control.bag.audit import TopicAudit, audit_sequences
 from hfd_control.bag.errors import BagReadError
 from hfd_control.bag.msgdefs import message_class
@@ -60,7 +61,9 @@ def load_metadata(path: Path) -> dict[str, Any]:
 class BagReader:
     """Reader of one bag; use as a context manager or call :meth:`close`."""
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], verify: bool = True) -> None:
+        """``verify``: check every chunk CRC and the data-section CRC first
+        (:func:`hfd_control.bag.integrity.check`; raises ``BagCorruptError``)."""
         self.path, self.mcap_path = find_mcap(path)
         self.metadata: dict[str, Any] = (load_metadata(self.path)
                                          if (self.path / 'metadata.yaml').is_file() else {})
@@ -77,6 +80,12 @@ class BagReader:
             self._stream.close()
             raise BagReadError(f'{self.mcap_path} has no summary (unfinished recording); run '
                                f'python -m hfd_control.bag.recover {self.path}')
+        if verify:
+            try:
+                integrity.check(self.mcap_path)
+            except BaseException:
+                self._stream.close()
+                raise
 
     def __enter__(self) -> BagReader:
         return self

@@ -22,6 +22,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -51,6 +52,7 @@ RECORDER_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
 DISCOVERY_PERIOD_S = 1.0
+DIAGNOSTICS_PERIOD_S = 1.0
 #: Where a message's publisher-side sequence number comes from (see :class:`RecorderNode`).
 SEQUENCE_SOURCES = ('rmw', 'stamp')
 #: Topics whose messages carry the sample stamp k*dt (every contract topic but diagnostics).
@@ -115,7 +117,7 @@ class RecorderNode(Node):
     def __init__(self, *, output: str | None = None, topics: Mapping[str, str] | None = None,
                  run_data: Mapping[str, str] | None = None, node_name: str = 'recorder',
                  sequence_source: str | None = None, rate_hz: float | None = None,
-                 **node_kwargs: Any) -> None:
+                 sink: Any = None, **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
         self.declare_parameter('output', output or '')
         self.declare_parameter('topics', [''])
@@ -143,7 +145,8 @@ class RecorderNode(Node):
         self.writer = bw.BagWriter(path, chunk_size=param('chunk_size'),
                                    flush_every=param('flush_every'),
                                    flush_period_s=param('flush_period_s'),
-                                   compression=param('compression'), run_data=run_data)
+                                   compression=param('compression'), run_data=run_data,
+                                   **({} if sink is None else {'sink': sink}))
         self.subscriptions_by_topic: dict[str, Any] = {}
         self._types: dict[str, str] = {}
         for topic, msgtype in wanted.items():
@@ -155,6 +158,14 @@ class RecorderNode(Node):
                                               clock=steady)
         self._discovery_timer = (self.create_timer(DISCOVERY_PERIOD_S, self.discover,
                                                    clock=steady) if self._discover else None)
+        # its health on /hfd/diagnostics once a write failed (e.g. disk full): ERROR, at once
+        # and then every DIAGNOSTICS_PERIOD_S; nothing while all is well (the bag would record
+        # the recorder's own messages)
+        self._diag_pub = self.create_publisher(DiagnosticArray, m.TOPIC_DIAGNOSTICS,
+                                               m.DIAGNOSTICS_QOS)
+        self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._diagnostics_due,
+                                             clock=steady)
+        self._error_reported = False
         self.get_logger().info(f'recording {len(wanted)} topics into {self.writer.path}')
 
     # -- subscriptions --------------------------------------------------------------------
@@ -207,6 +218,12 @@ class RecorderNode(Node):
             if topic not in self.writer.topics:
                 self.writer.add_topic(topic, self._types[topic], self._offered_qos(topic))
             self.writer.write(topic, data, log_time, publish_time, sequence)
+            failed = self.writer.failed and not self._error_reported
+            if failed:
+                self._error_reported = True
+        if failed:
+            self.get_logger().error(self.writer.error_line())     # the one line on stderr
+            self.publish_diagnostics()
 
     def _offered_qos(self, topic: str) -> list[dict[str, Any]]:
         profiles = [qos_to_dict(p.qos_profile) for p in self.get_publishers_info_by_topic(topic)]
@@ -215,6 +232,44 @@ class RecorderNode(Node):
     def _flush_due(self) -> None:
         with self._lock:
             self.writer.flush_if_due()
+            failed = self.writer.failed and not self._error_reported
+            if failed:
+                self._error_reported = True
+        if failed:
+            self.get_logger().error(self.writer.error_line())
+            self.publish_diagnostics()
+
+    def diagnostic_status(self) -> DiagnosticStatus:
+        """``hfd/recorder``: OK while writing, ERROR after a failed write (with the reason)."""
+        with self._lock:
+            w = self.writer
+            written = sum(w.counts().values())
+            st = DiagnosticStatus(name='hfd/recorder', hardware_id='hfd')
+            if w.failed:
+                st.level = DiagnosticStatus.ERROR
+                st.message = w.error_line()
+            else:
+                st.level = DiagnosticStatus.OK
+                st.message = 'closed' if w.closed else f'recording into {w.path}'
+            st.values = [KeyValue(key='received', value=str(written)),
+                         KeyValue(key='written', value=str(
+                             w.written_before_error if w.failed else written)),
+                         KeyValue(key='dropped', value=str(w.dropped)),
+                         KeyValue(key='bytes', value=str(w._good_end))]
+        return st
+
+    def _diagnostics_due(self) -> None:
+        if self._error_reported:
+            self.publish_diagnostics()
+
+    def publish_diagnostics(self) -> None:
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [self.diagnostic_status()]
+        try:
+            self._diag_pub.publish(arr)
+        except Exception:   # noqa: BLE001 - the context may be shutting down
+            pass
 
     # -- state ----------------------------------------------------------------------------
     def matched(self, topics: Sequence[str] | None = None) -> bool:
@@ -259,6 +314,11 @@ class RecorderNode(Node):
                 return {}
             lost = {t: a.lost for t, a in self.writer.audit().items() if a.lost}
             info = self.writer.close()
+        if 'error' in info:
+            self.get_logger().info(f'bag {self.writer.path}: {info["message_count"]} messages '
+                                   + ('indexed' if info.get('indexed') else
+                                      'kept unindexed (python -m hfd_control.bag.recover)'))
+            return info
         self.get_logger().info(
             f'bag {self.writer.path}: {info["message_count"]} messages'
             + (f', LOST {lost}' if lost else ', none lost'))

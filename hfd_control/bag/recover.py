@@ -4,11 +4,13 @@ A killed recorder leaves an ``.mcap`` without summary or footer and no ``metadat
 recorder flushes every chunk as soon as it is complete (every 100 messages or 0.2 s), so the file
 holds a run of complete chunks, possibly followed by a partly written one. Recovery reads the
 records in order with ``mcap``'s streaming reader, keeps every chunk that is complete and whose
-CRC checks, stops at the first truncated or corrupt record, and writes a new, indexed ``.mcap``
+CRC checks, stops at the first truncated or unreadable record, and writes a new, indexed ``.mcap``
 with the same schemas, channels, messages and run metadata, plus ``metadata.yaml`` whose
 ``custom_data`` holds the audit rebuilt from the messages' sequence numbers and a
 ``hfd.recovered`` entry (messages and chunks recovered, bytes dropped). The original is kept
-beside it as ``<name>.mcap.truncated`` unless ``--no-backup`` is given.
+beside it as ``<name>.mcap.truncated`` unless ``--no-backup`` is given. A finished file (with a
+footer) whose chunks all pass their CRC is left alone ("complete"); one with chunks that fail it
+is rebuilt from the others (the original kept as ``<name>.mcap.corrupt``).
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ from mcap.writer import Writer
 
 from hfd_control.bag.audit import audit_sequences
 from hfd_control.bag.errors import BagReadError, RecoveryError
+from hfd_control.bag.integrity import scan
 from hfd_control.bag.writer import (
     AUDIT_KEY, DEFAULT_CHUNK_SIZE, ROSBAG2_RECORD, RUN_RECORD, TopicInfo, bag_file_name,
     bag_information, write_metadata_yaml)
@@ -45,6 +48,7 @@ class RecoveryReport(NamedTuple):
     corrupt_chunks: int     # chunks dropped for a bad CRC or undecodable content [1]
     bytes_dropped: int      # bytes after the last complete record [byte]
     counts: dict[str, int]  # messages per topic
+    problems: tuple = ()    # the dropped chunks: number, offset, reason (integrity.scan)
 
 
 def _find_mcap(bag: Path) -> Path:
@@ -85,8 +89,8 @@ def _scan(path: Path) -> _Scan:
                 if isinstance(record, Chunk):
                     try:
                         inner = breakup_chunk(record, validate_crc=True)
-                    except (McapError, ValueError, struct.error, EOFError) as exc:
-                        print(f'recover: dropping a corrupt chunk: {exc}', file=sys.stderr)
+                    except Exception:   # noqa: BLE001 - any decoder error: corrupt (reported
+                        # with its offset by integrity.scan)
                         corrupt += 1
                         good_end = stream.tell()
                         continue
@@ -113,9 +117,12 @@ def recover(bag: str | os.PathLike[str], *, backup: bool = True,
     bag_dir = path.parent
     size = path.stat().st_size
     records, good_end, chunks, corrupt, complete = _scan(path)
-    if complete:
+    problems = tuple(p.describe() for p in scan(path).bad_chunks) if corrupt else ()
+    if complete and not corrupt:
         return RecoveryReport(path, True, sum(isinstance(r, Message) for r in records),
                               chunks, corrupt, 0, {})
+    if complete:                  # finished, but chunks fail their CRC: rebuild without them
+        good_end = size
     schemas = {r.id: r for r in records if isinstance(r, Schema)}
     channels = {r.id: r for r in records if isinstance(r, Channel)}
     messages = [r for r in records if isinstance(r, Message) and r.channel_id in channels]
@@ -169,10 +176,11 @@ def recover(bag: str | os.PathLike[str], *, backup: bool = True,
         out.flush()
         os.fsync(out.fileno())
     if backup:
-        path.replace(path.with_name(path.name + '.truncated'))
+        path.replace(path.with_name(path.name + ('.corrupt' if complete else '.truncated')))
     tmp.replace(path)
     write_metadata_yaml(bag_dir, info)
-    return RecoveryReport(path, False, len(messages), chunks, corrupt, size - good_end, counts)
+    return RecoveryReport(path, False, len(messages), chunks, corrupt, size - good_end, counts,
+                          problems)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -193,8 +201,11 @@ def main(argv: list[str] | None = None) -> int:
             status = 1
             continue
         if report.complete:
-            print(f'{report.mcap_path}: complete (has a footer), nothing to recover')
+            print(f'{report.mcap_path}: complete (has a footer, every chunk CRC holds), nothing '
+                  'to recover')
             continue
+        for problem in report.problems:
+            print(f'{report.mcap_path}: dropped {problem}', file=sys.stderr)
         per_topic = ', '.join(f'{t} {n}' for t, n in sorted(report.counts.items()))
         print(f'{report.mcap_path}: recovered {report.messages} messages in {report.chunks} '
               f'chunks ({report.corrupt_chunks} corrupt dropped, {report.bytes_dropped} bytes '

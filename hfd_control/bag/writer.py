@@ -11,6 +11,7 @@ the audit (:mod:`hfd_control.bag.audit`) is rebuilt; it is also stored in ``cust
 """
 from __future__ import annotations
 
+import errno
 import json
 import os
 import time
@@ -74,6 +75,44 @@ def bag_file_name(path: Path) -> str:
     return f'{path.name}_0.mcap'
 
 
+class FileSink:
+    """Unbuffered output file for ``mcap``'s Writer: every ``write`` goes to the OS at once
+    (``os.write``), so the file always ends where :attr:`pos` says — after a failed write (disk
+    full) the writer truncates it back to the end of the last complete chunk."""
+
+    def __init__(self, path: Path) -> None:
+        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self.pos = 0
+
+    def write(self, data: bytes) -> int:
+        view = memoryview(data)
+        total = len(view)
+        while view:
+            n = os.write(self.fd, view)
+            self.pos += n
+            view = view[n:]
+        return total
+
+    def tell(self) -> int:
+        return self.pos
+
+    def flush(self) -> None:
+        pass
+
+    def fileno(self) -> int:
+        return self.fd
+
+    def truncate(self, size: int) -> None:
+        os.ftruncate(self.fd, size)
+        os.lseek(self.fd, size, os.SEEK_SET)
+        self.pos = size
+
+    def close(self) -> None:
+        if self.fd >= 0:
+            os.close(self.fd)
+            self.fd = -1
+
+
 class BagWriter:
     """Writer of one bag directory. Not thread-safe: call from one thread (or under a lock).
 
@@ -86,6 +125,12 @@ class BagWriter:
         run_data: string key/values describing the run (scenario etc.), stored at once in an
             MCAP metadata record ``hfd_run`` (survives a crash) and in ``custom_data``.
         clock: monotonic clock [s] used for ``flush_period_s``.
+        sink: factory of the output file (:class:`FileSink`; tests pass one that fills up).
+
+    A failed write (``OSError``: disk full, I/O error) does not raise: the file is cut back to
+    the end of the last complete chunk, :attr:`error` says what happened, later messages are
+    counted in :attr:`dropped`, and :meth:`close` rebuilds index and metadata from the complete
+    chunks when there is room (``hfd_control.bag.recover``), else leaves them for it.
     """
 
     def __init__(self, path: str | os.PathLike[str], *,
@@ -94,7 +139,8 @@ class BagWriter:
                  flush_period_s: float = DEFAULT_FLUSH_PERIOD_S,
                  compression: str = 'zstd',
                  run_data: Mapping[str, str] | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 sink: Callable[[Path], Any] = FileSink) -> None:
         if chunk_size <= 0 or flush_every <= 0 or flush_period_s <= 0.0:
             raise BagWriteError(
                 'chunk_size, flush_every and flush_period_s must be > 0, got '
@@ -109,9 +155,9 @@ class BagWriter:
             raise BagWriteError(f'bag path {self.path} exists and is not an empty directory')
         self.path.mkdir(parents=True, exist_ok=True)
         self.mcap_path = self.path / bag_file_name(self.path)
-        self._stream = open(self.mcap_path, 'wb')
+        self._stream = sink(self.mcap_path)
         self._writer = Writer(self._stream, chunk_size=chunk_size,
-                              compression=compressions[compression])
+                              compression=compressions[compression], enable_data_crcs=True)
         self._writer.start(profile='ros2', library='hfd_control.bag (mcap python)')
         self._compression = compression
         self._flush_every = flush_every
@@ -126,9 +172,36 @@ class BagWriter:
         self._t_min: int | None = None
         self._t_max: int | None = None
         self.closed = False
+        self.error: OSError | None = None     # the failed write, if any
+        self.dropped = 0                      # messages not written after it
+        self.written_before_error = 0
         if run_data:
             self._writer.add_metadata(RUN_RECORD, dict(run_data))
         self._stream.flush()
+        self._good_end = self._stream.tell()  # end of the last complete record group [byte]
+
+    @property
+    def failed(self) -> bool:
+        return self.error is not None
+
+    def _fail(self, exc: OSError) -> None:
+        """Keep what is complete: cut the file back to the last complete chunk."""
+        self.error = exc
+        self.written_before_error = sum(a.written for a in self._audits.values()) - self._pending
+        try:
+            self._stream.truncate(self._good_end)
+        except (OSError, AttributeError):
+            pass
+
+    def error_line(self) -> str:
+        """One line for stderr/diagnostics about the failed write (empty if none)."""
+        if self.error is None:
+            return ''
+        what = os.strerror(self.error.errno) if self.error.errno else str(self.error)
+        full = ' (disk full)' if self.error.errno == errno.ENOSPC else ''
+        return (f'bag {self.path}: write failed{full}: {what}; the first '
+                f'{self.written_before_error} messages ({self._good_end} bytes) are kept, '
+                f'{self.dropped} later message(s) dropped')
 
     # -- topics ---------------------------------------------------------------------------
     def add_topic(self, name: str, msgtype: str,
@@ -138,6 +211,12 @@ class BagWriter:
         self._check_open()
         if name in self.topics:
             raise BagWriteError(f'topic {name} already added')
+        if self.failed:      # registered for the counts only
+            profiles = [dict(p) for p in offered_qos_profiles]
+            info = TopicInfo(name, full_type(msgtype), -1, profiles, '')
+            self.topics[name] = info
+            self._audits[name] = SequenceAudit()
+            return info
         msgtype = full_type(msgtype)
         rihs01 = type_hash(msgtype)
         if msgtype not in self._schemas:
@@ -169,14 +248,29 @@ class BagWriter:
         info = self.topics.get(topic)
         if info is None:
             raise BagWriteError(f'topic {topic} was not added; added: {sorted(self.topics)}')
-        self._writer.add_message(channel_id=info.channel_id, log_time=log_time, data=data,
-                                 publish_time=log_time if publish_time is None else publish_time,
-                                 sequence=sequence & 0xFFFFFFFF)
+        if self.failed:
+            self.dropped += 1
+            return
+        try:
+            self._writer.add_message(
+                channel_id=info.channel_id, log_time=log_time, data=data,
+                publish_time=log_time if publish_time is None else publish_time,
+                sequence=sequence & 0xFFFFFFFF)
+        except OSError as exc:     # a full chunk went out and failed
+            self._audits[topic].observe(sequence)
+            self._pending += 1
+            self._fail(exc)
+            return
         self._audits[topic].observe(sequence)
         if self._t_min is None or log_time < self._t_min:
             self._t_min = log_time
         if self._t_max is None or log_time > self._t_max:
             self._t_max = log_time
+        if self._stream.tell() != self._good_end:
+            # mcap wrote out a chunk that reached chunk_size (this message included)
+            self._good_end = self._stream.tell()
+            self._pending = 0
+            return
         self._pending += 1
         if self._pending >= self._flush_every:
             self.flush()
@@ -185,16 +279,23 @@ class BagWriter:
 
     def flush_if_due(self) -> None:
         """Flush if messages have waited ``flush_period_s`` or longer (call from a timer)."""
-        if not self.closed and self._pending and \
+        if not self.closed and not self.failed and self._pending and \
                 self._clock() - self._last_flush >= self._flush_period_s:
             self.flush()
 
     def flush(self) -> None:
         """End the current chunk and write it, with its index, to the file."""
         self._check_open()
-        self._writer.flush()
+        if self.failed:
+            return
+        try:
+            self._writer.flush()
+        except OSError as exc:
+            self._fail(exc)
+            return
         self._pending = 0
         self._last_flush = self._clock()
+        self._good_end = self._stream.tell()
 
     # -- results --------------------------------------------------------------------------
     def audit(self) -> dict[str, TopicAudit]:
@@ -218,6 +319,8 @@ class BagWriter:
             The ``rosbag2_bagfile_information`` dict written.
         """
         self._check_open()
+        if self.failed:
+            return self._close_failed()
         audit = {name: a.as_dict() for name, a in self.audit().items()}
         self._custom_data[AUDIT_KEY] = json.dumps(audit, sort_keys=True)
         info = bag_information(
@@ -226,13 +329,40 @@ class BagWriter:
         self._writer.add_metadata(AUDIT_RECORD, {k: json.dumps(v) for k, v in audit.items()})
         self._writer.add_metadata(ROSBAG2_RECORD, {
             'serialized_metadata': dump_yaml(info), 'ROS_DISTRO': 'jazzy'})
-        self._writer.finish()
-        self._stream.flush()
-        os.fsync(self._stream.fileno())
+        try:
+            self._writer.finish()
+            self._stream.flush()
+            os.fsync(self._stream.fileno())
+        except OSError as exc:
+            self._fail(exc)
+            return self._close_failed()
         self._stream.close()
         self.closed = True
-        write_metadata_yaml(self.path, info)
+        try:
+            write_metadata_yaml(self.path, info)
+        except OSError as exc:
+            self.error = exc
+            self.written_before_error = sum(a.written for a in self._audits.values())
         return info
+
+    def _close_failed(self) -> dict[str, Any]:
+        """After a failed write: the file ends with the last complete chunk; rebuild index and
+        metadata.yaml from it if the disk has room again (else ``recover`` can, later)."""
+        from hfd_control.bag.errors import BagError
+        from hfd_control.bag.recover import recover
+        try:
+            self._stream.truncate(self._good_end)
+        except (OSError, AttributeError):
+            pass
+        self._stream.close()
+        self.closed = True
+        try:
+            report = recover(self.path, backup=False)
+        except (OSError, BagError):
+            tmp = self.mcap_path.with_name(self.mcap_path.name + '.recovering')
+            tmp.unlink(missing_ok=True)
+            return {'message_count': 0, 'error': self.error_line(), 'indexed': False}
+        return {'message_count': report.messages, 'error': self.error_line(), 'indexed': True}
 
     def _check_open(self) -> None:
         if self.closed:
