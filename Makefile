@@ -22,9 +22,12 @@ run: setup
 test: setup
 	$(PY) -m pytest -q test
 
+# SOAK_S: wall time of the CiA 402 soak [s] (make bench SOAK_S=60 for a short one)
+SOAK_S ?= 600
 bench: setup
 	$(PY) test/bench/bench_offline.py
 	$(PY) test/bench/bench_ros_rtf.py
+	$(PY) test/bench/bench_soak_cia402.py --duration $(SOAK_S)
 
 clean:
 	rm -rf $(VENV) build install log
