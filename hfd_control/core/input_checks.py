@@ -282,11 +282,13 @@ def check_design(sc) -> None:
 
 # ---------------------------------------------------------------------------------------------
 # size
-#: Bytes per sample, measured with tracemalloc (difference of a 1 s and a 2 s run at 10 kHz, PB):
-#: building the blocks (trajectory table, disturbance) 177 B, the offline loop's log 965 B, the
-#: metrics (energy floor over a zero-padded horizon) 574 B, the graph runner's signal arrays 104 B.
+#: Bytes per sample, measured with tracemalloc on this code (PB at 10 kHz): the whole offline run
+#: (blocks, loop log, metrics with the energy floor over a zero-padded horizon) peaks at 940-967
+#: B/sample for 0.5-4 s runs (978 B after other runs in the same process); separately, building
+#: the blocks (trajectory table, disturbance) takes 177 B, the metrics 574 B, the graph runner's
+#: signal arrays 104 B.
+BYTES_OFFLINE = 1000
 BYTES_BUILD = 180
-BYTES_OFFLINE_LOG = 970
 BYTES_METRICS = 580
 BYTES_SIGNALS = 110
 #: Wall time per sample [s] for the time estimate: offline PB ~10-25 µs (README Benchmarks),
@@ -312,7 +314,7 @@ def estimate(sc, backend: str = 'offline') -> Tuple[int, float]:
     """``(bytes, seconds)`` a run of ``sc`` needs on ``backend`` (offline, ros, ros-processes)."""
     n = sc.n_steps
     if backend == 'offline':
-        per = BYTES_BUILD + BYTES_OFFLINE_LOG + BYTES_METRICS
+        per = BYTES_OFFLINE
     elif backend == 'ros':
         per = BYTES_BUILD + BYTES_SIGNALS + BYTES_METRICS
     else:   # runner + five node processes, each with its own blocks

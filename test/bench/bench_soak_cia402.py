@@ -5,8 +5,9 @@ triggered by joint states), the driver running its SYNC cycle on a 1 kHz steady-
 talking CANopen to two simulated CiA 402 drives on python-can's ``virtual`` bus (issue 13, item 8).
 Prints, for ``--duration`` seconds of wall time (default 600 s = 10 minutes):
 
-* cycles run and **missed cycles** (timer periods in which no cycle started: the sum over the
-  intervals between two cycle starts of ``round(interval / period) - 1``);
+* cycles run and **missed cycles**: periods of the span from the first to the last cycle in
+  which no cycle ran (``span x rate + 1 - cycles``; rclpy's timer does not drift, it skips),
+  and **late cycles** (an interval between two cycle starts above 1.5 periods);
 * **cycle-time jitter**: interval between two cycle starts minus the 1 ms period, p50 / p99 /
   max of its absolute value [µs], and the interval's p50 / p99 / max [ms];
 * **command latency**: wall time from the driver publishing ``/hfd/joint_states`` of sample k
@@ -152,11 +153,13 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) ->
         rclpy.try_shutdown(context=ctx)
     period = 1.0 / rate_hz
     iv = np.diff(t_cycle)
-    missed = int(np.sum(np.maximum(np.rint(iv / period) - 1, 0))) if len(iv) else 0
     span = t_cycle[-1] - t_cycle[0] if len(t_cycle) > 1 else 0.0
+    expected = int(round(span * rate_hz)) + 1
     return {'rate_hz': rate_hz, 'allocator': allocator, 'duration_s': span,
-            'cycles': len(t_cycle), 'expected_cycles': int(round(span * rate_hz)) + 1,
-            'missed_cycles': missed, 'intervals': iv, 'jitter': np.abs(iv - period),
+            'cycles': len(t_cycle), 'expected_cycles': expected,
+            'missed_cycles': max(expected - len(t_cycle), 0),
+            'late_cycles': int(np.sum(iv > 1.5 * period)),
+            'intervals': iv, 'jitter': np.abs(iv - period),
             'latency': latency, 'late_commands': late, 'faults': faults, 'error': error}
 
 
@@ -164,8 +167,9 @@ def report(r: dict) -> str:
     lines = [
         f'soak: graph through cia402_driver + simulated drives, free-running at '
         f'{r["rate_hz"]:g} Hz, allocator {r["allocator"]}, {r["duration_s"]:.1f} s',
-        f'  cycles {r["cycles"]} (expected {r["expected_cycles"]} from the span), missed '
-        f'cycles {r["missed_cycles"]}',
+        f'  cycles {r["cycles"]} of {r["expected_cycles"]} periods: missed cycles '
+        f'{r["missed_cycles"]} ({100 * r["missed_cycles"] / max(r["expected_cycles"], 1):.2f} %), '
+        f'late cycles (interval > 1.5 periods) {r["late_cycles"]}',
         f'  cycle interval [ms]: {percentiles(r["intervals"], 1e3)}',
         f'  jitter |interval - period| [us]: {percentiles(r["jitter"], 1e6)}',
         f'  command latency joint_states k -> force_cmd k [us]: '

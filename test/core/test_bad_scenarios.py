@@ -111,7 +111,7 @@ def test_memory_estimate_refuses_with_the_number():
         ic.check_resources(sc, 'offline', available=8 * gib)
     msg = str(exc.value)
     assert '36,000,000 samples' in msg and '8.0 GiB available' in msg
-    need = 36_000_000 * (ic.BYTES_BUILD + ic.BYTES_OFFLINE_LOG + ic.BYTES_METRICS)
+    need = 36_000_000 * ic.BYTES_OFFLINE
     assert f'{need / gib:.1f} GiB' in msg
     far = load_scenario(allocator='none').replace(
         trajectory=load_scenario().trajectory.__class__(start=1e9))
@@ -122,12 +122,12 @@ def test_memory_estimate_refuses_with_the_number():
 
 
 def test_memory_estimate_matches_a_measured_run():
-    """The bytes-per-sample constants against tracemalloc on this code: the peak of a 0.6 s
-    and a 0.3 s run differ by the per-sample cost; the estimate must not be below it and not
-    more than 2x above it (a loose bound: allocator pools and list growth steps)."""
+    """The offline bytes-per-sample constant against tracemalloc on this code: the peak of a
+    2 s and a 1 s run differ by the per-sample cost (941 B alone, 978 B after the rest of the
+    suite in the same process); the estimate must be within -5 % / +25 % of it."""
     from hfd_control.core.simulation import build_loop, result_metrics, run_loop
     peaks = {}
-    for dur in (0.3, 0.6):
+    for dur in (1.0, 2.0):
         sc = load_scenario(allocator='pb', duration_s=dur)
         tracemalloc.start()
         loop = build_loop(sc)
@@ -135,10 +135,9 @@ def test_memory_estimate_matches_a_measured_run():
         result_metrics(sc, log, loop.plant)
         peaks[dur] = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    measured = (peaks[0.6] - peaks[0.3]) / 3000
-    est = ic.BYTES_BUILD + ic.BYTES_OFFLINE_LOG + ic.BYTES_METRICS
-    print(f'\nmeasured {measured:.0f} B/sample, estimate {est} B/sample')
-    assert measured <= est <= 2 * measured
+    measured = (peaks[2.0] - peaks[1.0]) / 10_000
+    print(f'\nmeasured {measured:.0f} B/sample, estimate {ic.BYTES_OFFLINE} B/sample')
+    assert 0.95 * measured <= ic.BYTES_OFFLINE <= 1.25 * measured
 
 
 def test_loop_radius_agrees_with_python_control():
