@@ -244,8 +244,9 @@ def controller_loop_radius(sc) -> float:
 
 def allocator_loop_radius(sc) -> float:
     """Spectral radius of the allocator closed with its null-space map (``u = u0 + N v``, the
-    proxy of ``u`` fed back, eq. 3.20 in discrete time); 0 for ``none``."""
-    if sc.allocator == 'none':
+    proxy of ``u`` fed back, eq. 3.20 in discrete time); 0 for ``none`` and for kinds this
+    check does not know (their own design code must check them)."""
+    if sc.allocator not in ('smb', 'pb'):
         return 0.0
     from .simulation import build_allocator
     from .plant import TwoMassPlant

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Optional
 
-
 from .allocator_design import PbDesign
 from .disturbance import DisturbanceConfig, Harmonic
 from .errors import ConfigError
