@@ -167,7 +167,8 @@ def interrupted_line(exc: Interrupted, label: str, elapsed_s: float, args, recor
     """The one line printed when a signal stopped the run: what ran, that the graph is down,
     and what the bag holds (read back, so "indexed" is checked, not assumed)."""
     what = 'every node process stopped' if args.processes else 'graph stopped'
-    line = f'stopped by {exc.name} after {elapsed_s:.1f} s during {label or "start-up"}'
+    line = f'stopped by {exc.name} after {elapsed_s:.1f} s during ' + (
+        f'the {label} run' if label else 'start-up')
     if args.backend == 'ros':
         line += f': {what}'
     if record:

@@ -122,3 +122,18 @@ def test_sigint_in_process_prints_one_line_and_finishes_the_bag(tmp_path):
         audit = reader.audit()
     assert counts['/hfd/force_cmd'] > 0
     assert all(a.lost == 0 for a in audit.values()), audit
+
+
+def test_sigterm_offline_run_is_one_line():
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    proc = subprocess.Popen([sys.executable, '-m', 'hfd_sim.run', '--allocator', 'none',
+                             '--duration', '120'], cwd=REPO, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)
+    took, out, err = finish(proc, signal.SIGTERM)
+    print(f'\nSIGTERM offline -> exit in {took:.2f} s; {err.strip()}')
+    assert proc.returncode == 128 + signal.SIGTERM and out == ''
+    lines = err.strip().splitlines()
+    assert lines[-1].startswith('stopped by SIGTERM') and 'Traceback' not in err
+    # the memory/time estimate of a long run comes first, then the one line of the signal
+    assert lines[0].startswith('no allocator: 1,200,000 samples') and len(lines) == 2, err
