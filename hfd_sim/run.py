@@ -12,6 +12,7 @@ import sys
 import time
 from typing import List, Optional, Tuple
 
+from hfd_control.bag.errors import BagError
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
 from hfd_control.core.scenario import load_scenario
@@ -137,6 +138,7 @@ def main(argv=None) -> int:
                         suffix = f'_{limit:g}N' if limit else ''
                         record = args.record if len(rows) == 1 else \
                             f'{args.record.rstrip("/")}/{allocator}{suffix}'
+                        _check_new_bag(record)
                     m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
                                 domain_id=args.domain_id)
                 m['backend'] = args.backend
@@ -144,7 +146,7 @@ def main(argv=None) -> int:
                 record = None
                 if not args.json:
                     print(f'  ran {label}: {m["wall_s"]:.2f} s wall', file=sys.stderr)
-    except HfdError as exc:
+    except (HfdError, BagError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     except Interrupted as exc:
@@ -157,6 +159,17 @@ def main(argv=None) -> int:
     else:
         print(format_table(results))
     return 0
+
+
+def _check_new_bag(path: str) -> None:
+    """Refuse an existing, non-empty ``--record`` path before the graph starts."""
+    from pathlib import Path
+
+    from hfd_control.core.errors import ConfigError
+    p = Path(path)
+    if p.exists() and (not p.is_dir() or any(p.iterdir())):
+        raise ConfigError(f'--record {path}: exists and is not an empty directory; a bag needs '
+                          'a new (or empty) directory')
 
 
 #: Runs longer than this many samples print their memory/time estimate first (1 min at 10 kHz).

@@ -85,6 +85,13 @@ def test_binary_file_and_directory(tmp_path, capsys):
     assert rc == 2 and 'is a directory' in line
 
 
+def test_record_into_an_existing_bag(tmp_path, capsys):
+    (tmp_path / 'old.mcap').write_bytes(b'x')        # BagWriteError traceback before
+    rc, line = refused(capsys, ['--backend', 'ros', '--allocator', 'none', '--record',
+                                str(tmp_path)])
+    assert rc == 2 and 'exists and is not an empty directory' in line
+
+
 def test_too_short_duration(capsys):
     rc, line = refused(capsys, ['--allocator', 'none', '--duration', '1e-9'])
     assert rc == 2
