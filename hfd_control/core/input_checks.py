@@ -326,9 +326,11 @@ def estimate(sc, backend: str = 'offline') -> Tuple[int, float]:
 def human_bytes(n: float) -> str:
     for unit in ('B', 'KiB', 'MiB', 'GiB', 'TiB', 'PiB', 'EiB'):
         if n < 1024 or unit == 'EiB':
-            return f'{n:.1f} {unit}' if unit != 'B' else f'{int(n)} B'
+            break
         n /= 1024.0
-    return f'{n:.1f} EiB'
+    if unit == 'B':
+        return f'{int(n)} B'
+    return f'{n:.1f} {unit}' if n < 1e6 else f'{n:.3g} {unit}'
 
 
 def human_seconds(s: float) -> str:
@@ -346,7 +348,8 @@ def check_resources(sc, backend: str = 'offline', available: Optional[int] = Non
     (default: ``MemAvailable``); returns a one-line estimate (for long runs)."""
     need, seconds = estimate(sc, backend)
     avail = available_memory() if available is None else available
-    what = (f'{sc.n_steps:,} samples ({sc.duration:g} s at {sc.rate_hz:g} Hz, trajectory.start_s '
+    count = f'{sc.n_steps:,}' if sc.n_steps < 1e15 else f'{float(sc.n_steps):.3g}'
+    what = (f'{count} samples ({sc.duration:g} s at {sc.rate_hz:g} Hz, trajectory.start_s '
             f'{sc.trajectory.start:g} s)')
     if avail is not None and need > MEMORY_FRACTION * avail:
         raise ConfigError(
