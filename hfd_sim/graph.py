@@ -411,8 +411,10 @@ def _tail(path: Path, n: int = 15) -> str:
 
 def start_node_process(name: str, param_files: List[str], env: Dict[str, str],
                        log_dir: Path) -> subprocess.Popen:
-    """``python -m <module of name> --ros-args --params-file ...`` with output to log_dir."""
-    cmd = [sys.executable, '-m', NODE_MODULES[name], '--ros-args']
+    """``python -m <module of name> --ros-args --params-file ...`` with output to log_dir
+    (through :mod:`hfd_sim.child`: the node gets SIGTERM if this process dies)."""
+    cmd = [sys.executable, '-m', 'hfd_sim.child', NODE_MODULES[name], '--ros-args']
+    env = dict(env, HFD_PARENT_PID=str(os.getpid()))
     for f in param_files:
         cmd += ['--params-file', f]
     log = open(log_dir / f'{name}.log', 'w')

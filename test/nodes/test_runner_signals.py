@@ -137,3 +137,23 @@ def test_sigterm_offline_run_is_one_line():
     assert lines[-1].startswith('stopped by SIGTERM') and 'Traceback' not in err
     # the memory/time estimate of a long run comes first, then the one line of the signal
     assert lines[0].startswith('no allocator: 1,200,000 samples') and len(lines) == 2, err
+
+
+def test_sigkill_to_processes_runner_takes_the_nodes_along():
+    """SIGKILL cannot be handled by the runner; the nodes, started through hfd_sim.child, get
+    SIGTERM from the kernel when it dies (PR_SET_PDEATHSIG)."""
+    proc = start_runner('--processes', '--duration', '5.0')
+    try:
+        wait_for(lambda: len(children(proc.pid)) >= 5, 60.0, 'five node processes')
+        kids = children(proc.pid)
+        time.sleep(2.0)                          # the nodes are up (rclpy initialised)
+    finally:
+        proc.kill()
+        proc.communicate(timeout=10.0)
+    t0 = time.monotonic()
+    while time.monotonic() < t0 + 10.0 and any(alive(k) for k in kids):
+        time.sleep(0.1)
+    left = [k for k in kids if alive(k)]
+    print(f'\nSIGKILL to the runner: {len(kids) - len(left)} of {len(kids)} nodes gone after '
+          f'{time.monotonic() - t0:.2f} s')
+    assert not left, 'node processes alive 10 s after the runner was killed'
