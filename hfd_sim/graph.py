@@ -27,7 +27,8 @@ import numpy as np
 
 from hfd_control.core.errors import HfdError
 from hfd_control.core.simulation import counters_from_values
-from hfd_control.nodes.base import spin_for, spin_until_done
+from hfd_control.nodes.base import spin_for
+from hfd_sim.signals import Interrupted, check_stop, deferred, wake_on_stop
 
 
 NODE_MODULES = {
@@ -257,7 +258,7 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         for node in nodes:
             executor.add_node(node)
         plant_node = nodes[4]
-        spin_until_done(executor, plant_node.finished)
+        _spin_until_finished(executor, plant_node.finished)
         if plant_node.error:
             raise SimulationError(plant_node.error)
         if not plant_node.finished.done():
@@ -267,6 +268,8 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         while sig.k_alloc < sc.n_steps and time.monotonic() < end:
             spin_for(executor, 0.01)
     finally:
+        if isinstance(sys.exc_info()[1], Interrupted) and len(nodes) > 4:
+            executor.remove_node(nodes[4])       # the plant stops stepping: the graph idles
         if record and len(nodes) > 5:
             nodes[5].finish(executor, sc.n_steps)
         executor.shutdown()
@@ -277,6 +280,24 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
     from hfd_control.core.simulation import allocator_counters, saturation_counters
     return _metrics(sc, loop, sig, wall, 'ros', saturation_counters(saturation),
                     allocator_counters(loop.allocator))
+
+
+def _spin_until_finished(executor, finished) -> None:
+    """``spin_until_done(executor, finished)`` that a SIGINT/SIGTERM (hfd_sim.signals) ends:
+    the spin waits on a future completed by ``finished`` or by the signal handler."""
+    from rclpy.task import Future
+    done = Future()
+
+    def wake(*_):
+        if not done.done():
+            done.set_result(None)
+
+    finished.add_done_callback(wake)
+    with wake_on_stop(wake):
+        while not finished.done() and executor.context.ok():
+            check_stop()
+            executor.spin_until_future_complete(done, timeout_sec=0.5)
+            check_stop()
 
 
 def _recorder(sc, record: str, ctx):
@@ -360,20 +381,29 @@ class _Probe:
             self.got['proxy'] += 1
 
     def _on_diag(self, msg):
-        from hfd_control.nodes.diagnostics import parse_status
+        from hfd_control.nodes.diagnostics import parse_counts
         for st in msg.status:
             self.last_status[st.name] = st.message + ' ' + ', '.join(
                 f'{kv.key}={kv.value}' for kv in st.values if kv.key != 'state')
             if st.name == 'hfd/allocator' and self.t_last is not None:
-                values = parse_status(st)
+                values, _ = parse_counts(st)      # malformed values are left out
                 if 'u0_model_mismatches' in values:
+                    raw = {kv.key: kv.value for kv in st.values}
+                    try:
+                        found = [float(x) for x in str(raw.get('harmonics_hz', '')).split()]
+                    except ValueError:
+                        found = []
                     self.allocator = {
-                        'u0_model_mismatches': int(float(values['u0_model_mismatches'])),
-                        'harmonics_hz': [float(x) for x in
-                                         str(values.get('harmonics_hz', '')).split()]}
+                        'u0_model_mismatches': int(values['u0_model_mismatches']),
+                        'harmonics_hz': found}
             if st.name == 'hfd/saturation':
-                values = parse_status(st)
+                values, _ = parse_counts(st)      # malformed values are left out
                 if self.t_last is not None:
+                    raw = {kv.key: kv.value for kv in st.values}
+                    try:
+                        values['raw_clamp_max_N'] = float(raw['raw_clamp_max_N'])
+                    except (KeyError, ValueError):
+                        pass
                     self.counters = counters_from_values(values)
                     self.diag_after_end += 1
 
@@ -408,8 +438,10 @@ def _tail(path: Path, n: int = 15) -> str:
 
 def start_node_process(name: str, param_files: List[str], env: Dict[str, str],
                        log_dir: Path) -> subprocess.Popen:
-    """``python -m <module of name> --ros-args --params-file ...`` with output to log_dir."""
-    cmd = [sys.executable, '-m', NODE_MODULES[name], '--ros-args']
+    """``python -m <module of name> --ros-args --params-file ...`` with output to log_dir
+    (through :mod:`hfd_sim.child`: the node gets SIGTERM if this process dies)."""
+    cmd = [sys.executable, '-m', 'hfd_sim.child', NODE_MODULES[name], '--ros-args']
+    env = dict(env, HFD_PARENT_PID=str(os.getpid()))
     for f in param_files:
         cmd += ['--params-file', f]
     log = open(log_dir / f'{name}.log', 'w')
@@ -470,6 +502,7 @@ def run_processes(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         dead_deadline = deadline
         started = False
         while not probe.complete():
+            check_stop()
             spin_for(executor, 0.05)
             if not started and probe.t_first is not None:
                 started = True
@@ -529,7 +562,13 @@ def run_processes(sc, record: Optional[str] = None, domain_id: Optional[int] = N
 def run_ros(scenario, processes: bool = False, record: Optional[str] = None,
             domain_id: Optional[int] = None, plant: str = 'sim') -> Dict[str, Any]:
     """``--backend ros [--processes] [--plant sim|cia402]``: the lock-step node graph; offline
-    keys + ``rtf``. ``plant='cia402'``: the driver node and simulated drives (in-process)."""
+    keys + ``rtf``. ``plant='cia402'``: the driver node and simulated drives (in-process).
+    Under :func:`hfd_sim.signals.stop_on_signals` a SIGINT/SIGTERM stops it between two spins."""
+    with deferred():
+        return _run_ros(scenario, processes, record, domain_id, plant)
+
+
+def _run_ros(scenario, processes, record, domain_id, plant):
     if plant == 'cia402':
         if processes:
             raise SimulationError('--plant cia402 runs in one process only (the simulated '

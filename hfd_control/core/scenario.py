@@ -12,11 +12,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
 
-import yaml
-
 from .allocator_design import PbDesign
 from .disturbance import DisturbanceConfig, Harmonic
 from .errors import ConfigError
+from .input_checks import (check_design, check_finite_fields, check_finite_tree, check_sampling,
+                           check_shapes, read_yaml_file)
 from .nominal import PidGains
 from .optimal import OptimalDesign
 from .plant import MotorParams, PlantParams
@@ -137,6 +137,8 @@ class Scenario:
                 'move force into, and the SMB allocator integrates the applied forces (eq. '
                 '1.15), so it would wind up against the correction; use allocator pb or '
                 'optimal, or force_limit_N: null')
+        check_finite_fields(self)
+        check_sampling(self)
 
     @property
     def dt(self) -> float:
@@ -261,6 +263,8 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
     """Build a :class:`Scenario` from the YAML mapping (see the default file for the fields)."""
     if not isinstance(data, dict):
         raise ConfigError(f'{source}: a scenario must be a mapping, got {type(data).__name__}')
+    check_shapes(data, source)
+    check_finite_tree(data)
     top = {'rate_hz', 'seed', 'duration_s', 'plant', 'motors', 'trajectory', 'disturbance',
            'controller', 'allocator', 'saturation', 'description', 'base'}
     unknown = sorted(set(data) - top)
@@ -321,14 +325,9 @@ def _merge(base: Dict[str, Any], over: Dict[str, Any]) -> Dict[str, Any]:
 def _read_with_base(p: Path, chain) -> Dict[str, Any]:
     """The mapping of file ``p``; a ``base: FILE`` key (relative to ``p``) is read first and
     overridden key by key (mappings merge, lists and scalars replace)."""
-    if not p.exists():
-        raise ConfigError(f'scenario file not found: {p}')
     if p.resolve() in chain:
         raise ConfigError(f'{p}: circular base: ' + ' -> '.join(str(c) for c in chain))
-    try:
-        data = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f'{p}: not valid YAML: {exc}') from None
+    data = read_yaml_file(p) or {}
     if not isinstance(data, dict):
         raise ConfigError(f'{p}: a scenario must be a mapping, got {type(data).__name__}')
     base = data.pop('base', None)
@@ -354,4 +353,5 @@ def load_scenario(path=None, allocator: Optional[str] = None,
         sc = sc.with_force_limit(force_limit)
     if overrides:
         sc = sc.replace(**overrides)
+    check_design(sc)
     return sc
