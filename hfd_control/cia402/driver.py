@@ -11,9 +11,14 @@ from typing import NamedTuple, Optional, Tuple
 
 from .errors import StateMachineError
 from .master import Cia402Master, DriveFeedback
-from .safety import CycleOutput, SafetySupervisor
+from .safety import CycleOutput, Fault, SafetySupervisor
 from .state_machine import (CW_DISABLE_VOLTAGE, CW_FAULT_RESET, DriveState,
                             controlword_towards, decode_statusword, is_fault)
+
+#: What the bus may raise inside a cycle (python-can's ``CanError`` family, canopen's errors and
+#: OS errors of the adapter are all ``Exception``; a programming error is one too and is treated
+#: the same way: torque zero first, questions later).
+BUS_EXCEPTIONS = (Exception,)
 from .units import Cia402Config
 
 
@@ -48,6 +53,8 @@ class Cia402Driver:
         self.last_controlwords: Tuple[int, int] = (CW_DISABLE_VOLTAGE, CW_DISABLE_VOLTAGE)
         self.last_torques: Tuple[int, int] = (0, 0)
         self.missed_feedback = 0
+        self.bus_errors = 0
+        self.last_bus_error = ''
         self._zero: Optional[Tuple[int, int]] = None
         self._states = (DriveState.NOT_READY_TO_SWITCH_ON,) * 2
 
@@ -69,12 +76,22 @@ class Cia402Driver:
         return self.master.exchange(cws, torques, timeout_s)
 
     def start(self, max_cycles: int = 20) -> Feedback:
-        """Configure the drives and walk both to *operation enabled*; returns sample 0.
+        """:meth:`configure`, then :meth:`enable`; returns sample 0."""
+        self.configure()
+        return self.enable(max_cycles)
 
-        A drive found in *fault* gets one fault reset (a fault present at power-up is common
-        after an e-stop); a fault that survives it stops the start-up.
-        """
+    def configure(self) -> None:
+        """Open the bus, check the drives (device type, rated torque) and write their
+        configuration and PDO mapping (:meth:`Cia402Master.configure`); drives stay disabled."""
         self.master.configure()
+
+    def enable(self, max_cycles: int = 20) -> Feedback:
+        """Walk both drives to *operation enabled* (torque 0 meanwhile); returns the sample.
+
+        The first enable takes the positions as zero and starts the sample count at 0; a later
+        one (after :meth:`disable`) keeps both. A drive found in *fault* gets one fault reset
+        (a fault present at power-up is common after an e-stop); a fault that survives it stops
+        the start-up."""
         raw = self._exchange((CW_DISABLE_VOLTAGE,) * 2, (0, 0))
         reset_sent = False
         for _ in range(max_cycles):
@@ -82,10 +99,11 @@ class Cia402Driver:
                 raise StateMachineError('no TPDO answer from the drives during start-up')
             states = [decode_statusword(r.statusword) for r in raw]
             if all(s is DriveState.OPERATION_ENABLED for s in states):
-                self._zero = (raw[0].position, raw[1].position)
-                self.k = 0
+                if self._zero is None:
+                    self._zero = (raw[0].position, raw[1].position)
+                    self.k = 0
                 self._states = tuple(states)
-                self.feedback = self._decode(raw, 0)
+                self.feedback = self._decode(raw, max(self.k, 0))
                 self.supervisor.arm()
                 return self.feedback
             if any(s is DriveState.FAULT for s in states) and reset_sent:
@@ -111,7 +129,11 @@ class Cia402Driver:
         for s in self._states:
             cws.append(controlword_towards(s, out.enable, fault_reset=out.fault_reset))
         torques = [axis.force_to_drive(f) for axis, f in zip(self.config.axes, out.force_N)]
-        raw = self._exchange(cws, torques, feedback_timeout_s)
+        try:
+            raw = self._exchange(cws, torques, feedback_timeout_s)
+        except BUS_EXCEPTIONS as exc:
+            raw = None
+            self._on_bus_error(exc)
         self.k += 1
         if raw is None:
             self.missed_feedback += 1
@@ -121,5 +143,44 @@ class Cia402Driver:
         self._states = self.feedback.states
         return self.feedback
 
+    def _on_bus_error(self, exc: BaseException) -> None:
+        """Latch ``BUS_ERROR`` and send torque 0 with quick stop at once (best effort: the bus
+        that raised may raise again; the drives' own SYNC/heartbeat watchdogs are the backstop).
+        """
+        self.bus_errors += 1
+        self.last_bus_error = f'{type(exc).__name__}: {exc}'
+        self.supervisor.latch(Fault.BUS_ERROR, f'{self.last_bus_error} (cycle {self.k})')
+        self.stop(enable=False)
+
+    def stop(self, enable: bool = False) -> bool:
+        """One exchange with torque 0 on both drives and, unless ``enable``, the controlword
+        that leaves *operation enabled* (quick stop) or holds them disabled. Returns False if
+        the bus raised (counted in :attr:`bus_errors`)."""
+        cws = [controlword_towards(s, enable) for s in self._states]
+        try:
+            raw = self._exchange(cws, (0, 0))
+        except BUS_EXCEPTIONS as exc:
+            self.bus_errors += 1
+            self.last_bus_error = f'{type(exc).__name__}: {exc}'
+            return False
+        if raw is not None:
+            self._states = tuple(decode_statusword(r.statusword) for r in raw)
+        return True
+
+    def disable(self, max_cycles: int = 10) -> bool:
+        """Torque 0 and walk both drives out of *operation enabled* into *switch on
+        disabled* (quick stop first); True when both report it."""
+        for _ in range(max_cycles):
+            if not self.stop(enable=False):
+                return False
+            if all(s in (DriveState.SWITCH_ON_DISABLED, DriveState.NOT_READY_TO_SWITCH_ON)
+                   for s in self._states):
+                return True
+        return False
+
     def shutdown(self) -> None:
+        """Torque 0, quick stop and disable (best effort), then NMT pre-operational and
+        disconnect."""
+        if self.master.connected and self._zero is not None:
+            self.disable()
         self.master.shutdown()

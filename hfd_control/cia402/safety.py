@@ -15,6 +15,8 @@ fault                  condition                                                
 ``DRIVE_FAULT``        the fault bit (3) of a statusword 0x6041 is set                 0 (same)
 ``ESTOP``              the e-stop service or topic                                     1
 ``FEEDBACK_LOST``      no TPDO from a drive for ``max_missed_tpdo`` cycles             N
+``BUS_ERROR``          the bus raised in a cycle (python-can, canopen, OS error)       0 (same)
+``FOREIGN_WRITER``     a second writer of the force command (the node's check)         1
 =====================  ============================================================  ==========
 
 ("zero after" counts cycles from the cycle in which the cause is seen or the message arrives.)
@@ -42,6 +44,8 @@ class Fault(enum.Enum):
     DRIVE_FAULT = 'drive fault'
     ESTOP = 'emergency stop'
     FEEDBACK_LOST = 'drive feedback lost'
+    BUS_ERROR = 'bus error'
+    FOREIGN_WRITER = 'foreign command writer'
 
 
 class CycleOutput(NamedTuple):
@@ -87,6 +91,11 @@ class SafetySupervisor:
         if self.faults:
             return 'faulted'
         return 'running' if self._command is not None else 'waiting for command'
+
+    def latch(self, fault: Fault, reason: str) -> None:
+        """Latch ``fault`` found outside the supervisor (the bus, the command path): torque
+        zero from the next decision, quick stop, cleared only by :meth:`request_reset`."""
+        self._latch(fault, reason)
 
     def _latch(self, fault: Fault, reason: str) -> None:
         if fault not in self.faults:

@@ -16,7 +16,18 @@ clears. State and fault reasons on ``/hfd/diagnostics`` (ERROR level while fault
 the bus in this process (python-can ``virtual`` interface) to try the driver without hardware.
 E-stop: service ``/hfd/estop`` (std_srvs/Trigger) and topic ``/hfd/estop`` (std_msgs/Bool, True =
 pressed, False = released); reset: service ``/hfd/reset`` (std_srvs/Trigger; refused while the
-e-stop topic holds True).
+e-stop topic holds True, and while a node that is not in ``reset_operators`` holds a client of
+it); with ``auth_key_file`` only signed commands and signed reset tokens on ``/hfd/reset_auth``
+(:mod:`hfd_control.nodes.auth`). A second writer of ``/hfd/force_cmd`` latches
+``FOREIGN_WRITER`` (:mod:`hfd_control.nodes.guard`); an exception of the bus in a cycle latches
+``BUS_ERROR`` with torque 0 and quick stop.
+
+It is a managed node (``rclpy.lifecycle``, as ros2_control's hardware components): *configure*
+opens the bus and checks the drives (device type, rated torque, PDO mapping), *activate* enables
+them (sample 0), *deactivate* sends torque 0 and disables them, *cleanup* closes the bus. With
+``autostart`` (default) it configures and activates itself once the graph is complete; without,
+``ros2 lifecycle set /cia402_driver configure`` / ``activate`` do it. SIGINT/SIGTERM: torque 0,
+drives disabled, bus closed, exit code 0.
 """
 import math
 import time
@@ -25,18 +36,26 @@ from typing import Any, List, Optional
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from hfd_control.cia402.driver import Cia402Driver
+from hfd_control.cia402.safety import Fault
 from hfd_control.cia402.units import load_config
 from hfd_control.nodes import messages as m
-from hfd_control.nodes.base import HfdNode, node_main
+from hfd_control.nodes.auth import TOPIC_RESET_AUTH, authenticator
+from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
 from hfd_control.nodes.diagnostics import diagnostic_array
+from hfd_control.nodes.guard import (DEFAULT_COMMAND_WRITER, DEFAULT_RESET_OPERATORS,
+                                     CommandPathGuard)
 from hfd_control.nodes.params import Param
+
+#: Watchdog ticks (10 ms) between two checks of the force command's writer (≤ 50 ms).
+WRITER_CHECK_TICKS = 5
 
 TOPIC_ESTOP = '/hfd/estop'
 SERVICE_ESTOP = '/hfd/estop'
@@ -58,8 +77,9 @@ PUBLISHES = [(m.TOPIC_CLOCK, 'rosgraph_msgs/Clock: sample time k*dt'),
              (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray: drive states, faults')]
 
 
-class Cia402DriverNode(HfdNode):
-    """The driver. ``finished`` completes (lock-step) after the scenario's ``n_steps``."""
+class Cia402DriverNode(HfdNode, LifecycleNode):
+    """The driver, a managed node. ``finished`` completes after the scenario's ``n_steps``
+    (lock-step), or with an error (start-up timeout, refused writer in lock-step, ...)."""
 
     PARAMS = [
         Param('units_file', '', 'drive units and limits YAML; empty = config/cia402.yaml',
@@ -84,8 +104,15 @@ class Cia402DriverNode(HfdNode):
               '/hfd/joint_states subscriber (own)', choices=('lockstep', 'own'), read_only=True),
         Param('extra_subscribers', 0, 'additional subscribers of /hfd/joint_states to wait for',
               lo=0, hi=100, read_only=True),
-        Param('autostart', True, 'enable the drives by itself once the graph is complete',
-              read_only=True),
+        Param('autostart', True, 'configure and activate (enable the drives) by itself once '
+              'the graph is complete; false: wait for ros2 lifecycle set', read_only=True),
+        Param('command_writer', DEFAULT_COMMAND_WRITER, 'node name (or /ns/name, fnmatch '
+              'pattern) of the one allowed writer of /hfd/force_cmd; empty = the single writer '
+              'present at start', read_only=True),
+        Param('reset_operators', DEFAULT_RESET_OPERATORS, 'comma-separated node names allowed '
+              'to hold a client of /hfd/reset ("*" = anyone)', read_only=True),
+        Param('auth_key_file', '', 'shared HMAC key file (mode 0600): take only signed '
+              'commands and signed reset tokens; empty = off', read_only=True),
     ]
 
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
@@ -104,6 +131,7 @@ class Cia402DriverNode(HfdNode):
                 interface=self.driver.master.interface, channel=self.driver.master.channel)
             self.sim.start()
         self.supervisor = self.driver.supervisor
+        self._auth = authenticator(v['auth_key_file'])
         self._clock_codec = m.ClockCodec()
         self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.SAMPLED_QOS)
         self._pub_js = self.create_publisher(JointState, m.TOPIC_JOINT_STATES, m.SAMPLED_QOS)
@@ -111,9 +139,15 @@ class Cia402DriverNode(HfdNode):
                                                  m.SAMPLED_QOS, raw=True)
         self._sub_ref = self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref,
                                                  m.SAMPLED_QOS, raw=True)
+        self.guard = CommandPathGuard(self, self._sub_cmd, v['command_writer'],
+                                      v['reset_operators'], SERVICE_RESET)
         self.create_subscription(Bool, TOPIC_ESTOP, self._on_estop_topic, 10)
         self.create_service(Trigger, SERVICE_ESTOP, self._on_estop_service)
         self.create_service(Trigger, SERVICE_RESET, self._on_reset_service)
+        if self._auth is not None:
+            self.create_subscription(String, TOPIC_RESET_AUTH, self._on_reset_token, 10)
+        self._ticks = 0
+        self.stopped_by = ''
         self._last_cmd_ns: Optional[int] = None
         self._faults_seen = 0
         self.k = 0
@@ -154,18 +188,81 @@ class Cia402DriverNode(HfdNode):
         return missing
 
     def start(self) -> None:
-        """Configure and enable the drives (sample 0), then run the cycle."""
-        try:
-            fb = self.driver.start()
-        except Exception as exc:  # noqa: BLE001 - bus / drive errors end the run with a reason
-            self._finish(f'cia402_driver: start-up failed: {exc}')
+        """The graph is complete (autostart): configure, then activate."""
+        problem = self.guard.other_graph((m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES)) \
+            or self.guard.writer_problem()
+        if problem:
+            self._finish(f'cia402_driver: refusing to start: {problem}')
             return
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            self._finish(f'cia402_driver: configure failed: {self._transition_error}')
+        elif self.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+            self._finish(f'cia402_driver: activate failed: {self._transition_error}')
+
+    # ---- lifecycle ----
+    _transition_error = ''
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the bus and check and configure the drives (they stay disabled)."""
+        try:
+            self.driver.configure()
+        except Exception as exc:  # noqa: BLE001 - bus / drive errors are the transition's result
+            self._transition_error = f'{type(exc).__name__}: {exc}'
+            self.get_logger().error(f'configure failed: {self._transition_error}')
+            self.driver.master.shutdown()
+            return TransitionCallbackReturn.FAILURE
+        self.counters.state = 'configured (drives disabled)'
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Enable both drives and run the cycle (sample 0 first time)."""
+        try:
+            fb = self.driver.enable()
+        except Exception as exc:  # noqa: BLE001 - bus / drive errors are the transition's result
+            self._transition_error = f'{type(exc).__name__}: {exc}'
+            self.get_logger().error(f'activate failed: {self._transition_error}')
+            self.driver.disable()
+            return TransitionCallbackReturn.FAILURE
+        self._begin(fb)
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Torque 0 and disable both drives; the cycle stops."""
+        self._halt()
+        self.counters.state = 'inactive (torque 0, drives disabled)'
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the bus."""
+        self.driver.master.shutdown()
+        self.counters.state = 'unconfigured'
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Torque 0, drives disabled, bus closed."""
+        self._halt()
+        self.driver.shutdown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._halt()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _halt(self) -> None:
+        self.running = False
+        if self._cycle_timer is not None:
+            self._cycle_timer.cancel()
+            self._cycle_timer = None
+        if self.driver.master.connected and self.driver.k >= 0:
+            self.driver.disable()
+
+    def _begin(self, fb) -> None:
         self.running = True
         self.counters.state = 'running'
         self.t_start = time.perf_counter()
         self._last_cmd_wall = time.monotonic()
         self._publish(fb)
-        if not self.lockstep:
+        if not self.lockstep and self._cycle_timer is None:
             steady = RosClock(clock_type=ClockType.STEADY_TIME)
             self._cycle_timer = self.create_timer(1.0 / self.rate_hz, self._cycle, clock=steady)
 
@@ -179,6 +276,16 @@ class Cia402DriverNode(HfdNode):
 
     # ---- inputs ----
     def _on_cmd(self, data: bytes) -> None:
+        if not self.guard.sample_ok():
+            self._foreign_writer()
+            return
+        if self._auth is not None:
+            plain = self._auth.verify(data)
+            if plain is None:
+                self.supervisor.reject_command('unauthenticated')
+                self.reject(m.TOPIC_FORCE_CMD, 'unauthenticated')
+                return
+            data = plain
         reason, t_ns, u = m.FORCE.decode(data)
         if reason == 'non_finite':
             self.supervisor.submit_command(math.nan, math.nan)
@@ -237,10 +344,51 @@ class Cia402DriverNode(HfdNode):
         return response
 
     def _on_reset_service(self, request, response):
-        ok, text = self.supervisor.request_reset()
+        if self._auth is not None:
+            ok, text = False, (f'reset refused: authentication is on; send a signed token on '
+                               f'{TOPIC_RESET_AUTH} (python -m hfd_control.nodes.operator reset '
+                               f'--key FILE)')
+        else:
+            problem = self.guard.reset_problem()
+            ok, text = (False, problem) if problem else self.supervisor.request_reset()
         response.success, response.message = ok, text
-        self.get_logger().warning(f'reset requested: {text}')
+        self._log_reset(ok, text)
         return response
+
+    def _on_reset_token(self, msg: String) -> None:
+        ok, text = self._auth.check_reset_token(msg.data)
+        if ok:
+            ok, text = self.supervisor.request_reset()
+        else:
+            text = 'reset refused: ' + text
+        self._log_reset(ok, text)
+
+    def _log_reset(self, ok: bool, text: str) -> None:
+        if not ok:
+            self.counters.reject(SERVICE_RESET, 'refused')
+        self.last_reset = text
+        if ok:
+            self.get_logger().warning(f'reset requested: {text}')
+        else:
+            self.get_logger().error(f'reset refused: {text}')
+        self.publish_diagnostics()
+
+    last_reset = ''
+
+    def _foreign_writer(self) -> None:
+        """A sample while /hfd/force_cmd has more than one writer: refuse it, latch
+        ``FOREIGN_WRITER`` (torque 0 at the next cycle), end a lock-step run."""
+        problem = self.guard.writer_problem() or (
+            f'{self.guard.sub.get_publisher_count()} writers of {m.TOPIC_FORCE_CMD}')
+        self.supervisor.reject_command('foreign_writer')
+        self.reject(m.TOPIC_FORCE_CMD, 'foreign_writer')
+        if Fault.FOREIGN_WRITER not in self.supervisor.faults:
+            self.supervisor.latch(Fault.FOREIGN_WRITER, problem)
+            self._on_fault_change()
+            if self.lockstep and self.running:
+                self._cycle()                       # torque 0 goes out now
+                self._finish(f'cia402_driver: refused {m.TOPIC_FORCE_CMD}: {problem}; '
+                             f'stopping the run (torque 0, drives quick-stopped)')
 
     # ---- the cycle ----
     def _cycle(self) -> None:
@@ -251,8 +399,12 @@ class Cia402DriverNode(HfdNode):
         fb = self.driver.step(self.values['step_timeout_s'] if self.lockstep else None)
         self._on_fault_change()
         if fb is None and self.lockstep:
-            self._finish(f'cia402_driver: no TPDO from the drives within '
-                         f'{self.values["step_timeout_s"]} s at sample {self.driver.k}')
+            if Fault.BUS_ERROR in self.supervisor.faults:
+                self._finish(f'cia402_driver: bus error at sample {self.driver.k}: '
+                             f'{self.supervisor.faults[Fault.BUS_ERROR]}; torque 0, quick stop')
+            else:
+                self._finish(f'cia402_driver: no TPDO from the drives within '
+                             f'{self.values["step_timeout_s"]} s at sample {self.driver.k}')
             return
         if self.lockstep and self.driver.k >= self.n_steps:
             self.k = self.driver.k
@@ -289,6 +441,14 @@ class Cia402DriverNode(HfdNode):
 
     def _on_watchdog(self) -> None:
         now = time.monotonic()
+        self._ticks += 1
+        if self.running and self._ticks % WRITER_CHECK_TICKS == 0 \
+                and Fault.FOREIGN_WRITER not in self.supervisor.faults:
+            problem = self.guard.writer_problem()
+            if problem:
+                self._foreign_writer()
+                if not self.running:
+                    return
         if self.running:
             if self.lockstep and now - self._last_cmd_wall > self.values['stall_timeout_s']:
                 self._finish(f'cia402_driver: no valid {m.TOPIC_FORCE_CMD} for '
@@ -319,6 +479,10 @@ class Cia402DriverNode(HfdNode):
         vals = [('sample', self.k), ('n_steps', self.n_steps), ('supervisor', sup.state),
                 ('faults', ','.join(f.name for f in sup.faults) or 'none'),
                 ('missed_feedback', drv.missed_feedback),
+                ('bus_errors', drv.bus_errors), ('last_bus_error', drv.last_bus_error or 'none'),
+                ('foreign_samples', self.guard.foreign_samples),
+                ('last_reset', self.last_reset or 'none'),
+                ('authentication', 'on' if self._auth is not None else 'off'),
                 ('controlwords', ' '.join(f'0x{c:04X}' for c in drv.last_controlwords)),
                 ('target_torque_per_mille', ' '.join(str(t) for t in drv.last_torques))]
         vals += [(f'fault/{f.name}', r) for f, r in sup.faults.items()]
@@ -335,8 +499,17 @@ class Cia402DriverNode(HfdNode):
         return end - self.t_start
 
     def destroy_node(self) -> None:
+        """Torque 0, drives disabled, bus closed (also after SIGINT/SIGTERM), then destroy."""
         try:
+            self._halt()
             self.driver.shutdown()
+            self.get_logger().info(
+                f'stopped{self.stopped_by}: target torque '
+                f'{" ".join(str(t) for t in self.driver.last_torques)} per mille, controlwords '
+                f'{" ".join(f"0x{c:04X}" for c in self.driver.last_controlwords)}, bus closed'
+                + ('' if self.sim is None else '; simulated drives: ' + ', '.join(
+                    f'{d.machine.state.value} at {d.torque_per_mille} per mille'
+                    for d in self.sim.drives)))
         finally:
             if self.sim is not None:
                 self.sim.stop()
@@ -344,7 +517,10 @@ class Cia402DriverNode(HfdNode):
 
 
 def _run(node: Cia402DriverNode, executor: Any) -> int:
-    executor.spin_until_future_complete(node.finished)
+    spin_until_done(executor, node.finished, step_s=0.1)
+    if not node.finished.done():
+        node.stopped_by = ' by a signal (SIGINT/SIGTERM)'
+        return 0
     return 1 if node.error else 0
 
 

@@ -48,7 +48,8 @@ class Harness:
         loop = build_loop(load_scenario(SCENARIO, allocator='none', duration_s=2.0))
         values = dict(simulate_drives=True, interface='virtual', channel=unique_channel('node'),
                       settle_s=0.0, step_timeout_s=0.02, diagnostics_period_s=0.05,
-                      wait_for_graph='own')
+                      wait_for_graph='own', command_writer='fake_controller',
+                      reset_operators='fake_controller')
         values.update(params)
         self.driver = Cia402DriverNode(loop=loop, context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in values.items()])
