@@ -89,7 +89,8 @@ class Cia402Driver:
         """Walk both drives to *operation enabled* (torque 0 meanwhile); returns the sample.
 
         The first enable takes the positions as zero and starts the sample count at 0; a later
-        one (after :meth:`disable`) keeps both. A drive found in *fault* gets one fault reset
+        one (after :meth:`disable`) keeps the zero and goes on with the next sample (the time
+        spent disabled is not counted). A drive found in *fault* gets one fault reset
         (a fault present at power-up is common after an e-stop); a fault that survives it stops
         the start-up."""
         raw = self._exchange((CW_DISABLE_VOLTAGE,) * 2, (0, 0))
@@ -102,8 +103,10 @@ class Cia402Driver:
                 if self._zero is None:
                     self._zero = (raw[0].position, raw[1].position)
                     self.k = 0
+                else:
+                    self.k += 1
                 self._states = tuple(states)
-                self.feedback = self._decode(raw, max(self.k, 0))
+                self.feedback = self._decode(raw, self.k)
                 self.supervisor.arm()
                 return self.feedback
             if any(s is DriveState.FAULT for s in states) and reset_sent:

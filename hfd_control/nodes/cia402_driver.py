@@ -30,6 +30,8 @@ them (sample 0), *deactivate* sends torque 0 and disables them, *cleanup* closes
 drives disabled, bus closed, exit code 0.
 """
 import math
+import os
+import sys
 import time
 from typing import Any, List, Optional
 
@@ -147,7 +149,6 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
         if self._auth is not None:
             self.create_subscription(String, TOPIC_RESET_AUTH, self._on_reset_token, 10)
         self._ticks = 0
-        self.stopped_by = ''
         self._last_cmd_ns: Optional[int] = None
         self._faults_seen = 0
         self.k = 0
@@ -503,30 +504,53 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
         try:
             self._halt()
             self.driver.shutdown()
-            self.get_logger().info(
-                f'stopped{self.stopped_by}: target torque '
-                f'{" ".join(str(t) for t in self.driver.last_torques)} per mille, controlwords '
-                f'{" ".join(f"0x{c:04X}" for c in self.driver.last_controlwords)}, bus closed'
-                + ('' if self.sim is None else '; simulated drives: ' + ', '.join(
-                    f'{d.machine.state.value} at {d.torque_per_mille} per mille'
-                    for d in self.sim.drives)))
+            by = '' if self.finished.done() or self.context.ok() else \
+                ' by a signal (SIGINT/SIGTERM)'
+            text = (f'stopped{by}: target torque '
+                    f'{" ".join(str(t) for t in self.driver.last_torques)} per mille, '
+                    f'controlwords '
+                    f'{" ".join(f"0x{c:04X}" for c in self.driver.last_controlwords)}, bus closed'
+                    + ('' if self.sim is None else '; simulated drives: ' + ', '.join(
+                        f'{d.machine.state.value} at {d.torque_per_mille} per mille'
+                        for d in self.sim.drives)))
+            if self.context.ok():
+                self.get_logger().info(text)
+            else:                       # rosout is gone with the context
+                print(f'cia402_driver: {text}', file=sys.stderr)
         finally:
             if self.sim is not None:
                 self.sim.stop()
             super().destroy_node()
 
 
+def process_age_s() -> float:
+    """Seconds since this process started (Linux ``/proc``; 0 where unknown)."""
+    try:
+        with open('/proc/self/stat') as f:
+            start_ticks = int(f.read().rsplit(')', 1)[1].split()[19])
+        return max(0.0, time.clock_gettime(time.CLOCK_BOOTTIME)
+                   - start_ticks / os.sysconf('SC_CLK_TCK'))
+    except (OSError, ValueError, IndexError, AttributeError):
+        return 0.0
+
+
+class _Executable(Cia402DriverNode):
+    """The executable's node: ``start_timeout_s`` counts from the start of the process
+    (imports and rclpy start-up included), so the executable exits within it."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._created -= process_age_s()
+
+
 def _run(node: Cia402DriverNode, executor: Any) -> int:
     spin_until_done(executor, node.finished, step_s=0.1)
-    if not node.finished.done():
-        node.stopped_by = ' by a signal (SIGINT/SIGTERM)'
-        return 0
     return 1 if node.error else 0
 
 
 def main(args=None) -> int:
     """Entry point of ``cia402_driver``."""
-    return node_main(Cia402DriverNode, 'cia402_driver', SUMMARY, SUBSCRIBES, PUBLISHES, args,
+    return node_main(_Executable, 'cia402_driver', SUMMARY, SUBSCRIBES, PUBLISHES, args,
                      run=_run)
 
 
