@@ -189,8 +189,9 @@ def _metrics(sc, loop, sig: _Signals, wall_s: float, backend: str,
 
 
 def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
-                plant_kind: str = 'sim') -> List[Any]:
+                plant_kind: str = 'sim', auth_key_file: str = '') -> List[Any]:
     """The five nodes on one ``context``, each with its block of ``loop`` (plant_sim last).
+    ``auth_key_file``: saturation signs /hfd/force_cmd, the plant verifies (nodes/auth.py).
 
     ``plant_kind='cia402'`` puts the CANopen driver node with simulated CiA 402 drives (python-can
     ``virtual`` bus, a channel unique to this run) in place of ``plant_sim``."""
@@ -202,6 +203,8 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
     from hfd_control.nodes.trajectory import TrajectoryNode
     from hfd_sim.plant_node import PlantSimNode
     values = dict(scenario_parameters(loop.scenario))
+    if auth_key_file:
+        values['auth_key_file'] = auth_key_file      # declared by saturation and the plant
     params = [Parameter(k, value=v) for k, v in values.items()]
     extra = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
     nodes = []
@@ -220,7 +223,7 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
 
 def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = None,
                   plant_overrides: Optional[Dict[str, Any]] = None,
-                  plant_kind: str = 'sim') -> Dict[str, Any]:
+                  plant_kind: str = 'sim', auth_key_file: str = '') -> Dict[str, Any]:
     """All five nodes in one process on an EventsExecutor; returns the metrics + ``rtf``."""
     import rclpy
     from rclpy.context import Context
@@ -249,7 +252,8 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
         if record:
             overrides['extra_subscribers'] = 1
         overrides.update(plant_overrides or {})
-        nodes = build_nodes(loop, ctx, overrides, plant_kind=plant_kind)
+        nodes = build_nodes(loop, ctx, overrides, plant_kind=plant_kind,
+                            auth_key_file=auth_key_file)
         if record:
             nodes.append(_recorder(sc, record, ctx))
         for node in nodes:

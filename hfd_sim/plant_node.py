@@ -18,8 +18,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from hfd_control.nodes import messages as m
+from hfd_control.nodes.auth import authenticator
 from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
 from hfd_control.nodes.diagnostics import parse_status
+from hfd_control.nodes.guard import DEFAULT_COMMAND_WRITER, CommandPathGuard
 from hfd_control.nodes.params import Param
 
 SUMMARY = ('Two-mass plant simulator (thesis eq. 2.9-2.11, ZOH at the scenario rate) owning '
@@ -71,6 +73,11 @@ class PlantSimNode(HfdNode):
               read_only=True),
         Param('autostart', True, 'start sample 0 by itself once the graph is complete',
               read_only=True),
+        Param('command_writer', DEFAULT_COMMAND_WRITER, 'node name (or /ns/name, fnmatch '
+              'pattern) of the one allowed writer of /hfd/force_cmd; empty = the single writer '
+              'present at start', read_only=True),
+        Param('auth_key_file', '', 'shared HMAC key file (mode 0600): take only signed force '
+              'commands; empty = off', read_only=True),
     ]
 
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
@@ -87,6 +94,8 @@ class PlantSimNode(HfdNode):
                                  m.DIAGNOSTICS_QOS)
         self._sub = self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_force_cmd,
                                              m.SAMPLED_QOS, raw=True)
+        self.guard = CommandPathGuard(self, self._sub, self.values['command_writer'])
+        self._auth = authenticator(self.values['auth_key_file'])
         self.k = 0
         self._k_ns = 0
         self.running = False
@@ -132,7 +141,13 @@ class PlantSimNode(HfdNode):
                 self._peers[st.name] = parse_status(st)
 
     def start(self) -> None:
-        """Publish sample 0 (the graph must be complete)."""
+        """Publish sample 0 (the graph must be complete), unless another graph shares the
+        domain or /hfd/force_cmd has a writer that is not the expected one."""
+        problem = self.guard.other_graph((m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES)) \
+            or self.guard.writer_problem()
+        if problem:
+            self._finish(f'plant_sim: refusing to start: {problem}')
+            return
         self.running = True
         self.counters.state = 'running'
         self.t_start = time.perf_counter()
@@ -148,6 +163,17 @@ class PlantSimNode(HfdNode):
 
     # ---- lock-step ----
     def _on_force_cmd(self, data: bytes) -> None:
+        if not self.guard.sample_ok():
+            self.reject(m.TOPIC_FORCE_CMD, 'foreign_writer')
+            if self.running:
+                self._refuse_writer()
+            return
+        if self._auth is not None:
+            plain = self._auth.verify(data)
+            if plain is None:
+                self.reject(m.TOPIC_FORCE_CMD, 'unauthenticated')
+                return
+            data = plain
         reason, t_ns, u = m.FORCE.decode(data)
         if not reason and self.running:
             if t_ns < self._k_ns:
@@ -183,10 +209,18 @@ class PlantSimNode(HfdNode):
         if not self.finished.done():
             self.finished.set_result(error is None)
 
+    def _refuse_writer(self) -> None:
+        problem = self.guard.writer_problem() or (
+            f'{self._sub.get_publisher_count()} writers of {m.TOPIC_FORCE_CMD}')
+        self._finish(f'plant_sim: refused {m.TOPIC_FORCE_CMD} at sample {self.k}: {problem}; '
+                     f'stopping the simulation (no command of another writer was applied)')
+
     def _on_watchdog(self) -> None:
         now = time.monotonic()
         if self.running:
-            if now - self._progress > self.values['step_timeout_s']:
+            if self.guard.writer_problem():
+                self._refuse_writer()
+            elif now - self._progress > self.values['step_timeout_s']:
                 self._finish(self._timeout_message())
             return
         if self.finished.done() or not self.values['autostart']:
@@ -213,7 +247,9 @@ class PlantSimNode(HfdNode):
 
     def diagnostic_values(self):
         """The current sample and the number of samples of the run."""
-        return [('sample', self.k), ('n_steps', self.n_steps)]
+        return [('sample', self.k), ('n_steps', self.n_steps),
+                ('foreign_samples', self.guard.foreign_samples),
+                ('authentication', 'on' if self._auth is not None else 'off')]
 
     @property
     def wall_s(self) -> float:

@@ -10,7 +10,9 @@ from typing import Any, Optional
 from sensor_msgs.msg import JointState
 
 from hfd_control.nodes import messages as m
+from hfd_control.nodes.auth import authenticator
 from hfd_control.nodes.base import HfdNode, node_main
+from hfd_control.nodes.params import Param
 
 SUMMARY = ('Saturation handler: once the nominal force u0[k] and the allocator command v[k] of '
            'sample k are in (lock-step), it adds the null-space re-assignment (and, with a force '
@@ -24,9 +26,15 @@ PUBLISHES = m.topic_docs(m.TOPIC_FORCE_CMD, m.TOPIC_ALLOCATION_APPLIED, m.TOPIC_
 class SaturationNode(HfdNode):
     """Pairs ``u0[k]`` with ``v[k]`` and calls the saturation handler."""
 
+    PARAMS = [
+        Param('auth_key_file', '', 'shared HMAC key file (mode 0600): sign every '
+              '/hfd/force_cmd (plant_sim / cia402_driver verify); empty = off', read_only=True),
+    ]
+
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
         super().__init__('saturation', loop=loop, **kwargs)
         self.saturation = self.loop.saturation
+        self._auth = authenticator(self.values['auth_key_file'])
         self._pub_u = self.sampled_publisher(m.TOPIC_FORCE_CMD)
         self._pub_va = self.sampled_publisher(m.TOPIC_ALLOCATION_APPLIED)
         self._gate_u0 = self.gate()
@@ -74,7 +82,8 @@ class SaturationNode(HfdNode):
         self._u0_ns = None
         u0_1, u0_2 = self._u0
         u1, u2, v_applied = self.saturation.step(u0_1, u0_2, self._v)
-        self._pub_u.publish(m.FORCE.encode(t_ns, u1, u2))
+        data = m.FORCE.encode(t_ns, u1, u2)
+        self._pub_u.publish(data if self._auth is None else self._auth.sign(data))
         self._pub_va.publish(m.APPLIED.encode(t_ns, v_applied))
 
 

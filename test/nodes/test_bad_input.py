@@ -51,7 +51,8 @@ def plant_rig(ros):
     spy = SpyPlant(loop.plant)
     loop.plant = spy
     params = [Parameter('autostart', value=False), Parameter('diagnostics_period_s', value=0.05),
-              Parameter('duration_s', value=0.01), Parameter('allocator', value='none')]
+              Parameter('duration_s', value=0.01), Parameter('allocator', value='none'),
+              Parameter('command_writer', value='tester')]
     plant = PlantSimNode(loop=loop, context=ros.context, parameter_overrides=params)
     tester = Node('tester', context=ros.context)
     pub = tester.create_publisher(JointState, m.TOPIC_FORCE_CMD, m.SAMPLED_QOS)

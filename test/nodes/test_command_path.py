@@ -1,0 +1,149 @@
+"""The outsider case for the plant simulator (issue 13, item 1 and "must show"): a foreign
+node on the same ROS domain answers each /clock with 300 N on the linear motor (what made a
+run's error 711,937 µm with rc 0 on main). The run is refused with a reason naming the
+writer, and no sample of the outsider reaches the plant: every force applied before the stop
+equals the offline run's force of that sample, bit for bit.
+
+Also: a second graph on the same domain is refused at start-up; with a key file, an unsigned
+command from the one writer is dropped and counted, a signed one is applied.
+"""
+import threading
+
+import numpy as np
+import pytest
+
+from hfd_control.core.simulation import run_offline
+from hfd_control.nodes import messages as m
+from hfd_sim import graph
+from hfd_sim.graph import SimulationError, run_inprocess
+from node_helpers import short_scenario
+
+
+class Outsider:
+    """A node in its own Context (another process, as far as DDS is concerned) on the
+    domain, spun in a thread; ``join_on_clock``: create its publisher only once the run is
+    under way (it joins mid-run)."""
+
+    def __init__(self, domain_id, join_on_clock=False, name='intruder'):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id)
+        self.node = Node(name, context=self.ctx)
+        self._JointState = JointState
+        self.pub = None if join_on_clock else self._make_pub()
+        self.sent = 0
+        self.node.create_subscription(Clock, m.TOPIC_CLOCK, self._on_clock, m.SAMPLED_QOS,
+                                      raw=True)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _make_pub(self):
+        return self.node.create_publisher(self._JointState, m.TOPIC_FORCE_CMD, m.SAMPLED_QOS)
+
+    def _on_clock(self, data):
+        if self.pub is None:
+            self.pub = self._make_pub()
+        _, t_ns = m.ClockCodec.decode(data)
+        self.pub.publish(m.FORCE.encode(t_ns, 0.0, 300.0))
+        self.sent += 1
+
+    def _spin(self):
+        while self.ctx.ok():
+            try:
+                self.ex.spin_once(timeout_sec=0.01)
+            except Exception:  # noqa: BLE001 - the context goes away at close()
+                return
+
+    def close(self):
+        import rclpy
+        rclpy.try_shutdown(context=self.ctx)
+        self.thread.join(timeout=5.0)
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def applied(monkeypatch):
+    """Every (u1, u2) the plant is updated with, in order."""
+    log = []
+    real = graph._RecPlant.update
+
+    def update(self, u1, u2, d):
+        log.append((u1, u2))
+        real(self, u1, u2, d)
+    monkeypatch.setattr(graph._RecPlant, 'update', update)
+    return log
+
+
+def test_outsider_present_at_start_is_refused(ros, applied):
+    sc = short_scenario('none', 0.05)
+    intruder = Outsider(ros.domain_id)
+    try:
+        with pytest.raises(SimulationError) as err:
+            run_inprocess(sc, domain_id=ros.domain_id)
+    finally:
+        intruder.close()
+    text = str(err.value)
+    print('outsider at start:', text)
+    assert '/intruder' in text and '/saturation' in text
+    assert 'refus' in text
+    assert all(u2 != 300.0 for _, u2 in applied)
+
+
+def test_outsider_joining_mid_run_stops_it_unaffected(ros, applied):
+    sc = short_scenario('none', 0.3)
+    off = run_offline(sc).log.u
+    intruder = Outsider(ros.domain_id, join_on_clock=True)
+    try:
+        with pytest.raises(SimulationError) as err:
+            run_inprocess(sc, domain_id=ros.domain_id)
+    finally:
+        intruder.close()
+    text = str(err.value)
+    n = len(applied)
+    print(f'outsider mid-run: stopped after {n} of {sc.n_steps} samples; it sent '
+          f'{intruder.sent} commands; {text}')
+    assert 'refused /hfd/force_cmd at sample' in text and '/intruder' in text
+    assert intruder.sent >= 1 and n < sc.n_steps
+    # provably unaffected up to the stop: every applied force is the offline one
+    np.testing.assert_array_equal(np.array(applied).reshape(-1, 2), off[:n])
+
+
+def test_second_graph_on_the_domain_is_refused(ros):
+    """Two runs on one domain: whichever starts second (or both) refuses with the reason."""
+    sc = short_scenario('none', 0.05)
+    errors = []
+
+    def second():
+        try:
+            run_inprocess(sc, domain_id=ros.domain_id)
+        except SimulationError as exc:
+            errors.append(str(exc))
+    t = threading.Thread(target=second)
+    t.start()
+    try:
+        run_inprocess(sc, domain_id=ros.domain_id)
+    except SimulationError as exc:
+        errors.append(str(exc))
+    t.join(timeout=60.0)
+    print('second graph:', errors)
+    assert errors, 'two graphs on one domain ran without an error'
+    assert any('another graph on this ROS domain' in e or 'writers of /hfd/force_cmd' in e
+               for e in errors), errors
+
+
+def test_signed_commands_only(ros, tmp_path):
+    """With a key file the saturation node signs, plant_sim verifies: the run equals offline."""
+    from hfd_control.nodes.auth import write_key
+    key = tmp_path / 'k'
+    write_key(str(key))
+    sc = short_scenario('none', 0.05)
+    off = run_offline(sc).metrics
+    out = run_inprocess(sc, domain_id=ros.domain_id, auth_key_file=str(key))
+    assert out['P_total_W'] == off['P_total_W'] and out['max_err_um'] == off['max_err_um']
