@@ -9,7 +9,9 @@ from hfd_control.nodes.base import HfdNode, node_main
 SUMMARY = ('Nominal controller (rigid-body feedforward + PID on the table error, thesis '
            'eq. 3.37-3.38). In lock-step it steps once both /hfd/joint_states and /hfd/reference '
            'of sample k are in and publishes the nominal forces u0[k] [N] stamped k; free-running '
-           '(lockstep:=false) it steps on each joint state with the newest reference.')
+           '(lockstep:=false) it steps on each joint state with the newest reference; a '
+           'reference older than max_stamp_age_s is not used: it holds y_d with v_d = a_d = 0 '
+           '(no feedforward of a stale move), counted as rejected/<reference>/stale_hold.')
 SUBSCRIBES = m.topic_docs(m.TOPIC_JOINT_STATES, m.TOPIC_REFERENCE)
 PUBLISHES = m.topic_docs(m.TOPIC_NOMINAL_FORCE, m.TOPIC_DIAGNOSTICS)
 
@@ -57,6 +59,17 @@ class ControllerNode(HfdNode):
         t_ns = self._z_ns
         self._z_ns = None
         y_d, v_d, a_d = self._ref
+        if not self.lockstep:
+            age_ns = t_ns - self._r_ns
+            if age_ns > self.time.max_age_ns:
+                # free-running on a reference that stopped: hold where it was, no feedforward
+                v_d = a_d = 0.0
+                self.reject(m.TOPIC_REFERENCE, 'stale_hold', self._r_ns)
+                self.counters.state = (f'holding y_d = {y_d:.6g} m: the newest '
+                                       f'{m.TOPIC_REFERENCE} is {age_ns / 1e9:.3f} s old '
+                                       f'(> max_stamp_age_s)')
+            elif self.counters.state != 'running':
+                self.counters.state = 'running'
         u0_1, u0_2 = self.controller.step(y_d, v_d, a_d, self._z2)
         self._pub.publish(m.FORCE.encode(t_ns, u0_1, u0_2))
 

@@ -62,3 +62,39 @@ def test_saturation_uses_zero_v_without_a_recent_allocation(ros):
         ex.shutdown()
         node.destroy_node()
         tester.destroy_node()
+
+
+def test_controller_holds_on_a_stale_reference(ros):
+    """Issue 13, item 3: the reference stops (trajectory died) while joint states go on. Up to
+    max_stamp_age_s (10 ms) the controller uses it as it is; after that it holds y_d with
+    v_d = a_d = 0 — the same outputs as an independent copy of the controller stepped with
+    those inputs, exactly — counts each held sample and says so in its state."""
+    from hfd_control.core.simulation import build_loop as build
+    ref = build(short_scenario('none', 0.05)).controller         # the independent copy
+    y_d, v_d, a_d = 1e-3, 0.05, 2.0            # a moving axis: v_d [m/s], a_d [m/s^2]
+    # max_stamp_lead_s 20 s: the jump to 17.6 s stands for 17.6 s of joint states in between
+    with controller_rig(ros, [('lockstep', False), ('allocator', 'none'),
+                              ('max_stamp_lead_s', 20.0)]) as (node, pub_z, pub_r, out, ex):
+        assert spin_until(ex, lambda: pub_z.get_subscription_count() and
+                          pub_r.get_subscription_count() and
+                          node.count_publishers(m.TOPIC_NOMINAL_FORCE), 10.0)
+        pub_r.publish(_js(m.REFERENCE.encode(0, y_d, v_d, a_d)))
+        assert spin_until(ex, lambda: node.counters.accepted.get(m.TOPIC_REFERENCE), 10.0)
+        ages_ms = [1, 5, 10, 11, 20, 17_600]    # joint states stamped this long after it
+        z2 = 0.9e-3
+        for age in ages_ms:
+            pub_z.publish(_js(m.JOINT_STATES.encode(age * MS, 0.0, z2, 0.0, 0.0)))
+        assert spin_until(ex, lambda: len(out) == len(ages_ms), 10.0)
+        for msg, age in zip(out, ages_ms):
+            fresh = age * MS <= node.time.max_age_ns
+            want = ref.step(y_d, v_d if fresh else 0.0, a_d if fresh else 0.0, z2)
+            assert tuple(msg.effort) == want, (age, tuple(msg.effort), want)
+        assert node.counters.rejected[(m.TOPIC_REFERENCE, 'stale_hold')] == 3
+        assert node.counters.state.startswith('holding y_d = 0.001 m') and '17.600 s old' in \
+            node.counters.state
+        # a fresh reference ends the hold
+        pub_r.publish(_js(m.REFERENCE.encode(17_600 * MS + 1, y_d, 0.0, 0.0)))
+        assert spin_until(ex, lambda: node.counters.accepted.get(m.TOPIC_REFERENCE) == 2, 10.0)
+        pub_z.publish(_js(m.JOINT_STATES.encode(17_600 * MS + 2, 0.0, z2, 0.0, 0.0)))
+        assert spin_until(ex, lambda: len(out) == len(ages_ms) + 1, 10.0)
+        assert node.counters.state == 'running'
