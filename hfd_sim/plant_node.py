@@ -86,7 +86,7 @@ class PlantSimNode(HfdNode):
         self.n_steps = int(self.scenario.n_steps)
         self._d: List[float] = [float(x) for x in self.loop.disturbance[:self.n_steps]]
         self._clock_codec = m.ClockCodec()
-        self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.SAMPLED_QOS)
+        self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.WRITER_QOS)
         self._pub_js = self.sampled_publisher(m.TOPIC_JOINT_STATES)
         self._pub_d = self.sampled_publisher(m.TOPIC_DISTURBANCE)
         self._peers: Dict[str, Dict[str, str]] = {}

@@ -112,7 +112,7 @@ class HfdNode(Node):
     def sampled_publisher(self, topic: str) -> Any:
         """Publisher of a sampled ``JointState`` topic; its matched subscriber count is reported
         as ``matched/<topic>`` on /hfd/diagnostics."""
-        pub = self.create_publisher(JointState, topic, m.SAMPLED_QOS)
+        pub = self.create_publisher(JointState, topic, m.WRITER_QOS)
         self._sampled_pubs.append((topic, pub))
         return pub
 

@@ -135,8 +135,8 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
         self.supervisor = self.driver.supervisor
         self._auth = authenticator(v['auth_key_file'])
         self._clock_codec = m.ClockCodec()
-        self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.SAMPLED_QOS)
-        self._pub_js = self.create_publisher(JointState, m.TOPIC_JOINT_STATES, m.SAMPLED_QOS)
+        self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.WRITER_QOS)
+        self._pub_js = self.create_publisher(JointState, m.TOPIC_JOINT_STATES, m.WRITER_QOS)
         self._sub_cmd = self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_cmd,
                                                  m.SAMPLED_QOS, raw=True)
         self._sub_ref = self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref,

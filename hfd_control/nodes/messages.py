@@ -71,6 +71,17 @@ REASONS = ('malformed', 'wrong_names', 'wrong_length', 'non_finite', 'out_of_ord
 SAMPLED_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+#: QoS of the writers of the sampled topics: KEEP_LAST, not KEEP_ALL. A KEEP_ALL writer keeps
+#: every sample until each reliable reader has acknowledged it, so one reader that stops reading
+#: (a suspended ``ros2 topic echo``, a second graph) fills its history and ``publish`` blocks,
+#: then fails (rclpy ``RCLError`` after ~2.7 s at 10 kHz: plant_sim died). KEEP_LAST drops the
+#: oldest sample for that reader instead (it loses samples, its gap is counted by stamp or
+#: sequence number). Readers of the graph never fall behind by 1000 samples: in lock-step each
+#: waits for the previous hop, and a lost sample would stall the run with an error, never change
+#: it silently.
+WRITER_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
 #: QoS of /hfd/diagnostics (low rate, a late subscriber needs no history).
 DIAGNOSTICS_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.RELIABLE,
