@@ -125,6 +125,8 @@ class PlantSimNode(HfdNode):
             missing.append(f'matched subscriber of {m.TOPIC_CLOCK}')
         if self._sub.get_publisher_count() < 1:
             missing.append(f'matched publisher of {m.TOPIC_FORCE_CMD}')
+        elif self.guard.writer_unidentified():
+            missing.append(f'the node name of the {m.TOPIC_FORCE_CMD} writer (discovery)')
         for name, wants in GRAPH_MATCHES.items():
             status = self._peers.get(name, {})
             for topic, n, plus_extra in wants:

@@ -32,8 +32,14 @@ DEFAULT_COMMAND_WRITER = 'saturation'
 DEFAULT_RESET_OPERATORS = 'hfd_operator'
 
 
+#: rmw's node name of an endpoint whose node is not discovered yet.
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+
+
 def full_name(info) -> str:
-    """``/namespace/name`` of a ``TopicEndpointInfo``."""
+    """``/namespace/name`` of a ``TopicEndpointInfo`` (``<unknown node>`` before discovery)."""
+    if info.node_name == UNKNOWN_NODE:
+        return '<unknown node>'
     ns = info.node_namespace.rstrip('/')
     return f'{ns}/{info.node_name}'
 
@@ -81,6 +87,11 @@ class CommandPathGuard:
     def writers(self):
         return self.node.get_publishers_info_by_topic(m.TOPIC_FORCE_CMD)
 
+    def writer_unidentified(self) -> bool:
+        """True while a writer's node is not discovered yet (its name is unknown): the start
+        waits for it, as for a missing endpoint."""
+        return any(i.node_name == UNKNOWN_NODE for i in self.writers())
+
     def writer_problem(self) -> Optional[str]:
         """Why the writers of /hfd/force_cmd are not the one expected writer, or None.
 
@@ -95,6 +106,8 @@ class CommandPathGuard:
         if not infos:
             return None
         info = infos[0]
+        if info.node_name == UNKNOWN_NODE:
+            return None                     # not discovered yet; the count check still holds
         if self.writer and not _matches(info, [self.writer]):
             return (f'{m.TOPIC_FORCE_CMD} is written by {names}, not by the expected writer '
                     f'{self.writer} (parameter command_writer)')
