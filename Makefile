@@ -25,6 +25,7 @@ test: setup
 bench: setup
 	$(PY) test/bench/bench_offline.py
 	$(PY) test/bench/bench_ros_rtf.py
+	$(PY) test/bench/bench_auth.py
 
 clean:
 	rm -rf $(VENV) build install log

@@ -369,6 +369,7 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
     def _log_reset(self, ok: bool, text: str) -> None:
         if not ok:
             self.counters.reject(SERVICE_RESET, 'refused')
+        self.reset_requests += 1
         self.last_reset = text
         if ok:
             self.get_logger().warning(f'reset requested: {text}')
@@ -377,6 +378,7 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
         self.publish_diagnostics()
 
     last_reset = ''
+    reset_requests = 0
 
     def _foreign_writer(self) -> None:
         """A sample while /hfd/force_cmd has more than one writer: refuse it, latch
@@ -485,6 +487,7 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
                 ('bus_errors', drv.bus_errors), ('last_bus_error', drv.last_bus_error or 'none'),
                 ('foreign_samples', self.guard.foreign_samples),
                 ('last_reset', self.last_reset or 'none'),
+                ('reset_requests', self.reset_requests),
                 ('authentication', 'on' if self._auth is not None else 'off'),
                 ('controlwords', ' '.join(f'0x{c:04X}' for c in drv.last_controlwords)),
                 ('target_torque_per_mille', ' '.join(str(t) for t in drv.last_torques))]

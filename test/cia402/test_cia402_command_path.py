@@ -217,3 +217,58 @@ def test_bus_error_free_running_latches_and_cycles_on_at_torque_zero(rig):
     h.spin_samples(5)
     assert len(h.samples) >= n + 5 and h.applied == (0, 0)
     h.spin_until(lambda: h.status is not None and 'BUS_ERROR' in h.status.message)
+
+
+def _run_tool(h, args, env_domain):
+    import subprocess
+    import sys
+    env = dict(os.environ, ROS_DOMAIN_ID=str(env_domain))
+    proc = subprocess.Popen([sys.executable, '-m', 'hfd_control.nodes.operator', *args],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        h.spin_until(lambda: proc.poll() is not None, timeout_s=30.0)
+        out = proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+    return proc.returncode, out
+
+
+@pytest.mark.parametrize('rig', [dict(reset_operators='hfd_operator')], indirect=True)
+def test_operator_tool_resets_as_the_configured_operator(rig, ctx):
+    h = rig
+    h.node.destroy_client(h.reset)              # the stand-in's own client would block resets
+    assert h.call(h.estop).success
+    h.spin_until(lambda: h.driver.supervisor.faulted)
+    rc, out = _run_tool(h, ['reset'], ctx.get_domain_id())
+    print(out.strip())
+    assert rc == 0 and 'reset accepted: ESTOP' in out, out
+    h.spin_samples(8)
+    assert not h.driver.supervisor.faulted and h.applied != (0, 0)
+
+
+def test_operator_tool_signed_reset(ctx, tmp_path):
+    key = str(tmp_path / 'hfd.key')
+    rc, out = _run_tool_plain(['keygen', key])
+    assert rc == 0 and oct(os.stat(key).st_mode & 0o777) == '0o600'
+    h = SignedHarness(ctx, key)
+    try:
+        h.spin_samples(10)
+        assert h.call(h.estop).success
+        h.spin_until(lambda: h.driver.supervisor.faulted)
+        rc, out = _run_tool(h, ['reset', '--key', key], ctx.get_domain_id())
+        print(out.strip())
+        assert rc == 0 and 'reset accepted: ESTOP' in out, out
+        h.spin_samples(8)
+        assert not h.driver.supervisor.faulted
+    finally:
+        h.close()
+
+
+def _run_tool_plain(args):
+    import subprocess
+    import sys
+    p = subprocess.run([sys.executable, '-m', 'hfd_control.nodes.operator', *args],
+                       capture_output=True, text=True, timeout=60)
+    return p.returncode, p.stdout + p.stderr
