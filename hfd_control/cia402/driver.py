@@ -14,12 +14,12 @@ from .master import Cia402Master, DriveFeedback
 from .safety import CycleOutput, Fault, SafetySupervisor
 from .state_machine import (CW_DISABLE_VOLTAGE, CW_FAULT_RESET, DriveState,
                             controlword_towards, decode_statusword, is_fault)
+from .units import Cia402Config
 
 #: What the bus may raise inside a cycle (python-can's ``CanError`` family, canopen's errors and
 #: OS errors of the adapter are all ``Exception``; a programming error is one too and is treated
 #: the same way: torque zero first, questions later).
 BUS_EXCEPTIONS = (Exception,)
-from .units import Cia402Config
 
 
 class Feedback(NamedTuple):

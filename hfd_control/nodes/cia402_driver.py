@@ -272,13 +272,20 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
     def _publish(self, fb) -> None:
         self.k = fb.k if fb is not None else self.driver.k
         t_ns = self.k * self.dt_ns
-        self._pub_clock.publish(self._clock_codec.encode(t_ns))
-        if fb is not None:
-            self._pub_js.publish(m.JOINT_STATES.encode(t_ns, *fb.position_m, *fb.velocity_m_s))
+        try:
+            self._pub_clock.publish(self._clock_codec.encode(t_ns))
+            if fb is not None:
+                self._pub_js.publish(m.JOINT_STATES.encode(t_ns, *fb.position_m,
+                                                           *fb.velocity_m_s))
+        except Exception:  # noqa: BLE001 - a signal shut the context down under a queued cycle
+            if self.context.ok():
+                raise
         self._waiting_since = time.monotonic()
 
     # ---- inputs ----
     def _on_cmd(self, data: bytes) -> None:
+        if not self.context.ok():
+            return
         if not self.guard.sample_ok():
             self._foreign_writer()
             return
@@ -397,7 +404,7 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
 
     # ---- the cycle ----
     def _cycle(self) -> None:
-        if not self.running:
+        if not self.running or not self.context.ok():
             return
         # lock-step must lose no sample: wait for the (simulated) drives as long as for a
         # command; a missing joint state would stall the graph
@@ -445,6 +452,8 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
             self.finished.set_result(error is None)
 
     def _on_watchdog(self) -> None:
+        if not self.context.ok():
+            return                          # a signal: destroy_node stops the drives
         now = time.monotonic()
         self._ticks += 1
         if self.running and self._ticks % WRITER_CHECK_TICKS == 0 \
@@ -469,6 +478,8 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
 
     # ---- diagnostics ----
     def publish_diagnostics(self) -> None:
+        if not self.context.ok():
+            return
         st = self.counters.status(self.get_name())
         sup = self.supervisor
         if sup.faulted:

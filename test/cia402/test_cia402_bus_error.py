@@ -10,7 +10,7 @@ import pytest
 from cia402_rig import Rig
 from hfd_control.cia402.safety import Fault
 from hfd_control.cia402.state_machine import CW_QUICK_STOP, DriveState
-from test_cia402_bus_safety import U, assert_no_motion_until_reset, moving
+from test_cia402_bus_safety import assert_no_motion_until_reset, moving
 
 
 @pytest.fixture
