@@ -210,3 +210,7 @@ class Cia402Master:
             pass
         self.network.disconnect()
         self.connected = False
+        # a later configure() (lifecycle cleanup -> configure) starts from a fresh network
+        self.network = canopen.Network()
+        self.network.NOTIFIER_CYCLE = 0.05
+        self.nodes, self._rpdo, self._expected = [], [], 0

@@ -84,6 +84,10 @@ def test_lifecycle_transitions_drive_the_drives(managed):
     assert transition(h, Transition.TRANSITION_CLEANUP)
     assert state(h) == 'unconfigured'
     assert not h.driver.driver.master.connected
+    assert transition(h, Transition.TRANSITION_CONFIGURE)      # the bus opens again
+    assert transition(h, Transition.TRANSITION_ACTIVATE)
+    h.spin_samples(20)
+    assert h.applied != (0, 0)
 
 
 def test_configure_fails_with_the_reason_on_a_wrong_drive(managed):
