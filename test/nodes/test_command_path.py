@@ -18,13 +18,15 @@ from hfd_sim import graph
 from hfd_sim.graph import SimulationError, run_inprocess
 from node_helpers import short_scenario
 
+JOIN_AT = 2000          # the outsider appears at sample 2000 (0.2 s)
+
 
 class Outsider:
     """A node in its own Context (another process, as far as DDS is concerned) on the
-    domain, spun in a thread; ``join_on_clock``: create its publisher only once the run is
-    under way (it joins mid-run)."""
+    domain, spun in a thread; ``join_at``: create its publisher only when it sees /clock of
+    that sample (it joins mid-run)."""
 
-    def __init__(self, domain_id, join_on_clock=False, name='intruder'):
+    def __init__(self, domain_id, join_at=None, name='intruder'):
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -35,7 +37,8 @@ class Outsider:
         rclpy.init(context=self.ctx, domain_id=domain_id)
         self.node = Node(name, context=self.ctx)
         self._JointState = JointState
-        self.pub = None if join_on_clock else self._make_pub()
+        self.join_ns = None if join_at is None else join_at * 100_000     # 10 kHz
+        self.pub = None if join_at is not None else self._make_pub()
         self.sent = 0
         self.node.create_subscription(Clock, m.TOPIC_CLOCK, self._on_clock, m.SAMPLED_QOS,
                                       raw=True)
@@ -48,9 +51,11 @@ class Outsider:
         return self.node.create_publisher(self._JointState, m.TOPIC_FORCE_CMD, m.SAMPLED_QOS)
 
     def _on_clock(self, data):
-        if self.pub is None:
-            self.pub = self._make_pub()
         _, t_ns = m.ClockCodec.decode(data)
+        if self.pub is None:
+            if t_ns < self.join_ns:
+                return
+            self.pub = self._make_pub()
         self.pub.publish(m.FORCE.encode(t_ns, 0.0, 300.0))
         self.sent += 1
 
@@ -98,9 +103,10 @@ def test_outsider_present_at_start_is_refused(ros, applied):
 
 
 def test_outsider_joining_mid_run_stops_it_unaffected(ros, applied):
-    sc = short_scenario('none', 0.3)
+    # 1 s (10,000 samples): long enough for DDS to match the outsider on a busy machine
+    sc = short_scenario('none', 1.0)
     off = run_offline(sc).log.u
-    intruder = Outsider(ros.domain_id, join_on_clock=True)
+    intruder = Outsider(ros.domain_id, join_at=JOIN_AT)
     try:
         with pytest.raises(SimulationError) as err:
             run_inprocess(sc, domain_id=ros.domain_id)
@@ -111,7 +117,7 @@ def test_outsider_joining_mid_run_stops_it_unaffected(ros, applied):
     print(f'outsider mid-run: stopped after {n} of {sc.n_steps} samples; it sent '
           f'{intruder.sent} commands; {text}')
     assert 'refused /hfd/force_cmd at sample' in text and '2 writers' in text
-    assert intruder.sent >= 1 and n < sc.n_steps
+    assert intruder.sent >= 1 and JOIN_AT <= n < sc.n_steps
     # provably unaffected up to the stop: every applied force is the offline one
     np.testing.assert_array_equal(np.array(applied).reshape(-1, 2), off[:n])
 
