@@ -63,6 +63,7 @@ class HfdNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, m.TOPIC_DIAGNOSTICS,
                                                m.DIAGNOSTICS_QOS)
         self._sampled_pubs: List[Tuple[str, Any]] = []
+        self._inputs: Dict[str, Any] = {}       # sampled topic -> its subscription
         # fast diagnostics until the first input arrives: plant_sim waits for every node to
         # report its publishers matched (matched/<topic>) before it starts sample 0
         self._diag_fast = self.values['diagnostics_period_s'] > STARTUP_DIAGNOSTICS_PERIOD_S
@@ -154,9 +155,29 @@ class HfdNode(Node):
         elif now - self._ready_since >= self.values['settle_s']:
             self.start()
 
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        """``Node.create_subscription``; a sampled-topic subscription is remembered for the
+        one-writer check of :meth:`receive`."""
+        sub = super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        if qos_profile is m.SAMPLED_QOS:
+            self._inputs[topic] = sub
+        return sub
+
     def receive(self, topic: str, codec: Any, gate: 'm.StampGate', data: bytes):
         """Decode and check one message: ``(t_ns, values)``, or None after rejecting it
-        (logged, counted) for its content or its stamp."""
+        (logged, counted) for its content, its stamp, or because its topic has more than one
+        writer (``foreign_writer``: every sampled topic of the contract has exactly one; a
+        sample of a second writer is seen while both are matched, 0.7 µs per check)."""
+        sub = self._inputs.get(topic)
+        if sub is not None and sub.get_publisher_count() > 1:
+            self.reject(topic, 'foreign_writer')
+            if not self.counters.state.startswith('refusing'):
+                self.counters.state = (f'refusing {topic}: {sub.get_publisher_count()} writers '
+                                       f'(' + ', '.join(sorted(
+                                           f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                                           for i in self.get_publishers_info_by_topic(topic)))
+                                       + ')')
+            return None
         reason, t_ns, values = codec.decode(data)
         reason = reason or gate.check(t_ns)
         if reason:

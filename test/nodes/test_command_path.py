@@ -8,6 +8,7 @@ Also: a second graph on the same domain is refused at start-up; with a key file,
 command from the one writer is dropped and counted, a signed one is applied.
 """
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -26,7 +27,7 @@ class Outsider:
     domain, spun in a thread; ``join_at``: create its publisher only when it sees /clock of
     that sample (it joins mid-run)."""
 
-    def __init__(self, domain_id, join_at=None, name='intruder'):
+    def __init__(self, domain_id, join_at=None, name='intruder', topic=m.TOPIC_FORCE_CMD):
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -38,6 +39,11 @@ class Outsider:
         self.node = Node(name, context=self.ctx)
         self._JointState = JointState
         self.join_ns = None if join_at is None else join_at * 100_000     # 10 kHz
+        self.topic = topic
+        self.diagnostics = {}
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.node.create_subscription(DiagnosticArray, m.TOPIC_DIAGNOSTICS, self._on_diag,
+                                      m.DIAGNOSTICS_QOS)
         self.pub = None if join_at is not None else self._make_pub()
         self.sent = 0
         self.node.create_subscription(Clock, m.TOPIC_CLOCK, self._on_clock, m.SAMPLED_QOS,
@@ -48,7 +54,12 @@ class Outsider:
         self.thread.start()
 
     def _make_pub(self):
-        return self.node.create_publisher(self._JointState, m.TOPIC_FORCE_CMD, m.SAMPLED_QOS)
+        return self.node.create_publisher(self._JointState, self.topic, m.SAMPLED_QOS)
+
+    def _on_diag(self, msg):
+        from hfd_control.nodes.diagnostics import parse_status
+        for st in msg.status:
+            self.diagnostics[st.name] = parse_status(st)
 
     def _on_clock(self, data):
         _, t_ns = m.ClockCodec.decode(data)
@@ -56,7 +67,10 @@ class Outsider:
             if t_ns < self.join_ns:
                 return
             self.pub = self._make_pub()
-        self.pub.publish(m.FORCE.encode(t_ns, 0.0, 300.0))
+        if self.topic == m.TOPIC_FORCE_CMD:
+            self.pub.publish(m.FORCE.encode(t_ns, 0.0, 300.0))
+        else:                                       # a 10 mm step of the reference
+            self.pub.publish(m.REFERENCE.encode(t_ns, 0.01, 0.0, 0.0))
         self.sent += 1
 
     def _spin(self):
@@ -154,3 +168,32 @@ def test_signed_commands_only(ros, tmp_path):
     off = run_offline(sc).metrics
     out = run_inprocess(sc, domain_id=ros.domain_id, auth_key_file=str(key))
     assert out['P_total_W'] == off['P_total_W'] and out['max_err_um'] == off['max_err_um']
+
+
+def test_outsider_on_the_reference_is_refused_by_the_controller(ros, applied):
+    """The same check on every sampled input of the graph's nodes (``HfdNode.receive``): an
+    outsider that writes /hfd/reference (a 10 mm step) from sample 2000 on. The controller
+    refuses every reference while two writers are matched (counted, named in its state), so
+    the lock-step run stops (plant_sim's step timeout) instead of moving 10 mm; the forces
+    applied until then are the offline run's."""
+    sc = short_scenario('none', 1.0)
+    off = run_offline(sc).log.u
+    intruder = Outsider(ros.domain_id, join_at=JOIN_AT, topic=m.TOPIC_REFERENCE)
+    try:
+        with pytest.raises(SimulationError) as err:
+            run_inprocess(sc, domain_id=ros.domain_id, plant_overrides={'step_timeout_s': 1.0})
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and 'rejected//hfd/reference/foreign_writer' \
+                not in intruder.diagnostics.get('hfd/controller', {}):
+            time.sleep(0.05)
+    finally:
+        intruder.close()
+    ctrl = intruder.diagnostics.get('hfd/controller', {})
+    n = len(applied)
+    print(f'outsider on /hfd/reference from sample {JOIN_AT}: stopped at sample {n}; '
+          f'controller: {ctrl.get("state")}; {str(err.value)[:120]}')
+    assert 'no /hfd/force_cmd stamped' in str(err.value)
+    assert int(ctrl['rejected//hfd/reference/foreign_writer']) >= 1
+    assert ctrl['state'].startswith('refusing /hfd/reference: 2 writers')
+    assert JOIN_AT <= n < sc.n_steps
+    np.testing.assert_array_equal(np.array(applied).reshape(-1, 2), off[:n])
