@@ -31,6 +31,7 @@ drives disabled, bus closed, exit code 0.
 """
 import math
 import os
+import signal
 import sys
 import time
 from typing import Any, List, Optional
@@ -565,7 +566,12 @@ def _run(node: Cia402DriverNode, executor: Any) -> int:
 
 
 def main(args=None) -> int:
-    """Entry point of ``cia402_driver``."""
+    """Entry point of ``cia402_driver``.
+
+    SIGINT must not raise ``KeyboardInterrupt`` inside a cycle (it would cut a bus exchange in
+    half and escape the timer callback): rclpy's handler shuts the context down, the spin loop
+    ends and ``destroy_node`` sends torque 0 and disables the drives — as for SIGTERM."""
+    signal.signal(signal.SIGINT, lambda signum, frame: None)
     return node_main(_Executable, 'cia402_driver', SUMMARY, SUBSCRIBES, PUBLISHES, args,
                      run=_run)
 

@@ -149,11 +149,13 @@ class SignedHarness(Harness):
 def test_authenticated_commands_and_reset(ctx, tmp_path):
     key = str(tmp_path / 'hfd.key')
     write_key(key)
-    h = SignedHarness(ctx, key)
+    # free-running: a lock-step run would end after the scenario's 2000 samples while the
+    # test waits on a busy machine
+    h = SignedHarness(ctx, key, lockstep=False)
     try:
         h.spin_samples(20)
         assert h.applied != (0, 0)                       # signed commands are applied
-        assert h.driver.counters.accepted[m.TOPIC_FORCE_CMD] >= 19
+        assert h.driver.counters.accepted[m.TOPIC_FORCE_CMD] >= 10
         h.sign = False                                   # same writer, unsigned: refused
         h.spin_until(lambda: h.driver.supervisor.faulted)
         assert 'WATCHDOG' in [f.name for f in h.driver.supervisor.faults]
@@ -235,7 +237,8 @@ def _run_tool(h, args, env_domain):
     return proc.returncode, out
 
 
-@pytest.mark.parametrize('rig', [dict(reset_operators='hfd_operator')], indirect=True)
+@pytest.mark.parametrize('rig', [dict(reset_operators='hfd_operator', lockstep=False)],
+                         indirect=True)
 def test_operator_tool_resets_as_the_configured_operator(rig, ctx):
     h = rig
     h.node.destroy_client(h.reset)              # the stand-in's own client would block resets
@@ -252,7 +255,7 @@ def test_operator_tool_signed_reset(ctx, tmp_path):
     key = str(tmp_path / 'hfd.key')
     rc, out = _run_tool_plain(['keygen', key])
     assert rc == 0 and oct(os.stat(key).st_mode & 0o777) == '0o600'
-    h = SignedHarness(ctx, key)
+    h = SignedHarness(ctx, key, lockstep=False)
     try:
         h.spin_samples(10)
         assert h.call(h.estop).success

@@ -49,7 +49,7 @@ def test_without_a_graph_exits_nonzero_within_start_timeout(ros):
     assert wall < EXIT_BOUND_S, (wall, out)
     assert f'the graph was not complete after {START_TIMEOUT_S} s; missing:' in out
     assert 'a publisher of /hfd/force_cmd' in out
-    assert 'Traceback' not in out
+    assert 'Traceback' not in out and 'Exception' not in out and 'Error occurred' not in out
 
 
 class FakeController:
@@ -98,12 +98,11 @@ def test_signal_stops_with_torque_zero(ros, sig):
             proc.wait()
         ex.shutdown()
         ctl.node.destroy_node()
-    print(f'{sig.name}: exit {proc.returncode} {wall:.2f} s after the signal; '
-          f'{out.strip().splitlines()[-1]}')
+    print(f'{sig.name}: exit {proc.returncode} {wall:.2f} s after the signal; {out.strip()}')
     assert moved > 0.0
     assert proc.returncode == 0, out
     assert wall < 5.0
     assert 'stopped by a signal (SIGINT/SIGTERM): target torque 0 0 per mille' in out, out
     assert ('simulated drives: switch on disabled at 0 per mille, switch on disabled at 0 '
             'per mille') in out, out
-    assert 'Traceback' not in out
+    assert 'Traceback' not in out and 'Exception' not in out and 'Error occurred' not in out
