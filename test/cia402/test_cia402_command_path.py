@@ -40,9 +40,28 @@ def ctx(monkeypatch):
     rclpy.try_shutdown(context=c)
 
 
+UNITS = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'cia402.yaml')
+#: free-running, the stand-in controller answers from the test's own executor: 50 cycles
+#: (50 ms) of watchdog instead of 5, so a busy test machine does not trip it by itself
+RELAXED_WATCHDOG = 50
+
+
+@pytest.fixture(scope='module')
+def relaxed_units(tmp_path_factory):
+    path = tmp_path_factory.mktemp('units') / 'cia402.yaml'
+    with open(UNITS) as f:
+        text = f.read()
+    assert 'watchdog_cycles: 5 ' in text
+    path.write_text(text.replace('watchdog_cycles: 5 ', f'watchdog_cycles: {RELAXED_WATCHDOG} '))
+    return str(path)
+
+
 @pytest.fixture
-def rig(ctx, request):
-    h = Harness(ctx, **getattr(request, 'param', {}))
+def rig(ctx, request, relaxed_units):
+    params = dict(getattr(request, 'param', {}))
+    if params.get('lockstep') is False:
+        params.setdefault('units_file', relaxed_units)
+    h = Harness(ctx, **params)
     try:
         h.spin_samples(20)
         assert h.applied != (0, 0)
@@ -107,6 +126,7 @@ def test_foreign_writer_free_running_latches_torque_zero(rig):
     assert h.applied == (0, 0) and not h.driver.finished.done()
 
 
+@pytest.mark.parametrize('rig', [dict(lockstep=False)], indirect=True)
 def test_foreign_reset_is_refused(rig):
     h = rig
     assert h.call(h.estop).success
@@ -146,12 +166,12 @@ class SignedHarness(Harness):
         self.pub.publish(self.auth.sign(data) if self.sign else data)
 
 
-def test_authenticated_commands_and_reset(ctx, tmp_path):
+def test_authenticated_commands_and_reset(ctx, tmp_path, relaxed_units):
     key = str(tmp_path / 'hfd.key')
     write_key(key)
     # free-running: a lock-step run would end after the scenario's 2000 samples while the
     # test waits on a busy machine
-    h = SignedHarness(ctx, key, lockstep=False)
+    h = SignedHarness(ctx, key, lockstep=False, units_file=relaxed_units)
     try:
         h.spin_samples(20)
         assert h.applied != (0, 0)                       # signed commands are applied
@@ -251,11 +271,11 @@ def test_operator_tool_resets_as_the_configured_operator(rig, ctx):
     assert not h.driver.supervisor.faulted and h.applied != (0, 0)
 
 
-def test_operator_tool_signed_reset(ctx, tmp_path):
+def test_operator_tool_signed_reset(ctx, tmp_path, relaxed_units):
     key = str(tmp_path / 'hfd.key')
     rc, out = _run_tool_plain(['keygen', key])
     assert rc == 0 and oct(os.stat(key).st_mode & 0o777) == '0o600'
-    h = SignedHarness(ctx, key, lockstep=False)
+    h = SignedHarness(ctx, key, lockstep=False, units_file=relaxed_units)
     try:
         h.spin_samples(10)
         assert h.call(h.estop).success

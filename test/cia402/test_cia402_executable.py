@@ -67,6 +67,9 @@ class FakeController:
         self.samples = []
         self.node.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_js,
                                       m.SAMPLED_QOS, raw=True)
+        from rosgraph_msgs.msg import Clock
+        self.node.create_subscription(Clock, m.TOPIC_CLOCK, lambda data: None, m.SAMPLED_QOS,
+                                      raw=True)
 
     def _on_js(self, data):
         reason, t_ns, z = self.m.JOINT_STATES.decode(data)
@@ -82,8 +85,10 @@ def test_signal_stops_with_torque_zero(ros, sig):
     ctl = FakeController(ros.context)
     ex = SingleThreadedExecutor(context=ros.context)
     ex.add_node(ctl.node)
-    proc = subprocess.Popen(driver_cmd('lockstep:=false', 'wait_for_graph:=own',
-                                       'settle_s:=0.2', 'start_timeout_s:=30.0'),
+    # lock-step: the driver waits for each command, so a busy test machine cannot trip its
+    # 5-cycle watchdog before the signal (free-running at 1 kHz it did)
+    proc = subprocess.Popen(driver_cmd('wait_for_graph:=own', 'settle_s:=0.2',
+                                       'start_timeout_s:=30.0'),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         assert spin_until(ex, lambda: len(ctl.samples) >= 200, 40.0), 'driver never ran'
