@@ -4,6 +4,7 @@ configure (bus open, drives checked, still disabled) -> activate (enabled, cycli
 deactivate (torque 0, disabled) -> activate again -> cleanup (bus closed)."""
 import pytest
 
+from test_cia402_command_path import relaxed_units  # noqa: F401 - fixture
 from test_cia402_driver_node import Harness, next_domain
 
 rclpy = pytest.importorskip('rclpy')
@@ -15,13 +16,13 @@ from hfd_control.cia402.state_machine import DriveState  # noqa: E402
 
 
 @pytest.fixture
-def managed(monkeypatch):
+def managed(monkeypatch, relaxed_units):  # noqa: F811 - the imported fixture
     from rclpy.context import Context
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=next_domain())
-    h = Harness(ctx, autostart=False, lockstep=False)
+    h = Harness(ctx, autostart=False, lockstep=False, units_file=relaxed_units)
     h.change = h.node.create_client(ChangeState, '/cia402_driver/change_state')
     h.get = h.node.create_client(GetState, '/cia402_driver/get_state')
     try:
