@@ -183,12 +183,12 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
                     missing.append(f'{n_sub} subscriber(s) of {topic} ({who})')
         if self._sub_cmd.get_publisher_count() < 1:
             missing.append(f'a publisher of {m.TOPIC_FORCE_CMD}')
-        elif self.guard.writer_unidentified():
-            missing.append(f'the node name of the {m.TOPIC_FORCE_CMD} writer (discovery)')
         if self._pub_js.get_subscription_count() < 1 + self.values['extra_subscribers']:
             missing.append(f'subscriber(s) of {m.TOPIC_JOINT_STATES}')
         if self.lockstep and self._pub_clock.get_subscription_count() < 1:
             missing.append(f'a subscriber of {m.TOPIC_CLOCK}')
+        if self._sub_cmd.get_publisher_count() and self.guard.writer_unidentified():
+            missing.append(f'the node name of the {m.TOPIC_FORCE_CMD} writer (discovery)')
         return missing
 
     def start(self) -> None:
