@@ -30,6 +30,7 @@ bench: setup
 	$(PY) test/bench/bench_optimal.py
 	$(PY) test/bench/bench_ros_rtf.py
 	$(PY) test/bench/bench_soak_cia402.py --duration $(SOAK_S)
+	$(PY) test/bench/bench_auth.py
 
 clean:
 	rm -rf $(VENV) build install log

@@ -16,27 +16,49 @@ clears. State and fault reasons on ``/hfd/diagnostics`` (ERROR level while fault
 the bus in this process (python-can ``virtual`` interface) to try the driver without hardware.
 E-stop: service ``/hfd/estop`` (std_srvs/Trigger) and topic ``/hfd/estop`` (std_msgs/Bool, True =
 pressed, False = released); reset: service ``/hfd/reset`` (std_srvs/Trigger; refused while the
-e-stop topic holds True).
+e-stop topic holds True, and while a node that is not in ``reset_operators`` holds a client of
+it); with ``auth_key_file`` only signed commands and signed reset tokens on ``/hfd/reset_auth``
+(:mod:`hfd_control.nodes.auth`). A second writer of ``/hfd/force_cmd`` latches
+``FOREIGN_WRITER`` (:mod:`hfd_control.nodes.guard`); an exception of the bus in a cycle latches
+``BUS_ERROR`` with torque 0 and quick stop.
+
+It is a managed node (``rclpy.lifecycle``, as ros2_control's hardware components): *configure*
+opens the bus and checks the drives (device type, rated torque, PDO mapping), *activate* enables
+them (sample 0), *deactivate* sends torque 0 and disables them, *cleanup* closes the bus. With
+``autostart`` (default) it configures and activates itself once the graph is complete; without,
+``ros2 lifecycle set /cia402_driver configure`` / ``activate`` do it. SIGINT/SIGTERM: torque 0,
+drives disabled, bus closed, exit code 0.
 """
 import math
+import os
+import signal
+import sys
 import time
 from typing import Any, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from hfd_control.cia402.driver import Cia402Driver
+from hfd_control.cia402.safety import Fault
 from hfd_control.cia402.units import load_config
 from hfd_control.nodes import messages as m
-from hfd_control.nodes.base import HfdNode, node_main
+from hfd_control.nodes.auth import TOPIC_RESET_AUTH, authenticator
+from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
 from hfd_control.nodes.diagnostics import diagnostic_array
+from hfd_control.nodes.guard import (DEFAULT_COMMAND_WRITER, DEFAULT_RESET_OPERATORS,
+                                     CommandPathGuard)
 from hfd_control.nodes.params import Param
+
+#: Watchdog ticks (10 ms) between two checks of the force command's writer (≤ 50 ms).
+WRITER_CHECK_TICKS = 5
 
 TOPIC_ESTOP = '/hfd/estop'
 SERVICE_ESTOP = '/hfd/estop'
@@ -58,8 +80,9 @@ PUBLISHES = [(m.TOPIC_CLOCK, 'rosgraph_msgs/Clock: sample time k*dt'),
              (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray: drive states, faults')]
 
 
-class Cia402DriverNode(HfdNode):
-    """The driver. ``finished`` completes (lock-step) after the scenario's ``n_steps``."""
+class Cia402DriverNode(HfdNode, LifecycleNode):
+    """The driver, a managed node. ``finished`` completes after the scenario's ``n_steps``
+    (lock-step), or with an error (start-up timeout, refused writer in lock-step, ...)."""
 
     PARAMS = [
         Param('units_file', '', 'drive units and limits YAML; empty = config/cia402.yaml',
@@ -84,8 +107,15 @@ class Cia402DriverNode(HfdNode):
               '/hfd/joint_states subscriber (own)', choices=('lockstep', 'own'), read_only=True),
         Param('extra_subscribers', 0, 'additional subscribers of /hfd/joint_states to wait for',
               lo=0, hi=100, read_only=True),
-        Param('autostart', True, 'enable the drives by itself once the graph is complete',
-              read_only=True),
+        Param('autostart', True, 'configure and activate (enable the drives) by itself once '
+              'the graph is complete; false: wait for ros2 lifecycle set', read_only=True),
+        Param('command_writer', DEFAULT_COMMAND_WRITER, 'node name (or /ns/name, fnmatch '
+              'pattern) of the one allowed writer of /hfd/force_cmd; empty = the single writer '
+              'present at start', read_only=True),
+        Param('reset_operators', DEFAULT_RESET_OPERATORS, 'comma-separated node names allowed '
+              'to hold a client of /hfd/reset ("*" = anyone)', read_only=True),
+        Param('auth_key_file', '', 'shared HMAC key file (mode 0600): take only signed '
+              'commands and signed reset tokens; empty = off', read_only=True),
     ]
 
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
@@ -104,16 +134,22 @@ class Cia402DriverNode(HfdNode):
                 interface=self.driver.master.interface, channel=self.driver.master.channel)
             self.sim.start()
         self.supervisor = self.driver.supervisor
+        self._auth = authenticator(v['auth_key_file'])
         self._clock_codec = m.ClockCodec()
-        self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.SAMPLED_QOS)
-        self._pub_js = self.create_publisher(JointState, m.TOPIC_JOINT_STATES, m.SAMPLED_QOS)
+        self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.WRITER_QOS)
+        self._pub_js = self.create_publisher(JointState, m.TOPIC_JOINT_STATES, m.WRITER_QOS)
         self._sub_cmd = self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_cmd,
                                                  m.SAMPLED_QOS, raw=True)
         self._sub_ref = self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref,
                                                  m.SAMPLED_QOS, raw=True)
+        self.guard = CommandPathGuard(self, self._sub_cmd, v['command_writer'],
+                                      v['reset_operators'], SERVICE_RESET)
         self.create_subscription(Bool, TOPIC_ESTOP, self._on_estop_topic, 10)
         self.create_service(Trigger, SERVICE_ESTOP, self._on_estop_service)
         self.create_service(Trigger, SERVICE_RESET, self._on_reset_service)
+        if self._auth is not None:
+            self.create_subscription(String, TOPIC_RESET_AUTH, self._on_reset_token, 10)
+        self._ticks = 0
         self._last_cmd_ns: Optional[int] = None
         self._faults_seen = 0
         self.k = 0
@@ -152,34 +188,116 @@ class Cia402DriverNode(HfdNode):
             missing.append(f'subscriber(s) of {m.TOPIC_JOINT_STATES}')
         if self.lockstep and self._pub_clock.get_subscription_count() < 1:
             missing.append(f'a subscriber of {m.TOPIC_CLOCK}')
+        if self._sub_cmd.get_publisher_count() and self.guard.writer_unidentified():
+            missing.append(f'the node name of the {m.TOPIC_FORCE_CMD} writer (discovery)')
         return missing
 
     def start(self) -> None:
-        """Configure and enable the drives (sample 0), then run the cycle."""
-        try:
-            fb = self.driver.start()
-        except Exception as exc:  # noqa: BLE001 - bus / drive errors end the run with a reason
-            self._finish(f'cia402_driver: start-up failed: {exc}')
+        """The graph is complete (autostart): configure, then activate."""
+        problem = self.guard.other_graph((m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES)) \
+            or self.guard.writer_problem()
+        if problem:
+            self._finish(f'cia402_driver: refusing to start: {problem}')
             return
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            self._finish(f'cia402_driver: configure failed: {self._transition_error}')
+        elif self.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+            self._finish(f'cia402_driver: activate failed: {self._transition_error}')
+
+    # ---- lifecycle ----
+    _transition_error = ''
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the bus and check and configure the drives (they stay disabled)."""
+        try:
+            self.driver.configure()
+        except Exception as exc:  # noqa: BLE001 - bus / drive errors are the transition's result
+            self._transition_error = f'{type(exc).__name__}: {exc}'
+            self.get_logger().error(f'configure failed: {self._transition_error}')
+            self.driver.master.shutdown()
+            return TransitionCallbackReturn.FAILURE
+        self.counters.state = 'configured (drives disabled)'
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Enable both drives and run the cycle (sample 0 first time)."""
+        try:
+            fb = self.driver.enable()
+        except Exception as exc:  # noqa: BLE001 - bus / drive errors are the transition's result
+            self._transition_error = f'{type(exc).__name__}: {exc}'
+            self.get_logger().error(f'activate failed: {self._transition_error}')
+            self.driver.disable()
+            return TransitionCallbackReturn.FAILURE
+        self._begin(fb)
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Torque 0 and disable both drives; the cycle stops."""
+        self._halt()
+        self.counters.state = 'inactive (torque 0, drives disabled)'
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the bus."""
+        self.driver.master.shutdown()
+        self.counters.state = 'unconfigured'
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Torque 0, drives disabled, bus closed."""
+        self._halt()
+        self.driver.shutdown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._halt()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _halt(self) -> None:
+        self.running = False
+        if self._cycle_timer is not None:
+            self._cycle_timer.cancel()
+            self._cycle_timer = None
+        if self.driver.master.connected and self.driver.k >= 0:
+            self.driver.disable()
+
+    def _begin(self, fb) -> None:
         self.running = True
         self.counters.state = 'running'
         self.t_start = time.perf_counter()
         self._last_cmd_wall = time.monotonic()
         self._publish(fb)
-        if not self.lockstep:
+        if not self.lockstep and self._cycle_timer is None:
             steady = RosClock(clock_type=ClockType.STEADY_TIME)
             self._cycle_timer = self.create_timer(1.0 / self.rate_hz, self._cycle, clock=steady)
 
     def _publish(self, fb) -> None:
         self.k = fb.k if fb is not None else self.driver.k
         t_ns = self.k * self.dt_ns
-        self._pub_clock.publish(self._clock_codec.encode(t_ns))
-        if fb is not None:
-            self._pub_js.publish(m.JOINT_STATES.encode(t_ns, *fb.position_m, *fb.velocity_m_s))
+        try:
+            self._pub_clock.publish(self._clock_codec.encode(t_ns))
+            if fb is not None:
+                self._pub_js.publish(m.JOINT_STATES.encode(t_ns, *fb.position_m,
+                                                           *fb.velocity_m_s))
+        except Exception:  # noqa: BLE001 - a signal shut the context down under a queued cycle
+            if self.context.ok():
+                raise
         self._waiting_since = time.monotonic()
 
     # ---- inputs ----
     def _on_cmd(self, data: bytes) -> None:
+        if not self.context.ok():
+            return
+        if not self.guard.sample_ok():
+            self._foreign_writer()
+            return
+        if self._auth is not None:
+            plain = self._auth.verify(data)
+            if plain is None:
+                self.supervisor.reject_command('unauthenticated')
+                self.reject(m.TOPIC_FORCE_CMD, 'unauthenticated')
+                return
+            data = plain
         reason, t_ns, u = m.FORCE.decode(data)
         if reason == 'non_finite':
             self.supervisor.submit_command(math.nan, math.nan)
@@ -238,22 +356,69 @@ class Cia402DriverNode(HfdNode):
         return response
 
     def _on_reset_service(self, request, response):
-        ok, text = self.supervisor.request_reset()
+        if self._auth is not None:
+            ok, text = False, (f'reset refused: authentication is on; send a signed token on '
+                               f'{TOPIC_RESET_AUTH} (python -m hfd_control.nodes.operator reset '
+                               f'--key FILE)')
+        else:
+            problem = self.guard.reset_problem()
+            ok, text = (False, problem) if problem else self.supervisor.request_reset()
         response.success, response.message = ok, text
-        self.get_logger().warning(f'reset requested: {text}')
+        self._log_reset(ok, text)
         return response
+
+    def _on_reset_token(self, msg: String) -> None:
+        ok, text = self._auth.check_reset_token(msg.data)
+        if ok:
+            ok, text = self.supervisor.request_reset()
+        else:
+            text = 'reset refused: ' + text
+        self._log_reset(ok, text)
+
+    def _log_reset(self, ok: bool, text: str) -> None:
+        if not ok:
+            self.counters.reject(SERVICE_RESET, 'refused')
+        self.reset_requests += 1
+        self.last_reset = text
+        if ok:
+            self.get_logger().warning(f'reset requested: {text}')
+        else:
+            self.get_logger().error(f'reset refused: {text}')
+        self.publish_diagnostics()
+
+    last_reset = ''
+    reset_requests = 0
+
+    def _foreign_writer(self) -> None:
+        """A sample while /hfd/force_cmd has more than one writer: refuse it, latch
+        ``FOREIGN_WRITER`` (torque 0 at the next cycle), end a lock-step run."""
+        problem = self.guard.writer_problem() or (
+            f'{self.guard.sub.get_publisher_count()} writers of {m.TOPIC_FORCE_CMD}')
+        self.supervisor.reject_command('foreign_writer')
+        self.reject(m.TOPIC_FORCE_CMD, 'foreign_writer')
+        if Fault.FOREIGN_WRITER not in self.supervisor.faults:
+            self.supervisor.latch(Fault.FOREIGN_WRITER, problem)
+            self._on_fault_change()
+            if self.lockstep and self.running:
+                self._cycle()                       # torque 0 goes out now
+                self._finish(f'cia402_driver: refused {m.TOPIC_FORCE_CMD}: {problem}; '
+                             f'stopping the run (torque 0, drives quick-stopped)')
 
     # ---- the cycle ----
     def _cycle(self) -> None:
-        if not self.running:
+        if not self.running or not self.context.ok():
             return
         # lock-step must lose no sample: wait for the (simulated) drives as long as for a
         # command; a missing joint state would stall the graph
         fb = self.driver.step(self.values['step_timeout_s'] if self.lockstep else None)
         self._on_fault_change()
         if fb is None and self.lockstep:
-            self._finish(f'cia402_driver: no TPDO from the drives within '
-                         f'{self.values["step_timeout_s"]} s at sample {self.driver.k}')
+            if Fault.BUS_ERROR in self.supervisor.faults:
+                self._finish(f'cia402_driver: bus error at sample {self.driver.k}: '
+                             f'{self.supervisor.faults[Fault.BUS_ERROR]}; torque 0, quick stop')
+            else:
+                self._finish(f'cia402_driver: no TPDO from the drives within '
+                             f'{self.values["step_timeout_s"]} s at sample {self.driver.k}')
             return
         if self.lockstep and self.driver.k >= self.n_steps:
             self.k = self.driver.k
@@ -289,7 +454,17 @@ class Cia402DriverNode(HfdNode):
             self.finished.set_result(error is None)
 
     def _on_watchdog(self) -> None:
+        if not self.context.ok():
+            return                          # a signal: destroy_node stops the drives
         now = time.monotonic()
+        self._ticks += 1
+        if self.running and self._ticks % WRITER_CHECK_TICKS == 0 \
+                and Fault.FOREIGN_WRITER not in self.supervisor.faults:
+            problem = self.guard.writer_problem()
+            if problem:
+                self._foreign_writer()
+                if not self.running:
+                    return
         if self.running:
             if self.lockstep and now - self._last_cmd_wall > self.values['stall_timeout_s']:
                 self._finish(f'cia402_driver: no valid {m.TOPIC_FORCE_CMD} for '
@@ -305,6 +480,8 @@ class Cia402DriverNode(HfdNode):
 
     # ---- diagnostics ----
     def publish_diagnostics(self) -> None:
+        if not self.context.ok():
+            return
         st = self.counters.status(self.get_name())
         sup = self.supervisor
         if sup.faulted:
@@ -320,6 +497,11 @@ class Cia402DriverNode(HfdNode):
         vals = [('sample', self.k), ('n_steps', self.n_steps), ('supervisor', sup.state),
                 ('faults', ','.join(f.name for f in sup.faults) or 'none'),
                 ('missed_feedback', drv.missed_feedback),
+                ('bus_errors', drv.bus_errors), ('last_bus_error', drv.last_bus_error or 'none'),
+                ('foreign_samples', self.guard.foreign_samples),
+                ('last_reset', self.last_reset or 'none'),
+                ('reset_requests', self.reset_requests),
+                ('authentication', 'on' if self._auth is not None else 'off'),
                 ('controlwords', ' '.join(f'0x{c:04X}' for c in drv.last_controlwords)),
                 ('target_torque_per_mille', ' '.join(str(t) for t in drv.last_torques))]
         vals += [(f'fault/{f.name}', r) for f, r in sup.faults.items()]
@@ -336,22 +518,62 @@ class Cia402DriverNode(HfdNode):
         return end - self.t_start
 
     def destroy_node(self) -> None:
+        """Torque 0, drives disabled, bus closed (also after SIGINT/SIGTERM), then destroy."""
         try:
+            self._halt()
             self.driver.shutdown()
+            by = '' if self.finished.done() or self.context.ok() else \
+                ' by a signal (SIGINT/SIGTERM)'
+            text = (f'stopped{by}: target torque '
+                    f'{" ".join(str(t) for t in self.driver.last_torques)} per mille, '
+                    f'controlwords '
+                    f'{" ".join(f"0x{c:04X}" for c in self.driver.last_controlwords)}, bus closed'
+                    + ('' if self.sim is None else '; simulated drives: ' + ', '.join(
+                        f'{d.machine.state.value} at {d.torque_per_mille} per mille'
+                        for d in self.sim.drives)))
+            if self.context.ok():
+                self.get_logger().info(text)
+            else:                       # rosout is gone with the context
+                print(f'cia402_driver: {text}', file=sys.stderr)
         finally:
             if self.sim is not None:
                 self.sim.stop()
             super().destroy_node()
 
 
+def process_age_s() -> float:
+    """Seconds since this process started (Linux ``/proc``; 0 where unknown)."""
+    try:
+        with open('/proc/self/stat') as f:
+            start_ticks = int(f.read().rsplit(')', 1)[1].split()[19])
+        return max(0.0, time.clock_gettime(time.CLOCK_BOOTTIME)
+                   - start_ticks / os.sysconf('SC_CLK_TCK'))
+    except (OSError, ValueError, IndexError, AttributeError):
+        return 0.0
+
+
+class _Executable(Cia402DriverNode):
+    """The executable's node: ``start_timeout_s`` counts from the start of the process
+    (imports and rclpy start-up included), so the executable exits within it."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._created -= process_age_s()
+
+
 def _run(node: Cia402DriverNode, executor: Any) -> int:
-    executor.spin_until_future_complete(node.finished)
+    spin_until_done(executor, node.finished, step_s=0.1)
     return 1 if node.error else 0
 
 
 def main(args=None) -> int:
-    """Entry point of ``cia402_driver``."""
-    return node_main(Cia402DriverNode, 'cia402_driver', SUMMARY, SUBSCRIBES, PUBLISHES, args,
+    """Entry point of ``cia402_driver``.
+
+    SIGINT must not raise ``KeyboardInterrupt`` inside a cycle (it would cut a bus exchange in
+    half and escape the timer callback): rclpy's handler shuts the context down, the spin loop
+    ends and ``destroy_node`` sends torque 0 and disables the drives — as for SIGTERM."""
+    signal.signal(signal.SIGINT, lambda signum, frame: None)
+    return node_main(_Executable, 'cia402_driver', SUMMARY, SUBSCRIBES, PUBLISHES, args,
                      run=_run)
 
 
