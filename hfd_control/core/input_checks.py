@@ -286,11 +286,12 @@ def check_design(sc) -> None:
 # ---------------------------------------------------------------------------------------------
 # size
 #: Bytes per sample, measured with tracemalloc on this code (PB at 10 kHz): the whole offline run
-#: (blocks, loop log, metrics with the energy floor over a zero-padded horizon) peaks at 940-967
-#: B/sample for 0.5-4 s runs (978 B after other runs in the same process); separately, building
-#: the blocks (trajectory table, disturbance) takes 177 B, the metrics 574 B, the graph runner's
-#: signal arrays 104 B.
-BYTES_OFFLINE = 1000
+#: (blocks, loop log, metrics with the energy floor over a zero-padded horizon) peaked at 940-967
+#: B/sample for 0.5-4 s runs; with the causal limit and the floor's forces in the metrics (issue
+#: 9) 1471 B (PB), 1584 B (optimal: its planned-move tables), 1103 B (none). Separately,
+#: building the blocks (trajectory table, disturbance) takes 177 B, the metrics 574 B (before
+#: issue 9), the graph runner's signal arrays 104 B.
+BYTES_OFFLINE = 1600
 BYTES_BUILD = 180
 BYTES_METRICS = 580
 BYTES_SIGNALS = 110

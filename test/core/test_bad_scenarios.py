@@ -130,8 +130,9 @@ def test_memory_estimate_refuses_with_the_number():
 
 def test_memory_estimate_matches_a_measured_run():
     """The offline bytes-per-sample constant against tracemalloc on this code: the peak of a
-    2 s and a 1 s run differ by the per-sample cost (941 B alone, 978 B after the rest of the
-    suite in the same process); the estimate must be within -5 % / +25 % of it."""
+    2 s and a 1 s run differ by the per-sample cost (1471 B for PB, 1584 B for the optimal
+    allocator with the causal limit in the metrics); the estimate must be within -5 % / +25 %
+    of PB's (it is set from the optimal allocator's, the largest)."""
     from hfd_control.core.simulation import build_loop, result_metrics, run_loop
     peaks = {}
     for dur in (1.0, 2.0):

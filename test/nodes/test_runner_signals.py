@@ -136,7 +136,8 @@ def test_sigterm_offline_run_is_one_line():
     lines = err.strip().splitlines()
     assert lines[-1].startswith('stopped by SIGTERM') and 'Traceback' not in err
     # the memory/time estimate of a long run comes first, then the one line of the signal
-    assert lines[0].startswith('no allocator: 1,200,000 samples') and len(lines) == 2, err
+    assert lines[0].startswith('no allocator, raw≤444: 1,200,000 samples'), err
+    assert len(lines) == 2, err
 
 
 def test_sigkill_to_processes_runner_takes_the_nodes_along():
