@@ -26,7 +26,8 @@ THESIS_TABLE_2_4 = {'full_state': (1.36, 381.80, 383.16), 'ee_direct': (125.80, 
                     'ee_indirect': (0.51, 254.44, 254.95)}
 #: thesis Table 2.3 (simulation), rows K1, K2
 THESIS_TABLE_2_3 = {
-    'full_state': [[-8.2e5, -3.1e6, -3.1e8, -5.8e3, -9.3e5], [-2.4e10, 4.2e7, 5.2e7, 9.5e4, 1.6e5]],
+    'full_state': [[-8.2e5, -3.1e6, -3.1e8, -5.8e3, -9.3e5],
+                   [-2.4e10, 4.2e7, 5.2e7, 9.5e4, 1.6e5]],
     'ee_direct': [[9.2e5, -3.1e6, 3.8e9, -5.8e3, 8.5e6], [-5.2e7, -7.6e4, 1.1e8, -8.9e1, 1.6e5]],
     'ee_indirect': [[-4.5e5, -3.1e6, -1.8e8, -5.8e3, -6.2e5],
                     [-2.3e10, 7.0e7, 6.8e7, 1.3e5, 1.6e5]]}
@@ -80,7 +81,8 @@ def _plots(d, motors, directory: Path) -> list:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='python -m hfd_control.feedback',
                                  description=__doc__.split('\n')[0])
-    ap.add_argument('--scenario', help='scenario YAML for the plant and motors (default Table 2.1)')
+    ap.add_argument('--scenario',
+                    help='scenario YAML for the plant and motors (default Table 2.1)')
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     ap.add_argument('--plot', metavar='DIR', help='write Fig. 2.11-2.12 as PNG into DIR')
     args = ap.parse_args(argv)

@@ -46,7 +46,8 @@ def ff_row(sc, kind: str, k_ff: float, limits) -> dict:
 def feedforward_figures(sc, trajectory: str = 'table_2_2', n_scan: int = 40):
     limits = TRAJECTORIES[trajectory]()
     out, runs = {}, {}
-    for key, kind, k in (('rb', 'rb', 0.0), ('neo_30.3', 'neo', 30.3), ('neo_1000', 'neo', 1000.0)):
+    rows = (('rb', 'rb', 0.0), ('neo_30.3', 'neo', 30.3), ('neo_1000', 'neo', 1000.0))
+    for key, kind, k in rows:
         out[key], runs[key] = ff_row(sc, kind, k, limits)
     kmin = kff_min(sc.plant, sc.motors)
     ks = np.geomspace(max(30.3, kmin * 1.0001), 1000.0, n_scan)
@@ -125,7 +126,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='python -m hfd_control.feedforward',
                                  description=__doc__.split('\n')[0])
     ap.add_argument('--trajectory', choices=sorted(TRAJECTORIES), default='table_2_2')
-    ap.add_argument('--scenario', help='scenario YAML for the plant and motors (default Table 2.1)')
+    ap.add_argument('--scenario',
+                    help='scenario YAML for the plant and motors (default Table 2.1)')
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     ap.add_argument('--plot', metavar='DIR', help='write Fig. 2.7-2.10 as PNG into DIR')
     args = ap.parse_args(argv)

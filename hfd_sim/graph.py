@@ -115,6 +115,17 @@ class _RecController:
         s.k_ctrl += 1
         return out
 
+    @property
+    def full_state(self):
+        return getattr(self._b, 'full_state', False)
+
+    def step_z(self, y_d, v_d, a_d, z):
+        out = self._b.step_z(y_d, v_d, a_d, z)
+        s = self._s
+        s.u0[s.k_ctrl] = out
+        s.k_ctrl += 1
+        return out
+
 
 class _RecSaturation:
     __slots__ = ('_b', '_s')

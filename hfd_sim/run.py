@@ -87,6 +87,9 @@ def main(argv=None) -> int:
                     help='with --backend ros: ROS domain of the graph, 0..101 (default: '
                          '$ROS_DOMAIN_ID or 0); give concurrent runs different domains')
     ap.add_argument('--duration', type=float, metavar='S', help='override the run length [s]')
+    ap.add_argument('--controller', choices=['pid', 'full', 'ee_direct', 'ee_indirect'],
+                    help='nominal feedback: the Table 3.1 PID or a Ch. 2 state feedback gain set '
+                    '(overrides controller.feedback/gains of the scenario)')
     ap.add_argument('--plant', choices=['sim', 'cia402'], default='sim',
                     help='with --backend ros: plant_sim, or the cia402_driver node with '
                     'simulated CANopen CiA 402 drives (python-can virtual bus)')
@@ -114,6 +117,9 @@ def main(argv=None) -> int:
             kw = {} if args.duration is None else {'duration_s': args.duration}
             sc = load_scenario(args.scenario, allocator=allocator, **kw)
             sc = sc.with_force_limit(limit)
+            if args.controller:
+                from hfd_control.core.nominal_ch2 import with_controller
+                sc = with_controller(sc, args.controller)
             if args.backend == 'offline':
                 m = run_offline(sc).metrics
             else:

@@ -395,8 +395,8 @@ def loop_margins(model: ExtendedModel, K) -> Dict[str, float]:
         mag = np.abs(L)
         ph = np.unwrap(np.angle(L))
         cross = np.where(np.diff(np.sign(mag - 1.0)) != 0)[0]
-        pm = [float(180 + np.degrees(ph[j]) % 360 - 360 * ((180 + np.degrees(ph[j]) % 360)
-                                                          > 180)) for j in cross]
+        pm = [float((np.degrees(ph[j]) + 180) % 360) for j in cross]     # 180° + phase
+        pm = [p - 360 if p > 180 else p for p in pm]
         pc = np.where(np.diff(np.floor((np.degrees(ph) + 180) / 360)) != 0)[0]
         gm = [float(-20 * np.log10(mag[j])) for j in pc if mag[j] > 0]
         gm_pos = [g for g in gm if g > 0]

@@ -21,8 +21,9 @@ Two evaluations of the same continuous system ("discretised exactly"):
   is integrated with one matrix exponential; the heat ``∫ (u_i/K_mi)² dt`` of each piece is
   Van Loan's integral and the ringing after the move is a Lyapunov integral to ``t = ∞``.
 * :class:`FeedforwardBlock` — online, causal, one sample at a time from ``(v_d[k], a_d[k])``:
-  over ``[k−1, k]`` the velocity is the cubic Hermite interpolant of ``v, a`` at both ends, which is
-  exact on every sample interval without a snap breakpoint (the velocity is piecewise cubic).
+  over ``[k−1, k]`` the velocity is the cubic Hermite interpolant of ``v, a`` at both ends,
+  which is exact on every sample interval without a snap breakpoint (the velocity is piecewise
+  cubic).
 """
 from __future__ import annotations
 
@@ -49,8 +50,8 @@ class FeedforwardConfig:
 
     def __post_init__(self):
         if self.kind not in FEEDFORWARD_KINDS:
-            raise ConfigError(f'controller.feedforward must be one of {", ".join(FEEDFORWARD_KINDS)}'
-                              f', got {self.kind!r}')
+            raise ConfigError('controller.feedforward must be one of '
+                              f'{", ".join(FEEDFORWARD_KINDS)}, got {self.kind!r}')
         if not (np.isfinite(self.k_ff) and self.k_ff >= 0):
             raise ConfigError(f'controller.k_ff must be a finite number >= 0, got {self.k_ff!r}')
 
@@ -297,7 +298,8 @@ class FeedforwardBlock:
             M[nx + i, nx + i + 1] = 1.0
         F = expm(M * h)
         Phi, G = F[:nx, :nx], F[:nx, nx:]           # G maps (w, w', w'', w''') at τ = 0
-        # Hermite: w''(0) = 2 (3 (v1 − v0)/h − 2 a0 − a1)/h, w'''(0) = 6 (2 (v0 − v1)/h + a0 + a1)/h²
+        # Hermite: w''(0) = 2 (3 (v1 − v0)/h − 2 a0 − a1)/h,
+        #          w'''(0) = 6 (2 (v0 − v1)/h + a0 + a1)/h²
         H = np.array([[1.0, 0.0, 0.0, 0.0],
                       [0.0, 1.0, 0.0, 0.0],
                       [-6 / h ** 2, -4 / h, 6 / h ** 2, -2 / h],
@@ -341,7 +343,7 @@ class FeedforwardBlock:
 
 
 def table_2_2_limits() -> TrajectoryLimits:
-    """Reference of Table 2.2 / Fig. 2.8-2.9: 15 mm, 100 mm/s, 1e4 mm/s², 1.5e6 mm/s³, 5e8 mm/s⁴."""
+    """Reference of Table 2.2 / Fig. 2.8-2.9: 15 mm, 100 mm/s, 1e4, 1.5e6, 5e8 (mm/s^n)."""
     return TrajectoryLimits(stroke=0.015, velocity=0.1, acceleration=10.0, jerk=1500.0,
                             snap=5e5)
 

@@ -18,6 +18,7 @@ from .allocator_design import PbDesign
 from .disturbance import DisturbanceConfig, Harmonic
 from .errors import ConfigError
 from .nominal import PidGains
+from .nominal_ch2 import NominalSpec
 from .plant import MotorParams, PlantParams
 from .trajectory import TrajectoryLimits
 
@@ -101,6 +102,7 @@ class Scenario:
     smb: SmbDesign = field(default_factory=SmbDesign)
     pb: PbDesign = field(default_factory=PbDesign)
     saturation: SaturationConfig = field(default_factory=SaturationConfig)
+    nominal: NominalSpec = field(default_factory=NominalSpec)   # Ch. 2 FF/FB choice
     source: str = '<defaults>'
 
     def __post_init__(self):
@@ -169,6 +171,33 @@ _SAT = {'force_limit_N': ('force_limit', 1.0), 'lowpass_hz': ('lowpass_hz', 1.0)
         'horizon_s': ('horizon_s', 1.0), 'solve_period_s': ('solve_period_s', 1.0),
         'margin_N': ('margin', 1.0), 'objective': ('objective', str),
         'calibration_seed_offset': ('calibration_seed_offset', None)}
+
+
+_NOMINAL = ('feedforward', 'k_ff', 'feedback', 'gains', 'K')
+
+
+def _nominal_spec(data: Dict[str, Any]) -> NominalSpec:
+    """``controller.{feedforward, k_ff, feedback, gains, K}`` (thesis Ch. 2, core.nominal_ch2)."""
+    kw: Dict[str, Any] = {}
+    for key in ('feedforward', 'feedback', 'gains'):
+        if key in data:
+            if not isinstance(data[key], str):
+                raise ConfigError(f'controller.{key} must be a string, got {data[key]!r}')
+            kw[key] = data[key]
+    if 'k_ff' in data:
+        value = _number(data['k_ff'])
+        if value is None:
+            raise ConfigError(f'controller.k_ff must be a number, got {data["k_ff"]!r}')
+        kw['k_ff'] = value
+    if data.get('K') is not None:
+        K = data['K']
+        rows = K if isinstance(K, list) else None
+        vals = [[_number(x) for x in r] for r in rows if isinstance(r, list)] if rows else []
+        if len(vals) != 2 or any(len(r) != 5 or None in r for r in vals):
+            raise ConfigError('controller.K must be a 2x5 list of numbers (eq. 2.32, rows u1, u2 '
+                              f'over [∫z2, z1, z2, ż1, ż2]), got {K!r}')
+        kw['K'] = tuple(tuple(r) for r in vals)
+    return NominalSpec(**kw)
 
 
 def _number(value):
@@ -247,12 +276,15 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
     if unknown:
         raise ConfigError(f'allocator: unknown key(s) {", ".join(unknown)}; '
                           'allowed: kind, pb, smb')
+    ctrl = dict(data.get('controller') or {})
+    nominal = _nominal_spec({key: ctrl.pop(key) for key in _NOMINAL if key in ctrl})
     kw: Dict[str, Any] = dict(
+        nominal=nominal,
         plant=_section(data.get('plant'), 'plant', _PLANT, PlantParams),
         motors=_section(data.get('motors'), 'motors', _MOTORS, MotorParams),
         trajectory=_section(data.get('trajectory'), 'trajectory', _TRAJ, TrajectoryLimits),
         disturbance=dcfg,
-        controller=_section(data.get('controller'), 'controller', _PID, PidGains),
+        controller=_section(ctrl or None, 'controller', _PID, PidGains),
         smb=_section(alloc.get('smb'), 'allocator.smb', _SMB, SmbDesign),
         pb=_section(alloc.get('pb'), 'allocator.pb', _PB, PbDesign, nullable=('k_al',)),
         saturation=_section(data.get('saturation'), 'saturation', _SAT, SaturationConfig,

@@ -24,7 +24,7 @@ from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
 from .disturbance import disturbance_sequence
 from .filters import lowpass_block
 from .metrics import compute_metrics
-from .nominal import NominalController
+from .nominal_ch2 import build_nominal
 from .nullspace import static_null_space, zero_map
 from .plant import TwoMassPlant
 from .saturation import ForceLimits, RecedingHorizon, SaturationHandler
@@ -43,7 +43,7 @@ class Loop:
     scenario: object
     plant: TwoMassPlant
     trajectory: TrajectoryGenerator
-    controller: NominalController
+    controller: object           # NominalController (Table 3.1) or nominal_ch2.Ch2Controller
     allocator: object
     null_map: object
     disturbance: np.ndarray
@@ -115,7 +115,7 @@ def build_loop(sc) -> Loop:
     alloc, null, design = build_allocator(sc, plant)
     return Loop(scenario=sc, plant=plant,
                 trajectory=TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps),
-                controller=NominalController(sc.plant, sc.controller, sc.dt),
+                controller=build_nominal(sc),
                 allocator=alloc, null_map=null,
                 disturbance=disturbance_sequence(sc.disturbance, sc.dt, sc.n_steps, sc.seed),
                 design=design)
@@ -151,10 +151,14 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
     d = loop.disturbance
     d_list = d.tolist()
     chunk = max(1, n // 20)
+    full_state = getattr(ctrl, 'full_state', False)     # Ch. 2 state feedback needs all of z
     for k in range(n):
         zk = plant.output()
         yd, vd, ad = traj.sample(k)
-        u01, u02 = ctrl.step(yd, vd, ad, zk[1])
+        if full_state:
+            u01, u02 = ctrl.step_z(yd, vd, ad, zk)
+        else:
+            u01, u02 = ctrl.step(yd, vd, ad, zk[1])
         vk = alloc.output()
         u1, u2, va = sat.step(u01, u02, vk)
         alloc.update(u01, u02, u1, u2, va)
@@ -179,6 +183,11 @@ def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> 
                         proxy=log.proxy[:, 1] if sc.allocator == 'pb' else None, plant=plant)
     head = {'allocator': sc.allocator, 'force_limit_N': sc.saturation.force_limit,
             'rate_hz': sc.rate_hz, 'seed': sc.seed, 'steps': len(log.t)}
+    if not sc.nominal.is_thesis_ch3:                # Ch. 2 nominal controller: name it
+        n = sc.nominal
+        head['feedforward'] = n.feedforward if n.feedforward == 'rb' else f'neo_{n.k_ff:g}'
+        head['feedback'] = 'pid' if n.feedback == 'pid' else \
+            ('given_K' if n.K is not None else n.gains)
     head.update(m)
     return head
 

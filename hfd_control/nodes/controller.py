@@ -25,6 +25,8 @@ class ControllerNode(HfdNode):
         self._gate_r = self.gate()
         self._z_ns: Optional[int] = None      # stamp of the pending measurement
         self._z2 = 0.0                        # [m]
+        self._z = (0.0, 0.0, 0.0, 0.0)        # z1, z2 [m], ż1, ż2 [m/s] (Ch. 2 state feedback)
+        self._full_state = getattr(self.controller, 'full_state', False)
         self._r_ns: Optional[int] = None      # stamp of the pending reference
         self._ref = (0.0, 0.0, 0.0)           # y_d [m], v_d [m/s], a_d [m/s^2]
         self.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_joint_states,
@@ -40,6 +42,7 @@ class ControllerNode(HfdNode):
         t_ns, z = got
         self._z_ns = t_ns
         self._z2 = z[1]
+        self._z = z
         if self._r_ns == t_ns or (not self.lockstep and self._r_ns is not None):
             self._step()
 
@@ -57,7 +60,10 @@ class ControllerNode(HfdNode):
         t_ns = self._z_ns
         self._z_ns = None
         y_d, v_d, a_d = self._ref
-        u0_1, u0_2 = self.controller.step(y_d, v_d, a_d, self._z2)
+        if self._full_state:
+            u0_1, u0_2 = self.controller.step_z(y_d, v_d, a_d, self._z)
+        else:
+            u0_1, u0_2 = self.controller.step(y_d, v_d, a_d, self._z2)
         self._pub.publish(m.FORCE.encode(t_ns, u0_1, u0_2))
 
 

@@ -1,0 +1,142 @@
+"""Nominal controllers of thesis Ch. 2 (Fig. 2.6): RB or NEO feedforward, PID or state feedback.
+
+``u0 = u_ff + u_fb``. The feedforward (:mod:`.feedforward`) gives ``u_ff`` and the reference
+state ``z_r`` (eq. 2.22/2.29); the feedback is either the Table 3.1 PID on ``e = y_d − z2`` acting
+on ``u2`` (eq. 3.38) or the state feedback of eq. (2.30) on the error of the extended state
+(eq. 2.31), ``u_fb = K e``, ``e = [∫(z_r2 − z2), z_r1 − z1, z_r2 − z2, ż_r1 − ż1, ż_r2 − ż2]``,
+with the integral a running sum (``e_i[k+1] = e_i[k] + dt e_z2[k]``, the loop of
+:meth:`.feedback.ExtendedModel.discrete_poles`). ``step_z(y_d, v_d, a_d, z)`` takes the measured
+state ``z = (z1, z2, ż1, ż2)`` [m, m/s].
+
+The gains come from :func:`.feedback.cached_designs` (designed once per process) or are given.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+import numpy as np
+
+from .errors import ConfigError
+from .feedback import GAIN_SETS, cached_designs
+from .feedforward import FEEDFORWARD_KINDS, FeedforwardBlock, FeedforwardConfig, FeedforwardDesign
+from .lti import DiscreteStateSpace
+from .nominal import NominalController, PidGains
+from .plant import MotorParams, PlantParams
+
+FEEDBACK_KINDS = ('pid', 'state')
+_DESIGN_KEYS = {'full': 'full_state', 'ee_direct': 'ee_direct', 'ee_indirect': 'ee_indirect'}
+
+
+@dataclass(frozen=True)
+class NominalSpec:
+    """``controller.feedforward`` / ``k_ff`` / ``feedback`` / ``gains`` of a scenario."""
+
+    feedforward: str = 'rb'
+    k_ff: float = 1000.0
+    feedback: str = 'pid'
+    gains: str = 'full'                    # full | ee_direct | ee_indirect (feedback: state)
+    K: Optional[Tuple[Tuple[float, ...], ...]] = None   # a given 2×5 K [N/(m s), N/m, N s/m]
+
+    def __post_init__(self):
+        FeedforwardConfig(self.feedforward, self.k_ff)           # validates both
+        if self.feedforward not in FEEDFORWARD_KINDS:            # pragma: no cover - above
+            raise ConfigError(f'controller.feedforward: {self.feedforward!r}')
+        if self.feedback not in FEEDBACK_KINDS:
+            raise ConfigError(f'controller.feedback must be one of {", ".join(FEEDBACK_KINDS)}, '
+                              f'got {self.feedback!r}')
+        if self.gains not in _DESIGN_KEYS:
+            raise ConfigError(f'controller.gains must be one of {", ".join(GAIN_SETS)}, '
+                              f'got {self.gains!r}')
+        if self.K is not None:
+            K = np.asarray(self.K, dtype=float)
+            if K.shape != (2, 5) or not np.all(np.isfinite(K)):
+                raise ConfigError('controller.K must be a 2x5 list of finite gains (eq. 2.32), '
+                                  f'got {self.K!r}')
+
+    @property
+    def is_thesis_ch3(self) -> bool:
+        """RB FF + PID: the Table 3.1 controller (:class:`.nominal.NominalController`)."""
+        return self.feedforward == 'rb' and self.feedback == 'pid'
+
+
+class Ch2Controller:
+    """``step_z(y_d, v_d, a_d, z) -> (u0_1, u0_2)`` [N]; ``step(..., z2)`` is not available
+    (the state feedback needs the whole state)."""
+
+    full_state = True          # the loop and the node call step_z with z = (z1, z2, ż1, ż2)
+
+    def __init__(self, plant: PlantParams, motors: MotorParams, pid: PidGains,
+                 spec: NominalSpec, dt: float):
+        self.spec, self.dt = spec, float(dt)
+        self._neo = None
+        if spec.feedforward == 'neo':
+            design = FeedforwardDesign(plant, motors, FeedforwardConfig('neo', spec.k_ff))
+            self._neo = FeedforwardBlock(design, dt)
+        self._m = (plant.m1, plant.b1, plant.m2, plant.b2)
+        self.pid = None
+        self.K = None
+        if spec.feedback == 'pid':
+            num, den = pid.transfer_function()
+            self.pid = DiscreteStateSpace.from_tf(num, den, dt, method='tustin')
+        else:
+            if spec.K is not None:
+                self.K = np.asarray(spec.K, dtype=float)
+            else:
+                d = cached_designs(plant, motors, dt=dt)
+                self.K = np.array(d.gains[_DESIGN_KEYS[spec.gains]])
+        self._ei = 0.0
+        self._e = np.zeros(5)
+
+    def step_z(self, y_d: float, v_d: float, a_d: float, z) -> Tuple[float, float]:
+        if self._neo is None:
+            m1, b1, m2, b2 = self._m
+            f1, f2 = m1 * a_d + b1 * v_d, m2 * a_d + b2 * v_d
+            zr1, vr1 = y_d, v_d
+        else:
+            f1, f2 = self._neo.step(v_d, a_d)
+            zr = self._neo.z_ref
+            zr1, vr1 = float(zr[0]), float(zr[2])
+        if self.pid is not None:
+            return f1, f2 + float(self.pid.step((y_d - z[1],))[0])
+        e = self._e
+        e[0] = self._ei
+        e[1] = zr1 - z[0]
+        e[2] = y_d - z[1]
+        e[3] = vr1 - z[2]
+        e[4] = v_d - z[3]
+        self._ei += self.dt * e[2]
+        u = self.K @ e
+        return f1 + float(u[0]), f2 + float(u[1])
+
+    def reset(self) -> None:
+        if self._neo is not None:
+            self._neo.reset()
+        if self.pid is not None:
+            self.pid.reset()
+        self._ei = 0.0
+
+
+def build_nominal(sc):
+    """The scenario's nominal controller: the Table 3.1 :class:`NominalController` for RB FF +
+    PID (unchanged, bit for bit), a :class:`Ch2Controller` otherwise."""
+    spec = getattr(sc, 'nominal', None) or NominalSpec()
+    if spec.is_thesis_ch3:
+        return NominalController(sc.plant, sc.controller, sc.dt)
+    return Ch2Controller(sc.plant, sc.motors, sc.controller, spec, sc.dt)
+
+
+CONTROLLER_CHOICES = ('pid',) + tuple(_DESIGN_KEYS)
+
+
+def with_controller(sc, choice: str):
+    """``sc`` with the feedback ``choice``: 'pid' or a state-feedback gain set
+    (``--controller``)."""
+    import dataclasses
+    if choice not in CONTROLLER_CHOICES:
+        raise ConfigError(f'--controller must be one of {", ".join(CONTROLLER_CHOICES)}, '
+                          f'got {choice!r}')
+    spec = sc.nominal
+    spec = dataclasses.replace(spec, feedback='pid') if choice == 'pid' else \
+        dataclasses.replace(spec, feedback='state', gains=choice, K=None)
+    return sc.replace(nominal=spec)
