@@ -68,7 +68,16 @@ def scenario_parameters(sc) -> Dict[str, Any]:
     return {'scenario_file': str(sc.source) if Path(str(sc.source)).is_file() else '',
             'allocator': sc.allocator,
             'force_limit_N': 0.0 if limit is None else float(limit),
-            'duration_s': 0.0 if sc.duration_s is None else float(sc.duration_s)}
+            'duration_s': 0.0 if sc.duration_s is None else float(sc.duration_s),
+            'controller': _controller_choice(sc)}
+
+
+def _controller_choice(sc) -> str:
+    """``controller`` parameter of ``sc``'s nominal feedback ('' for a given K: the file's)."""
+    n = sc.nominal
+    if n.feedback == 'pid':
+        return 'pid'
+    return '' if n.K is not None else n.gains
 
 
 # ---------------------------------------------------------------------------------------------
@@ -118,6 +127,13 @@ class _RecController:
     @property
     def full_state(self):
         return getattr(self._b, 'full_state', False)
+
+    @property
+    def null_motion(self):
+        return getattr(self._b, 'null_motion', None)
+
+    def applied(self, u1, u2):
+        self._b.applied(u1, u2)
 
     def step_z(self, y_d, v_d, a_d, z):
         out = self._b.step_z(y_d, v_d, a_d, z)

@@ -9,6 +9,14 @@ with the integral a running sum (``e_i[k+1] = e_i[k] + dt e_z2[k]``, the loop of
 state ``z = (z1, z2, ż1, ż2)`` [m, m/s].
 
 The gains come from :func:`.feedback.cached_designs` (designed once per process) or are given.
+
+**With an allocator on top** the null-space motion ``u − u0`` leaves ``z2`` alone but moves ``z1``,
+``ż1``, which the state feedback sees: the feedback would fight the allocator (the PB run on the
+machining cut diverged). With ``track_allocation`` the controller runs the ZOH plant model on
+``Δu = u − u0`` (:meth:`Ch2Controller.applied`, told ``u[k]`` after each sample) and feeds back
+``z − δz``, the state the plant would have without the allocation (exact on the model, since the
+null space is the sampled plant's): the nominal forces are those of the run without allocator,
+as with the PID on ``z2``.
 """
 from __future__ import annotations
 
@@ -22,7 +30,7 @@ from .feedback import GAIN_SETS, cached_designs
 from .feedforward import FEEDFORWARD_KINDS, FeedforwardBlock, FeedforwardConfig, FeedforwardDesign
 from .lti import DiscreteStateSpace
 from .nominal import NominalController, PidGains
-from .plant import MotorParams, PlantParams
+from .plant import MotorParams, PlantParams, TwoMassPlant
 
 FEEDBACK_KINDS = ('pid', 'state')
 _DESIGN_KEYS = {'full': 'full_state', 'ee_direct': 'ee_direct', 'ee_indirect': 'ee_indirect'}
@@ -67,7 +75,7 @@ class Ch2Controller:
     full_state = True          # the loop and the node call step_z with z = (z1, z2, ż1, ż2)
 
     def __init__(self, plant: PlantParams, motors: MotorParams, pid: PidGains,
-                 spec: NominalSpec, dt: float):
+                 spec: NominalSpec, dt: float, track_allocation: bool = False):
         self.spec, self.dt = spec, float(dt)
         self._neo = None
         if spec.feedforward == 'neo':
@@ -87,6 +95,10 @@ class Ch2Controller:
                 self.K = np.array(d.gains[_DESIGN_KEYS[spec.gains]])
         self._ei = 0.0
         self._e = np.zeros(5)
+        self._u0 = (0.0, 0.0)
+        # δz: ZOH model driven by u − u0 (only the state feedback sees z1)
+        self.null_motion = TwoMassPlant(plant, dt) if (track_allocation and
+                                                       self.K is not None) else None
 
     def step_z(self, y_d: float, v_d: float, a_d: float, z) -> Tuple[float, float]:
         if self._neo is None:
@@ -99,6 +111,9 @@ class Ch2Controller:
             zr1, vr1 = float(zr[0]), float(zr[2])
         if self.pid is not None:
             return f1, f2 + float(self.pid.step((y_d - z[1],))[0])
+        if self.null_motion is not None:
+            dz = self.null_motion.x
+            z = (z[0] - dz[0], z[1] - dz[1], z[2] - dz[2], z[3] - dz[3])
         e = self._e
         e[0] = self._ei
         e[1] = zr1 - z[0]
@@ -107,7 +122,14 @@ class Ch2Controller:
         e[4] = v_d - z[3]
         self._ei += self.dt * e[2]
         u = self.K @ e
-        return f1 + float(u[0]), f2 + float(u[1])
+        self._u0 = (f1 + float(u[0]), f2 + float(u[1]))
+        return self._u0
+
+    def applied(self, u1: float, u2: float) -> None:
+        """The force ``u[k]`` [N] applied at the sample just stepped (after the allocator and the
+        saturation handler): advances δz with ``u[k] − u0[k]``."""
+        if self.null_motion is not None:
+            self.null_motion.update(u1 - self._u0[0], u2 - self._u0[1], 0.0)
 
     def reset(self) -> None:
         if self._neo is not None:
@@ -115,6 +137,8 @@ class Ch2Controller:
         if self.pid is not None:
             self.pid.reset()
         self._ei = 0.0
+        if self.null_motion is not None:
+            self.null_motion.reset()
 
 
 def build_nominal(sc):
@@ -123,7 +147,8 @@ def build_nominal(sc):
     spec = getattr(sc, 'nominal', None) or NominalSpec()
     if spec.is_thesis_ch3:
         return NominalController(sc.plant, sc.controller, sc.dt)
-    return Ch2Controller(sc.plant, sc.motors, sc.controller, spec, sc.dt)
+    return Ch2Controller(sc.plant, sc.motors, sc.controller, spec, sc.dt,
+                         track_allocation=sc.allocator != 'none')
 
 
 CONTROLLER_CHOICES = ('pid',) + tuple(_DESIGN_KEYS)

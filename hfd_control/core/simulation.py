@@ -152,6 +152,7 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
     d_list = d.tolist()
     chunk = max(1, n // 20)
     full_state = getattr(ctrl, 'full_state', False)     # Ch. 2 state feedback needs all of z
+    applied = getattr(ctrl, 'null_motion', None) is not None and ctrl.applied
     for k in range(n):
         zk = plant.output()
         yd, vd, ad = traj.sample(k)
@@ -161,6 +162,8 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
             u01, u02 = ctrl.step(yd, vd, ad, zk[1])
         vk = alloc.output()
         u1, u2, va = sat.step(u01, u02, vk)
+        if applied:
+            applied(u1, u2)
         alloc.update(u01, u02, u1, u2, va)
         plant.update(u1, u2, d_list[k])
         y_d.append(yd)

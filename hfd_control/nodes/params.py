@@ -38,6 +38,9 @@ COMMON: List[Param] = [
           lo=0.0, hi=1.0e6, read_only=True),
     Param('duration_s', 0.0, 'simulated duration [s]; 0 = the whole scenario', lo=0.0,
           hi=3600.0, read_only=True),
+    Param('controller', '', 'nominal feedback (thesis Ch. 2): empty = the scenario\'s; pid, '
+          'full, ee_direct or ee_indirect', choices=('', 'pid', 'full', 'ee_direct',
+                                                     'ee_indirect'), read_only=True),
     Param('lockstep', True, 'true: wait for the inputs of sample k (simulation); false: '
           'free-running on the newest inputs (hardware)', read_only=True),
     Param('max_stamp_age_s', 0.01, 'drop a message older than the node\'s newest input by more '
@@ -116,5 +119,9 @@ def scenario_from_params(values: Dict[str, Any]):
     """The core ``Scenario`` selected by the common parameters (one place for every node)."""
     from hfd_control.core.scenario import load_scenario
     overrides = {'duration_s': float(values['duration_s'])} if values['duration_s'] else {}
-    return load_scenario(path=values['scenario_file'] or None, allocator=values['allocator'],
-                         force_limit=values['force_limit_N'] or None, **overrides)
+    sc = load_scenario(path=values['scenario_file'] or None, allocator=values['allocator'],
+                       force_limit=values['force_limit_N'] or None, **overrides)
+    if values.get('controller'):
+        from hfd_control.core.nominal_ch2 import with_controller
+        sc = with_controller(sc, values['controller'])
+    return sc

@@ -44,3 +44,20 @@ def test_processes_equal_offline(ros, allocator):
     out = run_processes(sc, domain_id=ros.domain_id, timeout_s=180.0)
     assert_same(out, off)
     assert 'unclean_exit' not in out, out['exit_codes']
+
+
+@pytest.mark.parametrize('controller,allocator', [('ee_direct', 'none'), ('full', 'pb')])
+def test_ch2_state_feedback_in_process_equals_offline(ros, controller, allocator):
+    # thesis Ch. 2 machining cut with a state feedback (the controller node takes the whole
+    # joint state; under PB it also waits for u[k-1]): the graph equals the offline loop
+    from pathlib import Path
+
+    from hfd_control.core.nominal_ch2 import with_controller
+    from hfd_control.core.scenario import load_scenario
+    path = Path(__file__).resolve().parents[2] / 'config/scenarios/thesis_ch2_machining.yaml'
+    sc = with_controller(load_scenario(path, allocator=allocator, duration_s=0.2), controller)
+    off = run_offline(sc).metrics
+    out = run_inprocess(sc, domain_id=ros.domain_id)
+    assert out['steps'] == 2000
+    assert out['feedback'] == controller
+    assert_same(out, off)
