@@ -69,8 +69,8 @@ def test_state_feedback_is_blind_to_the_allocation(allocator):
     # with u − u0 run through the model, the controller sees the state without allocation:
     # u0 and z2 equal those of the run without allocator (the null space keeps z2, eq. 2.38);
     # 0.05 s of the cut, given K (no design needed)
-    K = [[2.5e10, -3.155e6, 1.03e8, 2.86e4, 1.885e5], [3.75e9, -1.275e7, 3.31e7, -3.05e5,
-                                                        1.351e5]]
+    K = [[2.5e10, -3.155e6, 1.03e8, 2.86e4, 1.885e5],
+         [3.75e9, -1.275e7, 3.31e7, -3.05e5, 1.351e5]]
     base = load_scenario(CH2, duration_s=0.05)
     base = base.replace(nominal=base.nominal.__class__(feedback='state', K=tuple(map(tuple, K))))
     u0_none, z2_none = _u0_z2(base.replace(allocator='none'))
