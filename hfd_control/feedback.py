@@ -101,10 +101,13 @@ def main(argv=None) -> int:
           f'{full["hinf_norm_exact"] or float("nan"):.4g} m exact (python-control/slycot)')
     for key, fg in d.figures.items():
         K = np.array(fg['K'])
-        print(f'\n{key}')
+        print(f'\n{key}' + (' (all three β equations solved exactly; not stable with the '
+                             'Butterworth, so not the EE direct design)'
+                             if key == 'ee_direct_exact' else ''))
         for i in range(2):
+            ref = THESIS_TABLE_2_3.get(key)
             print(f'  K{i + 1}  ' + ' '.join(f'{x:+10.3e}' for x in K[i])
-                  + '   thesis ' + ' '.join(f'{x:+.1e}' for x in THESIS_TABLE_2_3[key][i]))
+                  + ('   thesis ' + ' '.join(f'{x:+.1e}' for x in ref[i]) if ref else ''))
         print('  poles ' + ', '.join(f'{re:.1f}{im:+.1f}j' for re, im in fg['poles'])
               + f'  stable {fg["stable"]}; with 1 kHz Butterworth {fg["stable_lowpass"]} '
               f'(max Re {fg["max_pole_re_lowpass"]:.3g}); sampled {sc.rate_hz:g} Hz '
@@ -117,11 +120,12 @@ def main(argv=None) -> int:
               f'{fg["sd_max_rel_dev_lowpass"]:.2e} (with the Butterworth); |u1/u2| '
               f'{fg["ratio_db_0"]:.1f} dB at 0, {fg["ratio_db_60hz"]:.1f} dB at 60 Hz '
               '(β: 50.3 / 23.5 dB)')
-        ref = THESIS_TABLE_2_4[key]
+        ref = THESIS_TABLE_2_4.get(key)
         print(f'  eq. 2.50: P_SD {fg["P1_W"]:.2f} W, P_LMD {fg["P2_W"]:.2f} W, total '
               f'{fg["P_W"]:.2f} W ({100 * (fg["P_W"] / full["P_W"] - 1):+.0f} % vs full)   '
-              f'thesis {ref[0]:.2f} / {ref[1]:.2f} / {ref[2]:.2f} W '
-              f'({100 * (ref[2] / THESIS_TABLE_2_4["full_state"][2] - 1):+.0f} %)')
+              + (f'thesis {ref[0]:.2f} / {ref[1]:.2f} / {ref[2]:.2f} W '
+                 f'({100 * (ref[2] / THESIS_TABLE_2_4["full_state"][2] - 1):+.0f} %)'
+                 if ref else ''))
     for f in files:
         print(f'wrote {f}')
     return 0

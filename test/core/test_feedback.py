@@ -20,7 +20,8 @@ def test_all_loops_stable(designs):
     for key, f in designs.figures.items():
         assert f['stable'], key                      # model loop (eq. 2.31 with G_m)
         assert f['stable_sampled'], key              # ZOH plant at 10 kHz, u[k] = −K x[k]
-    assert designs.figures['full_state']['stable_lowpass']
+    for key in ('full_state', 'ee_direct', 'ee_indirect'):
+        assert designs.figures[key]['stable_lowpass'], key     # with the 1 kHz Butterworth
 
 
 def test_sd_matched(designs):
@@ -35,11 +36,17 @@ def test_sd_matched(designs):
 
 
 def test_ee_direct_meets_beta(designs):
-    # eq. (2.39)/(2.41): |S_u1/S_u2| = |β| at 0 and 120π rad/s (thesis: 50.3 dB, 23.5 dB)
+    # eq. (2.39)/(2.41): |S_u1/S_u2| = |β| at ω = 0 (thesis: 50.3 dB) with one gain; the exact
+    # solution of all three equations also meets 23.5 dB at 120π but destabilises the design
+    # loop, so EE direct is eq. (2.43)'s constrained least squares (thesis: 32 dB at 60 Hz)
+    b = 20 * np.log10(np.abs(beta_causal(P, M, np.array([0.0, W60]))))
     f = designs.figures['ee_direct']
-    b = beta_causal(P, M, np.array([0.0, W60]))
-    assert f['ratio_db_0'] == pytest.approx(20 * np.log10(abs(b[0])), abs=0.01)
-    assert f['ratio_db_60hz'] == pytest.approx(20 * np.log10(abs(b[1])), abs=0.01)
+    assert f['ratio_db_0'] == pytest.approx(b[0], abs=0.01)
+    assert f['stable_lowpass']
+    ex = designs.figures['ee_direct_exact']
+    assert ex['ratio_db_0'] == pytest.approx(b[0], abs=0.01)
+    assert ex['ratio_db_60hz'] == pytest.approx(b[1], abs=0.01)
+    assert not ex['stable_lowpass']
 
 
 def test_ee_designs_use_less_power(designs):
