@@ -57,6 +57,9 @@ class FeedbackSpec:
     w_zeta: float = 8.2e-6       # ζ of eq. (2.49), ω_n = 120π
     d_dc: float = 200.0          # [N] DC part of d2 (eq. 2.48)
     d_amp: float = 200.0         # [N] 60 Hz amplitude of d2
+    sigma_max: Optional[float] = None    # eq. (2.45) bound on the design loop above sigma_hz
+    #                                     (None: stability only, as the thesis' simulations)
+    sigma_hz: float = 100.0      # [Hz] ω_BW of eq. (2.45)
 
     def __post_init__(self):
         for name in ('d2_max', 'we_m', 'we_a', 'we_wb', 'lp_hz', 'w_zeta'):
@@ -112,6 +115,13 @@ class ExtendedModel:
         self.Bu_lp[5:5 + nb, 0] = Bb[:, 0]
         self.Bu_lp[5 + nb:, 1] = Bb[:, 0]
         self.Bd_lp = self.Bu_lp[:, 1].copy()
+        # eq. (2.45): input sensitivity of the design loop, L = K (sI − A)^-1 B · lowpass(s)
+        self.w_sigma = _grid(spec.sigma_hz, 10 * spec.lp_hz, 300)
+        _, hb = signal.freqs_zpk(*signal.butter(spec.lp_order, wc, analog=True, output='zpk'),
+                                 self.w_sigma)
+        self._Xs = np.linalg.solve(1j * self.w_sigma[:, None, None] * np.eye(5) - A,
+                                   np.broadcast_to(B, (len(self.w_sigma), 5, 2))) * \
+            hb[:, None, None]
 
     # closed loops ------------------------------------------------------------------------
     def closed_loop(self, K: np.ndarray, lowpass: bool = False):
@@ -138,6 +148,11 @@ class ExtendedModel:
             x5 = X @ Cx.T
         d2 = self.spec.d2_max
         return -d2 * x5[:, 2], -d2 * (x5 @ K.T).T
+
+    def sigma_s(self, K: np.ndarray) -> np.ndarray:
+        """σ̄ of the design loop's input sensitivity ``(I + L)^-1`` on :attr:`w_sigma`."""
+        S = np.linalg.inv(np.eye(2) + K @ self._Xs)
+        return np.linalg.svd(S, compute_uv=False)[:, 0]
 
     def poles(self, K: np.ndarray, lowpass: bool = False) -> np.ndarray:
         return np.linalg.eigvals(self.closed_loop(K, lowpass)[0])
@@ -186,6 +201,16 @@ def _abscissa(model, K, lowpass=True):
     return float(np.max(model.poles(K, lowpass).real))
 
 
+def stability_constraints(model: ExtendedModel, K) -> np.ndarray:
+    """The "stability constraints" of eq. (2.34)/(2.43)/(2.44), ``>= 0`` when met: design-loop
+    poles left of −MIN_DECAY, and (``spec.sigma_max``) eq. (2.45), ``log σ_max − log σ̄(S(jω))``
+    above ``sigma_hz``."""
+    c = [-MIN_DECAY - _abscissa(model, K)]
+    if model.spec.sigma_max is None:
+        return np.array(c)
+    return np.concatenate([c, np.log(model.spec.sigma_max) - np.log(model.sigma_s(K))])
+
+
 MIN_DECAY = 1.0            # [rad/s] closed-loop poles of the design loop left of −MIN_DECAY
 LQR_STARTS = (1e12,)      # q of the LQR starts (stabilising on the design loop)
 
@@ -199,13 +224,17 @@ def design_full_state(model: ExtendedModel, motors: MotorParams, passes: int = 2
         K = lqr_start(model, motors, q)
         if _abscissa(model, K) >= 0:
             continue
+        good = None
         for _ in range(passes):
             r = _hinf_local(model, K)
-            K = r.K
-        if best is None or r.norm < best.norm:
-            best = r
+            if not np.isfinite(r.norm):
+                break
+            good, K = r, r.K
+        if good is not None and (best is None or good.norm < best.norm):
+            best = good
     if best is None:
-        raise DesignError('no LQR start stabilises the Butterworth design loop')
+        raise DesignError('full-state H∞: no LQR start of LQR_STARTS led to gains within the '
+                          'stability constraints (poles, eq. 2.45)')
     best.norm_exact = _exact_norm(model, best.K)
     return best
 
@@ -226,14 +255,14 @@ def _hinf_local(model: ExtendedModel, K0, maxiter: int = 200) -> HinfResult:
     ref = float(np.max(peak_log(np.zeros(10))))
     # epigraph: min t  s.t.  log|W_e S_d(ω_i)| − ref <= t, spectral abscissa <= −MIN_DECAY
     cons = [{'type': 'ineq', 'fun': lambda z: z[10] - (peak_log(z[:10]) - ref)},
-            {'type': 'ineq', 'fun': lambda z: -MIN_DECAY - _abscissa(model, gains(z[:10]))}]
+            {'type': 'ineq', 'fun': lambda z: stability_constraints(model, gains(z[:10]))}]
     z0 = np.zeros(11)
     res = optimize.minimize(lambda z: z[10], z0, jac=lambda z: np.eye(11)[10],
                             constraints=cons, method='SLSQP',
                             options={'maxiter': maxiter, 'ftol': 1e-9})
     th = res.x[:10]
-    if _abscissa(model, gains(th)) >= 0 or not np.all(np.isfinite(th)):
-        th = np.zeros(10)
+    if not np.all(np.isfinite(th)) or np.min(stability_constraints(model, gains(th))) < -1e-2:
+        return HinfResult(K=K0, norm=float('inf'), norm_exact=None, iterations=res.nit)
     K = gains(th)
     norm = float(np.exp(np.max(peak_log(th)))) * spec.d2_max
     return HinfResult(K=K, norm=norm, norm_exact=None, iterations=res.nit)
@@ -333,20 +362,20 @@ def design_ee_direct(ms: MatchedStructure, motors: MotorParams):
     32 dB for 23.5 dB)."""
     model = ms.model
     K_exact = solve_beta_exact(ms, motors)
-    if _abscissa(model, K_exact) <= -MIN_DECAY:
+    if np.min(stability_constraints(model, K_exact)) >= 0:
         return K_exact, K_exact
 
     def res(th):
         return beta_residual(model, motors, ms.gains(th))
 
     cons = [{'type': 'eq', 'fun': lambda th: res(th)[0]},
-            {'type': 'ineq', 'fun': lambda th: -MIN_DECAY - _abscissa(model, ms.gains(th))}]
+            {'type': 'ineq', 'fun': lambda th: stability_constraints(model, ms.gains(th))}]
     # the benchmark itself (θ = 0) is a feasible start for the stability constraint
     r = optimize.minimize(lambda th: float(np.sum(res(th)[1:] ** 2)), np.zeros(3),
                           method='SLSQP', constraints=cons,
                           options={'maxiter': 300, 'ftol': 1e-12})
     K = ms.gains(r.x)
-    if _abscissa(model, K) > -0.99 * MIN_DECAY or abs(res(r.x)[0]) > 1e-6:
+    if np.min(stability_constraints(model, K)) < -1e-3 or abs(res(r.x)[0]) > 1e-6:
         raise DesignError('EE direct: the constrained least squares of eq. (2.43) found no '
                           'stable gain with β met at ω = 0')
     return K, K_exact
@@ -367,7 +396,7 @@ def design_ee_indirect(ms: MatchedStructure, motors: MotorParams, starts=None):
             K = ms.gains(th)
         except DesignError:
             return 1e6
-        if _abscissa(model, K) > -MIN_DECAY:
+        if np.min(stability_constraints(model, K)) < 0:
             return 1e6
         _, su = model.responses(K, w)
         v = ww * np.sqrt(np.abs(su[0]) ** 2 + np.abs(b * su[1]) ** 2) / spec.d2_max
@@ -474,6 +503,7 @@ def design_all(plant: PlantParams, motors: MotorParams, spec: Optional[FeedbackS
             'stable': bool(np.all(poles.real < 0)),
             'stable_lowpass': bool(np.all(plp.real < 0)),
             'max_pole_re_lowpass': float(np.max(plp.real)),
+            'sigma_s_max_lowpass': float(np.max(model.sigma_s(K))),
             'stable_sampled': bool(np.all(np.abs(pdis) < 1)),
             'max_abs_pole_sampled': float(np.max(np.abs(pdis))),
             'P1_W': float(p[0]), 'P2_W': float(p[1]), 'P_W': float(p.sum()),
