@@ -101,9 +101,9 @@ def main(argv=None) -> int:
           f'{full["hinf_norm_exact"] or float("nan"):.4g} m exact (python-control/slycot)')
     for key, fg in d.figures.items():
         K = np.array(fg['K'])
-        print(f'\n{key}' + (' (all three β equations solved exactly; not stable with the '
-                             'Butterworth, so not the EE direct design)'
-                             if key == 'ee_direct_exact' else ''))
+        note = (' (all three β equations solved exactly; not stable with the Butterworth, so '
+                'not the EE direct design)') if key == 'ee_direct_exact' else ''
+        print(f'\n{key}{note}')
         for i in range(2):
             ref = THESIS_TABLE_2_3.get(key)
             print(f'  K{i + 1}  ' + ' '.join(f'{x:+10.3e}' for x in K[i])
@@ -111,7 +111,8 @@ def main(argv=None) -> int:
         print('  poles ' + ', '.join(f'{re:.1f}{im:+.1f}j' for re, im in fg['poles'])
               + f'  stable {fg["stable"]}; with 1 kHz Butterworth {fg["stable_lowpass"]} '
               f'(max Re {fg["max_pole_re_lowpass"]:.3g}); sampled {sc.rate_hz:g} Hz '
-              f'{fg["stable_sampled"]} (max |z| {fg["max_abs_pole_sampled"]:.5f})')
+              f'{fg["stable_sampled"]} (max |z| {fg["max_abs_pole_sampled"]:.5f}); σ̄(S) above '
+              f'100 Hz with the Butterworth {fg["sigma_s_max_lowpass"]:.3g}')
         mg = fg['margins']
         print(f'  margins (loop at a time): u1 PM {mg["pm1_deg"]:.1f}° GM {mg["gm1_db"]:.1f} dB '
               f'at {mg["wc1_hz"]:.0f} Hz; u2 PM {mg["pm2_deg"]:.1f}° GM {mg["gm2_db"]:.1f} dB at '
