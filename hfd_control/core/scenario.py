@@ -123,6 +123,13 @@ class Scenario:
                 'into, and the SMB allocator integrates the applied forces (eq. 1.15), so it '
                 'would wind up against the correction; use allocator pb or force_limit_N: null')
 
+    def __repr__(self) -> str:
+        # the default (Table 3.1) nominal controller is left out, so the scenario_repr of bags
+        # recorded before Ch. 2 controllers existed still matches
+        shown = [f.name for f in dataclasses.fields(self)
+                 if f.repr and not (f.name == 'nominal' and self.nominal == NominalSpec())]
+        return 'Scenario(' + ', '.join(f'{n}={getattr(self, n)!r}' for n in shown) + ')'
+
     @property
     def dt(self) -> float:
         return 1.0 / self.rate_hz
