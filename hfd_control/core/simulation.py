@@ -37,17 +37,22 @@ class Loop:
 
     The saturation handler is built on first use: with a force limit its forecast calibration
     (an unconstrained run, ~1 s) is only paid by whoever steps it (the saturation node, not
-    every node process of the graph).
+    every node process of the graph). So is the nominal controller (a Ch. 2 state feedback is
+    designed at start-up, ~45 s: only the controller node pays it).
     """
 
     scenario: object
     plant: TwoMassPlant
     trajectory: TrajectoryGenerator
-    controller: object           # NominalController (Table 3.1) or nominal_ch2.Ch2Controller
     allocator: object
     null_map: object
     disturbance: np.ndarray
     design: Optional[object] = None
+
+    @functools.cached_property
+    def controller(self):
+        """NominalController (Table 3.1) or nominal_ch2.Ch2Controller."""
+        return build_nominal(self.scenario)
 
     @functools.cached_property
     def saturation(self) -> SaturationHandler:
@@ -115,7 +120,6 @@ def build_loop(sc) -> Loop:
     alloc, null, design = build_allocator(sc, plant)
     return Loop(scenario=sc, plant=plant,
                 trajectory=TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps),
-                controller=build_nominal(sc),
                 allocator=alloc, null_map=null,
                 disturbance=disturbance_sequence(sc.disturbance, sc.dt, sc.n_steps, sc.seed),
                 design=design)
@@ -199,6 +203,7 @@ def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> Ru
     """Build the loop, run it, and compute the metrics (``wall_s`` = loop time only)."""
     loop = build_loop(sc)
     loop.saturation                  # built (and calibrated) outside the timed loop
+    loop.controller                  # so is a Ch. 2 state feedback (designed on first use)
     t0 = time.perf_counter()
     log = run_loop(loop, progress)
     wall = time.perf_counter() - t0
