@@ -26,6 +26,7 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from hfd_control.core.errors import HfdError
+from hfd_control.core.nominal_ch2 import controller_choice
 from hfd_control.nodes.base import spin_for, spin_until_done
 
 NODE_MODULES = {
@@ -69,15 +70,7 @@ def scenario_parameters(sc) -> Dict[str, Any]:
             'allocator': sc.allocator,
             'force_limit_N': 0.0 if limit is None else float(limit),
             'duration_s': 0.0 if sc.duration_s is None else float(sc.duration_s),
-            'controller': _controller_choice(sc)}
-
-
-def _controller_choice(sc) -> str:
-    """``controller`` parameter of ``sc``'s nominal feedback ('' for a given K: the file's)."""
-    n = sc.nominal
-    if n.feedback == 'pid':
-        return 'pid'
-    return '' if n.K is not None else n.gains
+            'controller': controller_choice(sc)}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ PREFIX = 'hfd.'
 
 def run_data(scenario: Any, **extra: str) -> dict[str, str]:
     """String key/values describing a run of core ``Scenario`` ``scenario`` (plus ``extra``)."""
+    from hfd_control.core.nominal_ch2 import controller_choice
     source = Path(scenario.source)
     text = source.read_text() if source.is_file() else ''
     limit = scenario.saturation.force_limit
@@ -34,6 +35,7 @@ def run_data(scenario: Any, **extra: str) -> dict[str, str]:
         'seed': str(scenario.seed),
         'n_steps': str(scenario.n_steps),
         'scenario_repr': repr(scenario),
+        'controller': controller_choice(scenario),      # a --controller override (thesis Ch. 2)
     }
     data.update(extra)
     return {PREFIX + k: v for k, v in data.items()}
@@ -56,6 +58,9 @@ def scenario_from_run_data(data: Mapping[str, str]) -> Any:
     sc = sc.replace(allocator=get('allocator'),
                     duration_s=float(get('duration_s')) if get('duration_s') else None)
     sc = sc.with_force_limit(float(get('force_limit_N')) if get('force_limit_N') else None)
+    if get('controller'):                               # absent in bags before Ch. 2
+        from hfd_control.core.nominal_ch2 import with_controller
+        sc = with_controller(sc, get('controller'))
     stored = get('scenario_repr')
     if stored and repr(sc) != stored:
         fields = [f.name for f in dataclasses.fields(sc)]

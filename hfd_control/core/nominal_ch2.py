@@ -154,6 +154,15 @@ def build_nominal(sc):
 CONTROLLER_CHOICES = ('pid',) + tuple(_DESIGN_KEYS)
 
 
+def controller_choice(sc) -> str:
+    """The ``--controller`` value that selects ``sc``'s nominal feedback ('' for a given K:
+    the scenario file's own)."""
+    n = sc.nominal
+    if n.feedback == 'pid':
+        return 'pid'
+    return '' if n.K is not None else n.gains
+
+
 def with_controller(sc, choice: str):
     """``sc`` with the feedback ``choice``: 'pid' or a state-feedback gain set
     (``--controller``)."""
