@@ -2,7 +2,7 @@
 [--json] [--plot DIR]``.
 
 Designs the full-state H∞ benchmark and the EE direct / EE indirect state feedback gains of
-§2.4.2 for the scenario's plant and motors (core.feedback; ~45 s) and prints the gains, the
+§2.4.2 for the scenario's plant and motors (core.feedback; ~30 s) and prints the gains, the
 closed-loop poles (model loop; stability also with the 1 kHz Butterworth and sampled at 10 kHz),
 loop-at-a-time margins, the largest deviation of S_d from Ŝ_d (0.1 Hz-1 kHz) and the powers of
 eq. (2.50) next to Table 2.4.

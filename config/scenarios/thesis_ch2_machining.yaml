@@ -2,7 +2,7 @@
 # The cutting force on the table is eq. (2.48), d2 = 200 + 200 sin(120 pi t) N, plus the reference
 # scenario's filtered noise, during the whole move. FF: the thesis leaves it out of the machining
 # tests (< 6 mJ at these limits); FB: the state feedback of §2.4.2 (gains designed at start-up,
-# ~45 s, cached per process). `python -m hfd_sim.run --scenario THIS --controller ...` picks
+# ~30 s, cached per process). `python -m hfd_sim.run --scenario THIS --controller ...` picks
 # pid | full | ee_direct | ee_indirect. Every other field is the Table 3.2 file's.
 base: thesis_table_3_2.yaml
 description: Thesis Ch. 2 machining cut (Table 2.5, eq. 2.48), 10 kHz, seed 0

@@ -215,10 +215,11 @@ MIN_DECAY = 1.0            # [rad/s] closed-loop poles of the design loop left o
 LQR_STARTS = (1e12,)      # q of the LQR starts (stabilising on the design loop)
 
 
-def design_full_state(model: ExtendedModel, motors: MotorParams, passes: int = 2) -> HinfResult:
+def design_full_state(model: ExtendedModel, motors: MotorParams, passes: int = 1) -> HinfResult:
     """Structured H∞ minimisation of eq. (2.34) on the Butterworth-filtered model: SLSQP from
     each LQR start of :data:`LQR_STARTS`, restarted ``passes`` times from its own result (the
-    step scale follows the gains); the lowest peak wins."""
+    step scale follows the gains; for Table 2.1 a second pass found nothing better within the
+    constraints); the lowest peak wins."""
     best = None
     for q in LQR_STARTS:
         K = lqr_start(model, motors, q)
@@ -521,7 +522,7 @@ def design_all(plant: PlantParams, motors: MotorParams, spec: Optional[FeedbackS
 @functools.lru_cache(maxsize=4)
 def cached_designs(plant: PlantParams, motors: MotorParams,
                    spec: FeedbackSpec = FeedbackSpec(), dt: float = 1e-4) -> FeedbackDesigns:
-    """:func:`design_all`, once per process for each (plant, motors, spec, dt) (~45 s)."""
+    """:func:`design_all`, once per process for each (plant, motors, spec, dt) (~30 s)."""
     return design_all(plant, motors, spec, dt)
 
 

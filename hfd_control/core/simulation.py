@@ -38,7 +38,7 @@ class Loop:
     The saturation handler is built on first use: with a force limit its forecast calibration
     (an unconstrained run, ~1 s) is only paid by whoever steps it (the saturation node, not
     every node process of the graph). So is the nominal controller (a Ch. 2 state feedback is
-    designed at start-up, ~45 s: only the controller node pays it).
+    designed at start-up, ~30 s: only the controller node pays it).
     """
 
     scenario: object

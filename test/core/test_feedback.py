@@ -13,7 +13,7 @@ P, M = PlantParams(), MotorParams()
 
 @pytest.fixture(scope='module')
 def designs():
-    return cached_designs(P, M)          # ~45 s, once
+    return cached_designs(P, M)          # ~30 s, once
 
 
 def test_all_loops_stable(designs):
