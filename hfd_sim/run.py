@@ -1,6 +1,6 @@
 """Run the reference scenario: ``python -m hfd_sim.run [--scenario FILE] [--allocator none|smb|pb]
 [--force-limit N] [--json] [--backend offline|ros] [--processes] [--record DIR]
-[--plant sim|cia402] [--rate 1000|2000|10000]``.
+[--plant sim|cia402] [--rate 1000|2000|10000] [--controller pid|full|ee_direct|ee_indirect]``.
 
 Without ``--allocator`` all four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N).
 """
