@@ -26,6 +26,7 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from hfd_control.core.errors import HfdError
+from hfd_control.core.nominal_ch2 import controller_choice
 from hfd_control.core.simulation import counters_from_values
 from hfd_control.nodes.base import spin_for
 from hfd_sim.signals import Interrupted, check_stop, deferred, wake_on_stop
@@ -71,7 +72,8 @@ def scenario_parameters(sc) -> Dict[str, Any]:
     return {'scenario_file': str(sc.source) if Path(str(sc.source)).is_file() else '',
             'allocator': sc.allocator,
             'force_limit_N': 0.0 if limit is None else float(limit),
-            'duration_s': 0.0 if sc.duration_s is None else float(sc.duration_s)}
+            'duration_s': 0.0 if sc.duration_s is None else float(sc.duration_s),
+            'controller': controller_choice(sc)}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -113,6 +115,24 @@ class _RecController:
 
     def step(self, y_d, v_d, a_d, z2):
         out = self._b.step(y_d, v_d, a_d, z2)
+        s = self._s
+        s.u0[s.k_ctrl] = out
+        s.k_ctrl += 1
+        return out
+
+    @property
+    def full_state(self):
+        return getattr(self._b, 'full_state', False)
+
+    @property
+    def null_motion(self):
+        return getattr(self._b, 'null_motion', None)
+
+    def applied(self, u1, u2):
+        self._b.applied(u1, u2)
+
+    def step_z(self, y_d, v_d, a_d, z):
+        out = self._b.step_z(y_d, v_d, a_d, z)
         s = self._s
         s.u0[s.k_ctrl] = out
         s.k_ctrl += 1

@@ -1,6 +1,7 @@
 """Run the reference scenario: ``python -m hfd_sim.run [--scenario FILE]
 [--allocator none|smb|pb|optimal] [--force-limit N] [--seed N] [--json] [--backend offline|ros]
-[--processes] [--record DIR] [--plant sim|cia402] [--rate 1000|2000|10000]``.
+[--processes] [--record DIR] [--plant sim|cia402] [--rate 1000|2000|10000]
+[--controller pid|full|ee_direct|ee_indirect]``.
 
 Without ``--allocator`` the four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N),
 then the optimal allocator without and with the ±100 N limit.
@@ -113,6 +114,9 @@ def main(argv=None) -> int:
                     help='with --backend ros: ROS domain of the graph, 0..101 (default: '
                          '$ROS_DOMAIN_ID or 0); give concurrent runs different domains')
     ap.add_argument('--duration', type=float, metavar='S', help='override the run length [s]')
+    ap.add_argument('--controller', choices=['pid', 'full', 'ee_direct', 'ee_indirect'],
+                    help='nominal feedback: the Table 3.1 PID or a Ch. 2 state feedback gain set '
+                    '(overrides controller.feedback/gains of the scenario)')
     ap.add_argument('--plant', choices=['sim', 'cia402'], default='sim',
                     help='with --backend ros: plant_sim, or the cia402_driver node with '
                     'simulated CANopen CiA 402 drives (python-can virtual bus)')
@@ -153,6 +157,9 @@ def main(argv=None) -> int:
                     kw['seed'] = args.seed
                 sc = load_scenario(args.scenario, allocator=allocator, **kw)
                 sc = sc.with_force_limit(limit)
+                if args.controller:
+                    from hfd_control.core.nominal_ch2 import with_controller
+                    sc = with_controller(sc, args.controller)
                 if args.no_raw_limit or not raw or args.raw_limit is not None:
                     lim = tuple(args.raw_limit) if args.raw_limit is not None and raw else None
                     sc = sc.with_raw_limit(lim)

@@ -21,6 +21,7 @@ PREFIX = 'hfd.'
 
 def run_data(scenario: Any, **extra: str) -> dict[str, str]:
     """String key/values describing a run of core ``Scenario`` ``scenario`` (plus ``extra``)."""
+    from hfd_control.core.nominal_ch2 import controller_choice
     source = Path(scenario.source)
     text = source.read_text() if source.is_file() else ''
     limit = scenario.saturation.force_limit
@@ -36,6 +37,7 @@ def run_data(scenario: Any, **extra: str) -> dict[str, str]:
         'raw_limit_N': 'null' if raw is None else f'{float(raw[0])!r},{float(raw[1])!r}',
         'n_steps': str(scenario.n_steps),
         'scenario_repr': repr(scenario),
+        'controller': controller_choice(scenario),      # a --controller override (thesis Ch. 2)
     }
     data.update(extra)
     return {PREFIX + k: v for k, v in data.items()}
@@ -62,6 +64,9 @@ def scenario_from_run_data(data: Mapping[str, str]) -> Any:
         sc = sc.replace(seed=int(get('seed')))
     raw = get('raw_limit_N')         # absent from bags recorded before raw limits: none then
     sc = sc.with_raw_limit(None if raw in ('', 'null') else [float(x) for x in raw.split(',')])
+    if get('controller'):                               # absent in bags before Ch. 2
+        from hfd_control.core.nominal_ch2 import with_controller
+        sc = with_controller(sc, get('controller'))
     stored = get('scenario_repr')
     if stored and repr(sc) != stored:
         fields = [f.name for f in dataclasses.fields(sc)]

@@ -18,6 +18,7 @@ from .errors import ConfigError
 from .input_checks import (check_design, check_finite_fields, check_finite_tree, check_sampling,
                            check_shapes, read_yaml_file)
 from .nominal import PidGains
+from .nominal_ch2 import NominalSpec
 from .optimal import OptimalDesign
 from .plant import MotorParams, PlantParams
 from .trajectory import TrajectoryLimits
@@ -116,6 +117,7 @@ class Scenario:
     pb: PbDesign = field(default_factory=PbDesign)
     optimal: OptimalDesign = field(default_factory=OptimalDesign)
     saturation: SaturationConfig = field(default_factory=SaturationConfig)
+    nominal: NominalSpec = field(default_factory=NominalSpec)   # Ch. 2 FF/FB choice
     source: str = '<defaults>'
 
     def __post_init__(self):
@@ -139,6 +141,13 @@ class Scenario:
                 'optimal, or force_limit_N: null')
         check_finite_fields(self)
         check_sampling(self)
+
+    def __repr__(self) -> str:
+        # the default (Table 3.1) nominal controller is left out, so the scenario_repr of bags
+        # recorded before Ch. 2 controllers existed still matches
+        shown = [f.name for f in dataclasses.fields(self)
+                 if f.repr and not (f.name == 'nominal' and self.nominal == NominalSpec())]
+        return 'Scenario(' + ', '.join(f'{n}={getattr(self, n)!r}' for n in shown) + ')'
 
     @property
     def dt(self) -> float:
@@ -200,6 +209,33 @@ _OPT = {'epsilon': ('epsilon', 1.0), 'window_s': ('window_s', 1.0),
         'peak_ratio': ('peak_ratio', 1.0), 'max_frequency_hz': ('max_frequency_hz', 1.0),
         'dc_drift': ('dc_drift', 1.0), 'harmonic_drift_hz': ('harmonic_drift_hz', 1.0),
         'u0_tolerance_N': ('u0_tolerance_N', 1.0), 'min_force_N': ('min_force_N', 1.0)}
+
+
+_NOMINAL = ('feedforward', 'k_ff', 'feedback', 'gains', 'K')
+
+
+def _nominal_spec(data: Dict[str, Any]) -> NominalSpec:
+    """``controller.{feedforward, k_ff, feedback, gains, K}`` (thesis Ch. 2, core.nominal_ch2)."""
+    kw: Dict[str, Any] = {}
+    for key in ('feedforward', 'feedback', 'gains'):
+        if key in data:
+            if not isinstance(data[key], str):
+                raise ConfigError(f'controller.{key} must be a string, got {data[key]!r}')
+            kw[key] = data[key]
+    if 'k_ff' in data:
+        value = _number(data['k_ff'])
+        if value is None:
+            raise ConfigError(f'controller.k_ff must be a number, got {data["k_ff"]!r}')
+        kw['k_ff'] = value
+    if data.get('K') is not None:
+        K = data['K']
+        rows = K if isinstance(K, list) else None
+        vals = [[_number(x) for x in r] for r in rows if isinstance(r, list)] if rows else []
+        if len(vals) != 2 or any(len(r) != 5 or None in r for r in vals):
+            raise ConfigError('controller.K must be a 2x5 list of numbers (eq. 2.32, rows u1, u2 '
+                              f'over [∫z2, z1, z2, ż1, ż2]), got {K!r}')
+        kw['K'] = tuple(tuple(r) for r in vals)
+    return NominalSpec(**kw)
 
 
 def _number(value):
@@ -286,12 +322,15 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
     if unknown:
         raise ConfigError(f'allocator: unknown key(s) {", ".join(unknown)}; '
                           'allowed: kind, optimal, pb, smb')
+    ctrl = dict(data.get('controller') or {})
+    nominal = _nominal_spec({key: ctrl.pop(key) for key in _NOMINAL if key in ctrl})
     kw: Dict[str, Any] = dict(
+        nominal=nominal,
         plant=_section(data.get('plant'), 'plant', _PLANT, PlantParams),
         motors=_section(data.get('motors'), 'motors', _MOTORS, MotorParams),
         trajectory=_section(data.get('trajectory'), 'trajectory', _TRAJ, TrajectoryLimits),
         disturbance=dcfg,
-        controller=_section(data.get('controller'), 'controller', _PID, PidGains),
+        controller=_section(ctrl or None, 'controller', _PID, PidGains),
         smb=_section(alloc.get('smb'), 'allocator.smb', _SMB, SmbDesign),
         pb=_section(alloc.get('pb'), 'allocator.pb', _PB, PbDesign, nullable=('k_al',)),
         optimal=_section(alloc.get('optimal'), 'allocator.optimal', _OPT, OptimalDesign),

@@ -24,9 +24,11 @@ from .allocator_design import discrete_pb_blocks
 from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
 from .causal_limit import causal_limit
 from .disturbance import disturbance_sequence
+from .errors import ConfigError
 from .filters import lowpass_block
 from .metrics import compute_metrics
 from .nominal import NominalController
+from .nominal_ch2 import build_nominal
 from .nullspace import dynamic_null_space, static_null_space, zero_map
 from .optimal import NominalLoop, OptimalAllocator, null_space_lq
 from .plant import TwoMassPlant
@@ -40,17 +42,22 @@ class Loop:
 
     The saturation handler is built on first use: with a force limit its forecast calibration
     (an unconstrained run, ~1 s) is only paid by whoever steps it (the saturation node, not
-    every node process of the graph).
+    every node process of the graph). So is the nominal controller (a Ch. 2 state feedback is
+    designed at start-up, ~30 s: only the controller node pays it).
     """
 
     scenario: object
     plant: TwoMassPlant
     trajectory: TrajectoryGenerator
-    controller: NominalController
     allocator: object
     null_map: object
     disturbance: np.ndarray
     design: Optional[object] = None
+
+    @functools.cached_property
+    def controller(self):
+        """NominalController (Table 3.1) or nominal_ch2.Ch2Controller."""
+        return build_nominal(self.scenario)
 
     @functools.cached_property
     def saturation(self) -> SaturationHandler:
@@ -74,6 +81,12 @@ def planned_reference(sc, extra: int = 0) -> np.ndarray:
 def build_allocator(sc, plant: TwoMassPlant):
     """``(allocator, null_space_map, design)`` for ``sc.allocator``."""
     if sc.allocator == 'optimal':
+        if not sc.nominal.is_thesis_ch3:
+            raise ConfigError(
+                'allocator optimal forecasts u0 with a model of the nominal loop and supports the '
+                'rigid-body FF + PID of Table 3.1 only, got controller.feedforward '
+                f'{sc.nominal.feedforward!r}, feedback {sc.nominal.feedback!r}; use controller '
+                'feedforward: rb, feedback: pid, or allocator pb')
         null = dynamic_null_space(plant, sc.pb.hv_order, sc.pb.hv_cutoff_hz)
         ctrl = NominalController(sc.plant, sc.controller, sc.dt)
         alloc = OptimalAllocator(null, sc.motors.R, NominalLoop.build(plant.model, ctrl),
@@ -139,7 +152,6 @@ def build_loop(sc) -> Loop:
     alloc, null, design = build_allocator(sc, plant)
     return Loop(scenario=sc, plant=plant,
                 trajectory=TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps),
-                controller=NominalController(sc.plant, sc.controller, sc.dt),
                 allocator=alloc, null_map=null,
                 disturbance=disturbance_sequence(sc.disturbance, sc.dt, sc.n_steps, sc.seed),
                 design=design)
@@ -175,12 +187,19 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
     d = loop.disturbance
     d_list = d.tolist()
     chunk = max(1, n // 20)
+    full_state = getattr(ctrl, 'full_state', False)     # Ch. 2 state feedback needs all of z
+    applied = getattr(ctrl, 'null_motion', None) is not None and ctrl.applied
     for k in range(n):
         zk = plant.output()
         yd, vd, ad = traj.sample(k)
-        u01, u02 = ctrl.step(yd, vd, ad, zk[1])
+        if full_state:
+            u01, u02 = ctrl.step_z(yd, vd, ad, zk)
+        else:
+            u01, u02 = ctrl.step(yd, vd, ad, zk[1])
         vk = alloc.output(zk)
         u1, u2, va = sat.step(u01, u02, vk)
+        if applied:
+            applied(u1, u2)
         alloc.update(u01, u02, u1, u2, va, zk)
         plant.update(u1, u2, d_list[k])
         y_d.append(yd)
@@ -203,6 +222,11 @@ def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> 
                         proxy=log.proxy[:, 1] if sc.allocator == 'pb' else None, plant=plant)
     head = {'allocator': sc.allocator, 'force_limit_N': sc.saturation.force_limit,
             'rate_hz': sc.rate_hz, 'seed': sc.seed, 'steps': len(log.t)}
+    if not sc.nominal.is_thesis_ch3:                # Ch. 2 nominal controller: name it
+        n = sc.nominal
+        head['feedforward'] = n.feedforward if n.feedforward == 'rb' else f'neo_{n.k_ff:g}'
+        head['feedback'] = 'pid' if n.feedback == 'pid' else \
+            ('given_K' if n.K is not None else n.gains)
     head.update(m)
     raw = sc.saturation.raw_limit
     head['raw_limit_N'] = None if raw is None else [float(x) for x in raw]
@@ -229,6 +253,7 @@ def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> Ru
     """Build the loop, run it, and compute the metrics (``wall_s`` = loop time only)."""
     loop = build_loop(sc)
     loop.saturation                  # built (and calibrated) outside the timed loop
+    loop.controller                  # so is a Ch. 2 state feedback (designed on first use)
     t0 = time.perf_counter()
     log = run_loop(loop, progress)
     wall = time.perf_counter() - t0
