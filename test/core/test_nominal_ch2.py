@@ -89,7 +89,10 @@ def test_neo_ff_with_pid_in_the_sampled_loop():
     base = {'trajectory': {'stroke_mm': 15.0, 'velocity_mm_s': 100.0,
                            'acceleration_mm_s2': 1e4, 'jerk_mm_s3': 1.5e6, 'snap_mm_s4': 5e8},
             'disturbance': {'dc_N': 0.0, 'harmonics': [], 'noise_sigma_N': 0.0},
-            'allocator': {'kind': 'none'}, 'duration_s': 0.3}
+            'allocator': {'kind': 'none'}, 'duration_s': 0.3,
+            # thesis conditions: 10 m/s² asks the screw drive for m1 a = 6.2 kN, far beyond the
+            # Roh'lix nut's 444 N, which the default raw limit would clamp (issue 9)
+            'saturation': {'raw_limit_N': None}}
     rb = run_offline(scenario_from_dict(dict(base, controller={}))).metrics
     neo = run_offline(scenario_from_dict(dict(base, controller={'feedforward': 'neo',
                                                                 'k_ff': 1000.0}))).metrics
