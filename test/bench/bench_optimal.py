@@ -1,7 +1,7 @@
 """Benchmark: the optimal allocator's step, offline and inside the ROS graph (issue 9).
 
-Prints µs per sample of ``OptimalAllocator.update`` (the whole per-sample work: disturbance
-measurement, Kalman step, LQ preview, and the identifications every 50 ms amortised) and of
+Prints µs per sample of ``OptimalAllocator.output`` (disturbance measurement, Kalman step, LQ
+preview, and the identifications every 50 ms amortised) and ``update`` (the bookkeeping), and of
 the raw-force governor, timed around the calls themselves, offline and in the in-process
 lock-step graph, plus the whole offline loop's simulated/wall ratio (issue 9: >= 4) next to
 PB's in the same run. Figures, not assertions: machines are shared and noisy.
@@ -15,7 +15,7 @@ from hfd_control.core.saturation import RawForceGovernor
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import run_offline
 
-_SPENT = {'update': [0.0, 0], 'govern': [0.0, 0]}
+_SPENT = {'output': [0.0, 0], 'update': [0.0, 0], 'govern': [0.0, 0]}
 
 
 def _timed(cls, name, key):
@@ -52,20 +52,22 @@ def main():
               f'(best of 3), simulated/wall = {sim / w:.2f} (issue 9: optimal >= 4), '
               f'{1e6 * w / sc.n_steps:.1f} µs/sample')
     print(f'optimal / PB loop time: {walls["optimal"] / walls["pb"]:.2f}')
-    originals = (_timed(OptimalAllocator, 'update', 'update'),
+    originals = (_timed(OptimalAllocator, 'output', 'output'),
+                 _timed(OptimalAllocator, 'update', 'update'),
                  _timed(RawForceGovernor, 'govern', 'govern'))
     try:
         run_offline(sc)
-        print(f'offline: OptimalAllocator.update {_per_sample("update"):.1f} µs/sample, '
-              f'RawForceGovernor.govern {_per_sample("govern"):.1f} µs/sample')
+        print(f'offline: OptimalAllocator.output + update {_per_sample("output"):.1f} + '
+              f'{_per_sample("update"):.1f} µs/sample, RawForceGovernor.govern '
+              f'{_per_sample("govern"):.1f} µs/sample')
         _reset()
         from hfd_sim.graph import run_inprocess
         out = run_inprocess(sc.replace(duration_s=2.0), domain_id=91)
-        print(f'in the graph (in-process, rtf {out["rtf"]:.2f}): OptimalAllocator.update '
-              f'{_per_sample("update"):.1f} µs/sample, RawForceGovernor.govern '
-              f'{_per_sample("govern"):.1f} µs/sample')
+        print(f'in the graph (in-process, rtf {out["rtf"]:.2f}): OptimalAllocator.output + '
+              f'update {_per_sample("output"):.1f} + {_per_sample("update"):.1f} µs/sample, '
+              f'RawForceGovernor.govern {_per_sample("govern"):.1f} µs/sample')
     finally:
-        OptimalAllocator.update, RawForceGovernor.govern = originals
+        OptimalAllocator.output, OptimalAllocator.update, RawForceGovernor.govern = originals
 
 
 if __name__ == '__main__':
