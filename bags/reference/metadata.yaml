@@ -303,11 +303,10 @@ rosbag2_bagfile_information:
       kd=101000.0, tf=0.000139), smb=SmbDesign(kz=1000.0), pb=PbDesign(hv_order=3,
       hv_cutoff_hz=16.0, omega0_hz=10.0, zeta=0.01, epsilon=1e-05, k_al=None, gain_margin=2.0,
       h0_order=6, h0_cutoff_hz=100.0, use_ff=True, use_fb=True, anti_windup=True),
-      optimal=OptimalDesign(epsilon=0.0001, window_s=0.4, reidentify_s=0.05, max_harmonics=8,
-      peak_ratio=30.0, max_frequency_hz=500.0, dc_drift=0.001, harmonic_drift_hz=0.5,
-      u0_tolerance_N=0.001, min_force_N=0.001), saturation=SaturationConfig(force_limit=None,
-      lowpass_hz=16.0, horizon_s=0.04, solve_period_s=0.001, margin=1.5, objective='bound',
-      calibration_seed_offset=1000, raw_limit=(444.0, 1000.0)), source='/work/main/config/scenarios/thesis_table_3_2.yaml')
+      saturation=SaturationConfig(force_limit=None, lowpass_hz=16.0, horizon_s=0.04,
+      solve_period_s=0.001, margin=1.5, objective='bound', calibration_seed_offset=1000,
+      raw_limit=(444.0, 1000.0)), source='/work/main/config/scenarios/thesis_table_3_2.yaml')
+    hfd.controller: pid
     hfd.origin: offline
     hfd.infeasible_samples: '0'
     hfd.raw_governed_samples: '0'

@@ -66,6 +66,13 @@ class SaturationConfig:
     # assumption of ours (the thesis gives no figure for the IL18-100A3): set your drive's own.
     raw_limit: Optional[Tuple[float, float]] = (444.0, 1000.0)
 
+    def __repr__(self) -> str:
+        # raw_limit came with issue 9; None (the thesis conditions, and every older bag) is left
+        # out so that the scenario_repr of bags recorded before it still matches
+        shown = [f.name for f in dataclasses.fields(self)
+                 if not (f.name == 'raw_limit' and self.raw_limit is None)]
+        return 'SaturationConfig(' + ', '.join(f'{n}={getattr(self, n)!r}' for n in shown) + ')'
+
     def __post_init__(self):
         if self.force_limit is not None and not (math.isfinite(self.force_limit)
                                                  and self.force_limit > 0):
@@ -142,11 +149,14 @@ class Scenario:
         check_finite_fields(self)
         check_sampling(self)
 
+    #: fields added after bags were recorded: shown in the repr only when not at their default,
+    #: so the scenario_repr of older bags still matches (bag.run_data compares it)
+    LATER_FIELDS = {'nominal': NominalSpec(), 'optimal': OptimalDesign()}
+
     def __repr__(self) -> str:
-        # the default (Table 3.1) nominal controller is left out, so the scenario_repr of bags
-        # recorded before Ch. 2 controllers existed still matches
         shown = [f.name for f in dataclasses.fields(self)
-                 if f.repr and not (f.name == 'nominal' and self.nominal == NominalSpec())]
+                 if f.repr and not (f.name in self.LATER_FIELDS
+                                    and getattr(self, f.name) == self.LATER_FIELDS[f.name])]
         return 'Scenario(' + ', '.join(f'{n}={getattr(self, n)!r}' for n in shown) + ')'
 
     @property
