@@ -113,12 +113,14 @@ class _RecController:
     def __init__(self, block, sig):
         self._b, self._s = block, sig
 
-    def step(self, y_d, v_d, a_d, z2):
-        out = self._b.step(y_d, v_d, a_d, z2)
+    def _record(self, out):
         s = self._s
         s.u0[s.k_ctrl] = out
         s.k_ctrl += 1
         return out
+
+    def step(self, y_d, v_d, a_d, z2):
+        return self._record(self._b.step(y_d, v_d, a_d, z2))
 
     @property
     def full_state(self):
@@ -132,11 +134,7 @@ class _RecController:
         self._b.applied(u1, u2)
 
     def step_z(self, y_d, v_d, a_d, z):
-        out = self._b.step_z(y_d, v_d, a_d, z)
-        s = self._s
-        s.u0[s.k_ctrl] = out
-        s.k_ctrl += 1
-        return out
+        return self._record(self._b.step_z(y_d, v_d, a_d, z))
 
 
 class _RecSaturation:

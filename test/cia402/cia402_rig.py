@@ -13,6 +13,21 @@ RATE_HZ = 1000.0
 _ids = itertools.count()
 
 
+def fail_next_exchange(master, times: int = 1) -> None:
+    """Make the next ``times`` cycle exchanges of ``master`` raise what python-can raises when
+    the SocketCAN send buffer is full."""
+    import can
+    real = master.exchange
+    left = {'n': times}
+
+    def exchange(cws, torques, timeout_s=None):
+        if left['n']:
+            left['n'] -= 1
+            raise can.CanOperationError('Failed to transmit: No buffer space available')
+        return real(cws, torques, timeout_s)
+    master.exchange = exchange
+
+
 def unique_channel(tag: str) -> str:
     return f'test_{tag}_{os.getpid()}_{next(_ids)}'
 

@@ -4,9 +4,9 @@ The exchange of one cycle raises ``can.CanOperationError`` (what python-can rais
 the SocketCAN send buffer is full); the driver must not let it escape, must send torque 0 with
 the quick-stop controlword in the same call, and must keep torque 0 until a reset.
 """
-import can
 import pytest
 
+import cia402_rig
 from cia402_rig import Rig
 from hfd_control.cia402.safety import Fault
 from hfd_control.cia402.state_machine import CW_QUICK_STOP, DriveState
@@ -21,16 +21,7 @@ def rig():
 
 
 def fail_next_exchange(rig, times=1):
-    master = rig.driver.master
-    real = master.exchange
-    left = {'n': times}
-
-    def exchange(cws, torques, timeout_s=None):
-        if left['n']:
-            left['n'] -= 1
-            raise can.CanOperationError('Failed to transmit: No buffer space available')
-        return real(cws, torques, timeout_s)
-    master.exchange = exchange
+    cia402_rig.fail_next_exchange(rig.driver.master, times)
 
 
 def test_bus_exception_latches_bus_error_torque_zero_same_call(rig):

@@ -11,9 +11,9 @@
 """
 import os
 
-import can
 import pytest
 
+from cia402_rig import fail_next_exchange
 from test_cia402_driver_node import U, Harness, next_domain
 
 rclpy = pytest.importorskip('rclpy')
@@ -209,16 +209,7 @@ def test_key_file_readable_by_others_is_refused(ctx, tmp_path):
 
 
 def _fail_next_exchange(h):
-    master = h.driver.driver.master
-    real = master.exchange
-    left = {'n': 1}
-
-    def exchange(cws, torques, timeout_s=None):
-        if left['n']:
-            left['n'] -= 1
-            raise can.CanOperationError('Failed to transmit: No buffer space available')
-        return real(cws, torques, timeout_s)
-    master.exchange = exchange
+    fail_next_exchange(h.driver.driver.master)
 
 
 def test_bus_error_in_a_lockstep_cycle_ends_the_run_with_torque_zero(rig):

@@ -100,15 +100,19 @@ def applied(monkeypatch):
     return log
 
 
-def test_outsider_present_at_start_is_refused(ros, applied):
-    sc = short_scenario('none', 0.05)
-    intruder = Outsider(ros.domain_id)
+def _refused_with(ros, sc, intruder) -> str:
+    """Run ``sc`` in-process while ``intruder`` publishes; the error the run stops with."""
     try:
         with pytest.raises(SimulationError) as err:
             run_inprocess(sc, domain_id=ros.domain_id)
     finally:
         intruder.close()
-    text = str(err.value)
+    return str(err.value)
+
+
+def test_outsider_present_at_start_is_refused(ros, applied):
+    sc = short_scenario('none', 0.05)
+    text = _refused_with(ros, sc, Outsider(ros.domain_id))
     print('outsider at start:', text)
     # the outsider is named once DDS discovery has told its node name
     assert ('/intruder' in text or '<unknown node>' in text) and '2 writers' in text
@@ -121,12 +125,7 @@ def test_outsider_joining_mid_run_stops_it_unaffected(ros, applied):
     sc = short_scenario('none', 1.0)
     off = run_offline(sc).log.u
     intruder = Outsider(ros.domain_id, join_at=JOIN_AT)
-    try:
-        with pytest.raises(SimulationError) as err:
-            run_inprocess(sc, domain_id=ros.domain_id)
-    finally:
-        intruder.close()
-    text = str(err.value)
+    text = _refused_with(ros, sc, intruder)
     n = len(applied)
     print(f'outsider mid-run: stopped after {n} of {sc.n_steps} samples; it sent '
           f'{intruder.sent} commands; {text}')
