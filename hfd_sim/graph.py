@@ -39,7 +39,7 @@ NODE_MODULES = {
     'saturation': 'hfd_control.nodes.saturation',
     'plant_sim': 'hfd_sim.plant_node',
 }
-STOP_WAIT_S = 5.0
+STOP_WAIT_S = 8.0
 GRACE_S = 10.0   # after a node died: plant_sim's step timeout plus this, then give up
 
 
