@@ -324,10 +324,11 @@ def backward_preview(Ac: np.ndarray, r: np.ndarray, W: np.ndarray) -> np.ndarray
 class OptimalAllocator:
     """Causal LQ-preview allocator (see the module docstring).
 
-    ``output()`` gives ``v[k]`` from the state after sample ``k−1``; ``update(u0_1, u0_2, u1,
-    u2, v_applied, z)`` takes sample ``k`` with the plant state ``z = (z1, z2, ż1, ż2)`` [m, m/s]
-    of that sample. ``reference`` is the planned ``(y_d, v_d, a_d)`` per sample, ``(n, 3)``
-    (the move is known before it starts, as the thesis' feedforward assumes).
+    ``output(z)`` gives ``v[k]`` from the state after sample ``k−1`` and the plant state
+    ``z = (z1, z2, ż1, ż2)`` [m, m/s] of sample ``k`` (which reveals ``d[k−1]``);
+    ``update(u0_1, u0_2, u1, u2, v_applied)`` then takes the rest of sample ``k``.
+    ``reference`` is the planned ``(y_d, v_d, a_d)`` per sample, ``(n, 3)`` (the move is known
+    before it starts, as the thesis' feedforward assumes).
     """
 
     kind = 'optimal'
@@ -345,9 +346,9 @@ class OptimalAllocator:
         self.K, self.Ac, self._g = null_space_lq(null, R, design.epsilon)
         self._CtR = null.C.T @ R                   # (n_n, 2)
         # Stein equation for the closed-loop part: S_cl = CᵀR C_e + A_cᵀ S_cl A_e
-        self._S_cl = self._stein(loop.A, self._CtR @ loop.C)
+        self._S_cl = stein(self.Ac, loop.A, self._CtR @ loop.C)
         W = self._CtR @ loop.D_r + self.Ac.T @ self._S_cl @ loop.B_r      # (n_n, 3)
-        self._c = self._preview(np.asarray(reference, dtype=float), W)
+        self._c = backward_preview(self.Ac, np.asarray(reference, dtype=float), W)
         self._ref = np.asarray(reference, dtype=float)
         self._n_ref = n_ref = len(self._ref)
         # per-sample exogenous inputs of output(): [r[k], c[k+1]]; one row more after the plan
@@ -363,15 +364,10 @@ class OptimalAllocator:
         self.reset()
 
     # -- design helpers -------------------------------------------------------------------
-    def _stein(self, A_e: np.ndarray, Q: np.ndarray) -> np.ndarray:
-        return stein(self.Ac, A_e, Q)
-
-    def _preview(self, r: np.ndarray, W: np.ndarray) -> np.ndarray:
-        return backward_preview(self.Ac, r, W)
-
     def _set_model(self, model: DisturbanceModel, xd: Optional[np.ndarray] = None) -> None:
-        """Switch to ``model`` with the disturbance state ``xd`` (default zero) and build the
-        per-sample map ``[X'; v; d_meas; u0 residual] = M [X; inputs]``."""
+        """Switch to ``model`` with the disturbance state ``xd`` (default zero) and build the two
+        per-sample maps: ``output`` ``[x̂_d'; v; d_meas] = M_o [X; z, r, c]`` and ``update``
+        ``[X'; u0 residual] = M_u [X; u0, u, v̂, z, r]``."""
         xd = np.zeros(model.n) if xd is None else xd
         loop = self.loop
         nl, nn, nc, nd = loop.n, self._An.shape[0], loop.n - 4, model.n
@@ -383,7 +379,7 @@ class OptimalAllocator:
         A_e[nl:, nl:] = model.A
         Q = np.zeros((nn, ne))
         Q[:, :nl] = self._CtR @ loop.C
-        S = self._stein(A_e, Q)
+        S = stein(self.Ac, A_e, Q)
         Br = np.vstack([loop.B_r, np.zeros((nd, 3))])
         # state X = [x_n, x_null, x_pid, x_d, x_prev, u_prev]
         sn, snull = slice(0, nn), slice(nn, nn + 4)

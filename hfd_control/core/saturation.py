@@ -192,27 +192,26 @@ class RawForceGovernor:
     """Hard bound on the raw forces ``|u_i| ≤ L_i`` through the null space (a command governor).
 
     At sample k it adds to the wanted ``v[k]`` the smallest correction ``δ`` such that, were
-    ``δ`` held from now on and the allocator's wish continue at its low-frequency level
-    ``v_f`` (``v`` through a first-order low-pass at the null space's bandwidth), the forecast
-    forces
+    ``v[k] + δ`` held from now on, the forecast forces
 
-    .. math:: u[k+j] = \\hat u_0[k+j] + C A^j x[k] + C A^{j-1} B\\, v[k]
-              + C \\Big(\\sum_{i<j-1} A^i\\Big) B\\, v_f
-              + C \\Big(\\sum_{i<j} A^i\\Big) B\\, \\delta, \\qquad j \\in \\text{grid},
+    .. math:: u[k+j] = \\hat u_0[k+j] + C A^j x[k]
+              + C \\Big(\\sum_{i<j} A^i\\Big) B\\, (v[k] + \\delta), \\qquad j \\in \\text{grid},
 
-    stay inside the limits; ``û0`` is the planned feedforward (``ff``, exact for the rigid-body
-    FF of eq. 3.37) plus the current feedback part held. Each grid point bounds ``δ`` to an
-    interval; their intersection is the admissible set. The wish is not held at ``v[k]``:
-    measured on the reference run, that forecast governed half of the samples and cost PB
-    9.1 W. When the set is empty — a near-term violation that no ``δ`` can reach through the
-    strictly proper map — the earliest grid points are dropped until it is not, and the
-    sample is counted (:attr:`infeasible_count`); the handler's final clamp is the last guard.
-    A static map (``B⊥``, SMB) bounds ``w`` exactly at ``j = 0``.
+    over the map's settling time stay inside the limits; ``û0`` is the planned feedforward
+    (``ff``, exact for the rigid-body FF of eq. 3.37) plus the current feedback part held. Each
+    grid point bounds ``δ`` to an interval; their intersection is the admissible set, and a held
+    forecast that was admissible stays so (recursive feasibility). Measured against a forecast in
+    which the wish continues at its 16 Hz low-passed level: that one governed no sample on the
+    reference but let harmonic cuts through to 1.4-1.9 kN clamps. When the set is empty — a
+    near-term violation that no ``δ`` can reach through the strictly proper map — the earliest
+    grid points are dropped until it is not, and the sample is counted
+    (:attr:`infeasible_count`); the handler's final clamp is the last guard. A static map
+    (``B⊥``, SMB) bounds ``w`` exactly at ``j = 0``.
     """
 
     def __init__(self, null: DiscreteStateSpace, limits: Tuple[float, float],
                  ff: Optional[np.ndarray] = None, horizon_s: Optional[float] = None,
-                 wish_cutoff_hz: float = 16.0, wish: str = 'held', aim_N: float = 0.01):
+                 aim_N: float = 0.01):
         self.limits = np.asarray(limits, dtype=float)
         self.infeasible_count = 0
         self.active_count = 0
@@ -259,7 +258,6 @@ class RawForceGovernor:
         self._hi = np.repeat(self.limits - aim_N, n)   # aim just inside: the clamp stays idle
         self._nx = M.shape[1]
         self._y = np.zeros(self._nx + 4)
-        self._a = 0.0 if wish == 'held' else float(np.exp(-2 * np.pi * wish_cutoff_hz * dt))
         if ff is None:
             ffg = np.zeros((1, 2 * n))
             self._ff = np.zeros((1, 2))
@@ -278,7 +276,6 @@ class RawForceGovernor:
         self._ffs = ffg / self._hi[None, :]
         self._free = np.zeros(2 * n)
         self._k = 0
-        self._vf = 0.0
 
     def govern(self, u0_1: float, u0_2: float, x: Optional[np.ndarray], v: float) -> float:
         """The applied ``v̂`` for the wanted ``v`` with the map's state ``x`` at sample k."""
@@ -287,12 +284,11 @@ class RawForceGovernor:
             k = self._n_ff - 1
         self._k += 1
         now = self._ff[k]
-        vf = self._vf = self._a * self._vf + (1.0 - self._a) * v
         y = self._y
         nx = self._nx
         if nx:
             y[:nx] = x
-        y[nx:] = (v, vf, u0_1 - now[0], u0_2 - now[1])
+        y[nx:] = (v, v, u0_1 - now[0], u0_2 - now[1])    # v[k] now and held from k+1 on
         free = np.dot(self._Ms, y, out=self._free)     # forecast / limit, per row
         free += self._ffs[k]
         if -1.0 <= free.min() and free.max() <= 1.0:
@@ -320,7 +316,6 @@ class RawForceGovernor:
 
     def reset(self) -> None:
         self._k = 0
-        self._vf = 0.0
         self.infeasible_count = 0
         self.active_count = 0
 
