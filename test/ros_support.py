@@ -14,8 +14,19 @@ DOMAIN_SPAN = 20
 _DOMAINS = itertools.count()
 
 
+#: ``HFD_TEST_DOMAIN_SLOT=s`` (0..4): this run uses only domains ``base + 4 s .. base + 4 s + 3``
+#: of each suite, so up to five suites run at once on one machine without ever sharing one.
+SLOT_ENV = 'HFD_TEST_DOMAIN_SLOT'
+SLOT_WIDTH = 4
+
+
 def next_domain(suite: str = 'nodes') -> int:
     """A ROS domain ID for the next test of ``suite`` (nodes, cia402, bag)."""
+    slot = os.environ.get(SLOT_ENV, '')
+    if slot:
+        if not slot.isdigit() or int(slot) >= DOMAIN_SPAN // SLOT_WIDTH:
+            raise ValueError(f'{SLOT_ENV}={slot!r}: allowed 0..{DOMAIN_SPAN // SLOT_WIDTH - 1}')
+        return DOMAIN_BASE[suite] + int(slot) * SLOT_WIDTH + next(_DOMAINS) % SLOT_WIDTH
     return DOMAIN_BASE[suite] + (os.getpid() * 7 + next(_DOMAINS)) % DOMAIN_SPAN
 
 
