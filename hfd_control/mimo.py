@@ -49,6 +49,16 @@ def _rational(num, den):
     return rows
 
 
+def design_json(system):
+    """The design's JSON keys: ``N``, ``D``, ``pi``, ``psi`` (polynomial matrices), ``beta_p``,
+    ``beta_r`` (rational, num/den) and ``hinf_gamma``."""
+    return {'N': _polymat(system.fraction.N), 'D': _polymat(system.fraction.D),
+            'pi': _polymat(system.proxy.pi), 'psi': _polymat(system.proxy.psi),
+            'beta_p': _rational(system.proxy.beta_p_num, system.proxy.den),
+            'beta_r': _rational(system.proxy.beta_r_num, system.proxy.den),
+            'hinf_gamma': system.allocator.gamma}
+
+
 def run(path, plot_dir=None):
     """Design, run the three allocators and return the JSON-ready result."""
     sc = load_scenario(path)
@@ -59,12 +69,7 @@ def run(path, plot_dir=None):
     runs = {k: simulate(system, k) for k in ALLOCATORS}
     R = sc.plant.R
     out = {'scenario': sc.name, 'dt_s': sc.dt, 'duration_s': sc.duration,
-           'steady_window_s': sc.steady_window,
-           'N': _polymat(system.fraction.N), 'D': _polymat(system.fraction.D),
-           'pi': _polymat(system.proxy.pi), 'psi': _polymat(system.proxy.psi),
-           'beta_p': _rational(system.proxy.beta_p_num, system.proxy.den),
-           'beta_r': _rational(system.proxy.beta_r_num, system.proxy.den),
-           'hinf_gamma': system.allocator.gamma}
+           'steady_window_s': sc.steady_window, **design_json(system)}
     for k in ALLOCATORS:
         out[k] = metrics(runs[k], runs['none']['y'], R, sc.steady_window, sc.dt)
     out['wall_s'] = time.perf_counter() - t0
@@ -76,10 +81,11 @@ def run(path, plot_dir=None):
 def table(out) -> str:
     """Table 4.1 layout, ours beside the thesis' where the scenario is §4.4's."""
     ref = THESIS_TABLE_4_1.get(out['scenario'], {})
-    n_u = len(out['none']['P_W'])
+    rows = [k for k in ALLOCATORS if k in out]
+    n_u = len(out[rows[0]]['P_W'])
     head = ['allocator', 'max|Δy|', 'P̄_total'] + [f'P{i + 1}' for i in range(n_u)] + ['P_total']
     lines = [f"{out['scenario']}: Ψ = {out['psi']}", ' | '.join(head)]
-    for k in ALLOCATORS:
+    for k in rows:
         m = out[k]
         cells = [k, f"{m['max_dy']:.2e}", f"{m['P_bar_total_W']:.3f}"] + \
             [f'{p:.3f}' for p in m['P_W']] + [f"{m['P_total_W']:.3f}"]

@@ -66,7 +66,19 @@ def state_readers(scenario) -> int:
 
 class PlantSimNode(HfdNode):
     """Lock-step owner of simulated time. ``finished`` completes with ``True`` when the scenario
-    is done, or with ``False`` and :attr:`error` set when the run had to stop."""
+    is done, or with ``False`` and :attr:`error` set when the run had to stop.
+
+    A plant other than the two-mass one (``hfd_sim.lti_plant_node``) sets the class tables
+    below and overrides :meth:`encode_state`, :meth:`apply_command` and :meth:`state_readers`.
+    """
+
+    GRAPH_NODES = GRAPH_NODES
+    GRAPH_TOPICS = GRAPH_TOPICS
+    GRAPH_MATCHES = GRAPH_MATCHES
+    EXTRA_TOPICS = EXTRA_TOPICS
+    CLOCK_READERS = 1               # matched subscribers of /clock (the trajectory node)
+    COMMAND_PATH = (f'saturation, which needs {m.TOPIC_NOMINAL_FORCE} (controller) and '
+                    f'{m.TOPIC_ALLOCATION} (allocator)')
 
     PARAMS = [
         Param('step_timeout_s', 5.0, 'stop with an error if the force command of a sample does '
@@ -93,6 +105,8 @@ class PlantSimNode(HfdNode):
         self.n_steps = int(self.scenario.n_steps)
         self._d: List[float] = [float(x) for x in self.loop.disturbance[:self.n_steps]]
         self._clock_codec = m.ClockCodec()
+        self.command_codec = m.FORCE
+        self.disturbance_codec = m.DISTURBANCE
         self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.WRITER_QOS)
         self._pub_js = self.sampled_publisher(m.TOPIC_JOINT_STATES)
         self._pub_d = self.sampled_publisher(m.TOPIC_DISTURBANCE)
@@ -121,9 +135,9 @@ class PlantSimNode(HfdNode):
         extra = self.values['extra_subscribers']
         missing = []
         # the optimal allocator reads the joint states too (core.optimal: needs_state)
-        readers = state_readers(self.loop.scenario)
-        for topic, n_pub, n_sub, who in GRAPH_TOPICS:
-            extra_here = extra if topic in EXTRA_TOPICS else 0
+        readers = self.state_readers()
+        for topic, n_pub, n_sub, who in self.GRAPH_TOPICS:
+            extra_here = extra if topic in self.EXTRA_TOPICS else 0
             if topic == m.TOPIC_JOINT_STATES:
                 n_sub += readers
             if self.count_publishers(topic) < n_pub:
@@ -132,13 +146,13 @@ class PlantSimNode(HfdNode):
                 missing.append(f'{n_sub + extra_here} subscriber(s) of {topic} ({who})')
         if self._pub_js.get_subscription_count() < 1 + readers + extra:
             missing.append(f'matched subscriber(s) of {m.TOPIC_JOINT_STATES}')
-        if self._pub_clock.get_subscription_count() < 1:
+        if self._pub_clock.get_subscription_count() < self.CLOCK_READERS:
             missing.append(f'matched subscriber of {m.TOPIC_CLOCK}')
         if self._sub.get_publisher_count() < 1:
             missing.append(f'matched publisher of {m.TOPIC_FORCE_CMD}')
         elif self.guard.writer_unidentified():
             missing.append(f'the node name of the {m.TOPIC_FORCE_CMD} writer (discovery)')
-        for name, wants in GRAPH_MATCHES.items():
+        for name, wants in self.GRAPH_MATCHES.items():
             status = self._peers.get(name, {})
             for topic, n, plus_extra in wants:
                 need = n + (extra if plus_extra else 0)
@@ -150,7 +164,7 @@ class PlantSimNode(HfdNode):
         if self.running:
             return
         for st in msg.status:
-            if st.name in GRAPH_MATCHES:
+            if st.name in self.GRAPH_MATCHES:
                 counts, bad = parse_counts(st)      # a foreign 'lots' is counted, not raised
                 self._peers[st.name] = counts
                 if bad:
@@ -173,9 +187,21 @@ class PlantSimNode(HfdNode):
     def _publish_sample(self) -> None:
         t_ns = self._k_ns
         self._pub_clock.publish(self._clock_codec.encode(t_ns))
-        self._pub_js.publish(m.JOINT_STATES.encode(t_ns, *self.plant.output()))
+        self._pub_js.publish(self.encode_state(t_ns))
         if self._pub_d.get_subscription_count():
-            self._pub_d.publish(m.DISTURBANCE.encode(t_ns, self._d[self.k]))
+            self._pub_d.publish(self.disturbance_codec.encode(t_ns, self._d[self.k]))
+
+    def state_readers(self) -> int:
+        """Subscribers of /hfd/joint_states besides the controller (:func:`state_readers`)."""
+        return state_readers(self.loop.scenario)
+
+    def encode_state(self, t_ns: int) -> bytes:
+        """/hfd/joint_states of the current sample: z[k] of the two-mass plant."""
+        return m.JOINT_STATES.encode(t_ns, *self.plant.output())
+
+    def apply_command(self, u, d: float) -> None:
+        """Advance the plant to k+1 with the force command u[k] and the cut force d[k]."""
+        self.plant.update(u[0], u[1], d)
 
     # ---- lock-step ----
     def _on_force_cmd(self, data: bytes) -> None:
@@ -190,7 +216,7 @@ class PlantSimNode(HfdNode):
                 self.reject(m.TOPIC_FORCE_CMD, 'unauthenticated')
                 return
             data = plain
-        reason, t_ns, u = m.FORCE.decode(data)
+        reason, t_ns, u = self.command_codec.decode(data)
         if not reason and self.running:
             if t_ns < self._k_ns:
                 reason = 'stale'
@@ -203,7 +229,7 @@ class PlantSimNode(HfdNode):
             return
         self.count(m.TOPIC_FORCE_CMD)
         k = self.k
-        self.plant.update(u[0], u[1], self._d[k])
+        self.apply_command(u, self._d[k])
         k += 1
         self.k = k
         self._k_ns = k * self.dt_ns
@@ -247,14 +273,13 @@ class PlantSimNode(HfdNode):
         try:
             present = set(self.get_node_names())
         except Exception:  # noqa: BLE001 - the graph query is only a hint in the message
-            present = set(GRAPH_NODES)
-        gone = [n for n in GRAPH_NODES if n not in present]
-        lacking = [f'{topic} ({who})' for topic, n_pub, _, who in GRAPH_TOPICS
+            present = set(self.GRAPH_NODES)
+        gone = [n for n in self.GRAPH_NODES if n not in present]
+        lacking = [f'{topic} ({who})' for topic, n_pub, _, who in self.GRAPH_TOPICS
                    if topic != m.TOPIC_CLOCK and self.count_publishers(topic) < n_pub]
         text = (f'plant_sim: no {m.TOPIC_FORCE_CMD} stamped {self._k_ns / 1e9:.4f} s '
                 f'(sample {self.k} of {self.n_steps}) within {self.values["step_timeout_s"]} s; '
-                f'it comes from saturation, which needs {m.TOPIC_NOMINAL_FORCE} (controller) and '
-                f'{m.TOPIC_ALLOCATION} (allocator). Stopping the simulation.')
+                f'it comes from {self.COMMAND_PATH}. Stopping the simulation.')
         if gone:
             text += ' Node(s) gone from the graph: ' + ', '.join(gone) + '.'
         if lacking:

@@ -5,6 +5,8 @@
 
 Without ``--allocator`` the four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N),
 then the optimal allocator without and with the ±100 N limit.
+A scenario with ``plant.kind: lti`` (a generic over-actuated LTI plant, thesis §4.4) runs
+none, SMB and PB (:mod:`hfd_sim.lti_run`).
 """
 from __future__ import annotations
 
@@ -124,6 +126,10 @@ def main(argv=None) -> int:
                     help='scenario preset of this rate: 1000 or 2000 (cia402 PID presets, '
                     'config/scenarios/cia402_*.yaml) or 10000 (Table 3.2)')
     args = ap.parse_args(argv)
+    from hfd_control.core.mimo.scenario import is_lti_file
+    if args.scenario and is_lti_file(args.scenario):     # thesis Ch. 4: a generic LTI plant
+        from hfd_sim.lti_run import main_lti
+        return main_lti(args, ap)
     if args.rate is not None and args.scenario:
         ap.error('--rate picks a preset scenario; give --rate or --scenario, not both')
     if args.plant != 'sim' and args.backend != 'ros':

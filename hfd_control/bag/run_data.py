@@ -74,3 +74,49 @@ def scenario_from_run_data(data: Mapping[str, str]) -> Any:
                            f'(the core changed since the recording?; fields {fields}); '
                            f'recorded: {stored}; rebuilt: {sc!r}')
     return sc
+
+
+def lti_run_data(scenario: Any, allocator: str, source: str | Path = '') -> dict[str, str]:
+    """The run description of a generic LTI plant's run (``plant.kind: lti``, thesis §4.4):
+    the scenario file's text, the allocator and the duration [s] it ran."""
+    source = Path(source) if source else None
+    data = {
+        'plant_kind': 'lti',
+        'scenario_yaml': source.read_text() if source is not None and source.is_file() else '',
+        'scenario_source': str(source or ''),
+        'scenario_name': scenario.name,
+        'allocator': allocator,
+        'duration_s': repr(float(scenario.duration)),
+        'rate_hz': repr(1.0 / scenario.dt),
+        'n_steps': str(scenario.n_steps),
+    }
+    return {PREFIX + k: v for k, v in data.items()}
+
+
+def is_lti_run(data: Mapping[str, str]) -> bool:
+    """Whether a stored run description is one of :func:`lti_run_data`."""
+    return data.get(PREFIX + 'plant_kind') == 'lti'
+
+
+def lti_scenario_from_run_data(data: Mapping[str, str]) -> tuple[Any, str]:
+    """``(LtiScenario, allocator)`` of a run described by :func:`lti_run_data`.
+
+    Raises:
+        BagReadError: the description has no scenario text or does not match its sample count.
+    """
+    from hfd_control.core.errors import ConfigError
+    from hfd_control.core.mimo.scenario import scenario_from_dict
+
+    get = lambda name: data.get(PREFIX + name, '')  # noqa: E731
+    text = get('scenario_yaml')
+    if not text:
+        raise BagReadError('the bag of an lti run holds no scenario text (hfd.scenario_yaml)')
+    try:
+        sc = scenario_from_dict(yaml.safe_load(text), get('scenario_source') or '<bag>')
+    except ConfigError as exc:
+        raise BagReadError(f'the scenario stored in the bag is not valid: {exc}') from exc
+    sc = dataclasses.replace(sc, duration=float(get('duration_s')))
+    if str(sc.n_steps) != get('n_steps'):
+        raise BagReadError(f'the bag records {get("n_steps")} samples, its scenario gives '
+                           f'{sc.n_steps}')
+    return sc, get('allocator')

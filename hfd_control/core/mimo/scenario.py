@@ -217,3 +217,14 @@ def load_scenario(path) -> LtiScenario:
     except OSError as exc:
         raise ConfigError(f'cannot read scenario {p}: {exc}') from exc
     return scenario_from_dict(data, str(p))
+
+
+def is_lti_file(path) -> bool:
+    """Whether ``path`` is a scenario file with ``plant.kind: lti`` (False if it cannot be read:
+    the loader of the other kind reports that)."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError):
+        return False
+    return isinstance(data, dict) and isinstance(data.get('plant'), dict) and \
+        data['plant'].get('kind') == 'lti'
