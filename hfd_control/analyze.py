@@ -271,9 +271,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--plot', metavar='DIR', help='write the PNG figures into DIR')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = parser.parse_args(argv)
-    runs, results = [], []
+    from hfd_control.bag.lti_bag import is_lti_bag, lti_bag_metrics, load_lti_run
+    runs, results, lti = [], [], []
     for bag in args.bags:
         try:
+            if is_lti_bag(bag):            # a generic LTI plant (thesis §4.4): Table 4.1
+                res = lti_bag_metrics(load_lti_run(bag))
+                results.append(res)
+                lti.append((bag, res))
+                continue
             run = load_run(bag, progress=not args.no_progress)
         except (BagError, OSError) as exc:
             print(f'{bag}: {exc}', file=sys.stderr)
@@ -283,13 +289,23 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(results[0] if len(results) == 1 else results, indent=2))
     else:
+        for bag, res in lti:
+            print(f'{bag}: {res["scenario"]} (lti), {res["allocator"]}, {res["steps"]} samples '
+                  f'at {1 / res["dt_s"]:g} Hz, {sum(res["messages"].values())} messages')
+            print(f'  max|Δy| {res["max_dy"]:.3g} (vs the offline run without allocation), '
+                  f'P̄_total {res["P_bar_total_W"]:.4g} W, '
+                  + ', '.join(f'P{i + 1} {p:.4g} W' for i, p in enumerate(res['P_W']))
+                  + f', P_total {res["P_total_W"]:.4g} W (steady state)')
         for run, res in zip(runs, results):
             print(f'{run.path}: {run.label}, {res["steps"]} samples at {res["rate_hz"]:g} Hz, '
                   f'seed {res["seed"]}')
             print(f'  max err {res["max_err_um"]:.4g} um, RMS err {res["rms_err_um"]:.4g} um, '
                   f'P1 {res["P1_W"]:.4g} W, P2 {res["P2_W"]:.4g} W, '
                   f'P_total {res["P_total_W"]:.4g} W, P_opt {res["P_opt_W"]:.4g} W')
-    if args.plot:
+    if args.plot and lti:
+        print('--plot: the figures are of the feed drive; lti bags are not plotted '
+              '(python -m hfd_control.mimo --plot draws Fig. 4.3-4.5)', file=sys.stderr)
+    if args.plot and runs:
         for path in plot_runs(runs, args.plot):
             print(f'wrote {path}', file=sys.stderr)
     return 0

@@ -1,0 +1,109 @@
+"""The run of a generic LTI plant (``plant.kind: lti``, thesis §4.4) read back from its bag.
+
+A bag recorded by ``python -m hfd_sim.run --scenario <lti file> --backend ros --record DIR``
+carries :func:`hfd_control.bag.run_data.lti_run_data`; the signals are read by sample index
+``k = stamp / dt`` with the channel names of the scenario
+(:mod:`hfd_control.nodes.lti_messages`): y from ``/hfd/joint_states``, u0 from
+``/hfd/nominal_force``, Δu from ``/hfd/allocation``, u from ``/hfd/force_cmd``, u_D from
+``/hfd/proxy`` (PB). Table 4.1's columns (:func:`hfd_control.core.mimo.loop.loop_metrics`):
+``max_dy`` against the offline run without allocation of the same scenario
+(:func:`~hfd_control.core.mimo.loop.run_per_sample`), ``P_bar_total_W``, ``P_W`` per input
+(steady state), ``P_total_W``.
+"""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from hfd_control.bag.errors import BagReadError
+from hfd_control.bag.reader import BagReader
+from hfd_control.bag.run_data import lti_scenario_from_run_data
+
+#: topic -> (run key, codec field of lti_codecs); the first two must hold every sample once
+SIGNALS = {'/hfd/joint_states': ('y', 'output'), '/hfd/force_cmd': ('u', 'command'),
+           '/hfd/nominal_force': ('u0', 'nominal'), '/hfd/allocation': ('du', 'allocation'),
+           '/hfd/proxy': ('u_D', 'proxy')}
+REQUIRED = ('/hfd/joint_states', '/hfd/force_cmd')
+
+
+class LtiBagRun(NamedTuple):
+    """One LTI run read back from its bag."""
+
+    path: Path
+    system: Any              # core.mimo.simulation.MimoSystem, the bag's scenario designed
+    allocator: str
+    run: dict                # run_per_sample's keys, from the bag
+    messages: dict           # messages per topic in the bag
+
+
+def is_lti_bag(path: str | Path) -> bool:
+    """Whether the bag at ``path`` is the run of an lti plant."""
+    from hfd_control.bag.run_data import is_lti_run
+    with BagReader(path, verify=False) as bag:
+        return is_lti_run(bag.run_data())
+
+
+def load_lti_run(path: str | Path) -> LtiBagRun:
+    """Read the LTI run of bag ``path`` (signals by sample; the design rebuilt from the
+    scenario text in the bag).
+
+    Raises:
+        BagReadError: no lti run description, a required topic missing, or a sample of it
+            missing or recorded twice.
+    """
+    from hfd_control.core.mimo.loop import system_channels
+    from hfd_control.core.mimo.simulation import build_system
+    from hfd_control.nodes.lti_messages import lti_codecs
+
+    with BagReader(path) as bag:
+        sc, allocator = lti_scenario_from_run_data(bag.run_data())
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')          # scipy's BadCoefficients on W_d's tf2ss
+            system = build_system(sc)
+        codecs = lti_codecs(system_channels(system))
+        n, dt_ns = sc.n_steps, round(sc.dt * 1e9)
+        present = set(bag.topics())
+        missing = [t for t in REQUIRED if t not in present]
+        if missing:
+            raise BagReadError(f'{path}: required topic(s) {missing} not in the bag')
+        wanted = [t for t in SIGNALS if t in present]
+        arrays, counts = {}, {}
+        for topic in wanted:
+            key, field = SIGNALS[topic]
+            arrays[key] = np.full((n, len(getattr(codecs, field).names)), np.nan)
+            counts[topic] = np.zeros(n, dtype=np.int64)
+        for raw in bag.messages(wanted):
+            key, field = SIGNALS[raw.topic]
+            reason, stamp, values = getattr(codecs, field).decode(raw.data)
+            if reason is not None:
+                raise BagReadError(f'{path}: a {raw.topic} message is {reason} for the '
+                                   f'channels of the scenario')
+            k, rest = divmod(stamp, dt_ns)
+            if rest or not 0 <= k < n:
+                continue
+            arrays[key][k] = values
+            counts[raw.topic][k] += 1
+        messages = dict(sorted(bag.message_counts().items()))
+    for topic in REQUIRED:
+        bad = np.flatnonzero(counts[topic] != 1)
+        if bad.size:
+            raise BagReadError(f'{path}: {topic} has {counts[topic][bad[0]]} message(s) for '
+                               f'sample {bad[0]} ({bad.size} samples not exactly once)')
+    run = dict(arrays, t=np.arange(n) * sc.dt)
+    if 'u_D' in run and np.isnan(run['u_D']).any():
+        del run['u_D']                # no (complete) proxy: loop_metrics filters u by β
+    return LtiBagRun(Path(path), system, allocator, run, messages)
+
+
+def lti_bag_metrics(run: LtiBagRun) -> dict[str, Any]:
+    """Table 4.1's columns of the bag's run plus ``scenario``, ``allocator``, ``steps``,
+    ``dt_s``, ``messages`` (per topic)."""
+    from hfd_control.core.mimo.loop import build_mimo_loop, loop_metrics, run_per_sample
+    ref = run_per_sample(build_mimo_loop(run.system, 'none'))
+    sc = run.system.scenario
+    return {'scenario': sc.name, 'plant': 'lti', 'allocator': run.allocator,
+            'steps': sc.n_steps, 'dt_s': sc.dt, **loop_metrics(run.system, run.run, ref['y']),
+            'messages': run.messages}
