@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from hfd_control.core.mimo.loop import (build_mimo_loop, channel_names, proxy_of,
-                                     run_per_sample)
+                                        run_per_sample)
 from hfd_control.core.mimo.scenario import load_scenario
 from hfd_control.core.mimo.simulation import build_system, simulate
 
