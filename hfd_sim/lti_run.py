@@ -73,6 +73,8 @@ def main_lti(args, ap) -> int:
     if args.allocator not in (None,) + ALLOCATORS:
         ap.error(f'--allocator must be one of {", ".join(ALLOCATORS)} for an lti plant, got '
                  f'{args.allocator!r}')
+    if args.backend == 'offline' and (args.record or args.domain_id is not None):
+        ap.error('--record and --domain-id need --backend ros')
     if args.duration is not None and not args.duration > 0:
         ap.error(f'--duration must be > 0 s, got {args.duration}')
     allocators = ALLOCATORS if args.allocator is None else (args.allocator,)

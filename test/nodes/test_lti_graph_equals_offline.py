@@ -98,6 +98,8 @@ def test_recorded_bag_is_read_by_analyze(ros, system, tmp_path, capfd):
     (['--force-limit', '100'], '--force-limit: options of the two-mass feed drive'),
     (['--allocator', 'optimal'], "--allocator must be one of none, smb, pb for an lti plant"),
     (['--processes', '--backend', 'ros'], '--processes: options of the two-mass feed drive'),
+    (['--record', 'bags/x'], '--record and --domain-id need --backend ros'),
+    (['--duration', '0'], '--duration must be > 0 s, got 0.0'),
 ])
 def test_hfd_only_options_are_refused_for_an_lti_plant(argv, message, capsys):
     from hfd_sim import run
