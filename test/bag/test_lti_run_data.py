@@ -31,7 +31,8 @@ def test_bad_descriptions_are_refused():
     with pytest.raises(BagReadError, match='records 7 samples, its scenario gives 1000000'):
         lti_scenario_from_run_data(dict(data, **{'hfd.n_steps': '7'}))
     bad = SINE.read_text().replace('R: [100, 1, 1]', 'R: [100, 1]')
-    with pytest.raises(BagReadError, match='not valid: plant.R must be symmetric positive definite 3x3'):
+    with pytest.raises(BagReadError,
+                       match='not valid: plant.R must be symmetric positive definite 3x3'):
         lti_scenario_from_run_data(dict(data, **{'hfd.scenario_yaml': bad}))
 
 
