@@ -70,6 +70,28 @@ def assert_replay_bit_for_bit(ros, bag):
     assert not mismatched, f'{len(mismatched)} samples differ, first k={mismatched[0]}'
 
 
+#: Relative bound [of max |u|] for a bag recorded on another machine or library build. The PB
+#: design (spectral factor, H∞ synthesis) runs in LAPACK; another CPU kernel or OpenBLAS build
+#: rounds it differently in the last bits, and the allocator carries that into its output
+#: (measured: the committed reference bag, made on a previous machine, replays on an AMD EPYC
+#: with numpy 2.4.6 / scipy 1.17.1 to 2e-11 N of 14.3 N, 1.4e-12 relative). 1e-9 leaves ~700x
+#: margin and still fails for any change of the core's numbers (a sample of delay, a coefficient).
+CROSS_MACHINE_RTOL = 1e-9
+
+
+def assert_replay_close(ros, bag, rtol=CROSS_MACHINE_RTOL):
+    expected = recorded_forces(bag)
+    got = replay_into_nodes(ros, bag)
+    assert [k for k, _ in got] == [k for k, _ in expected]
+    a = np.array([np.frombuffer(e, dtype=np.float64) for _, e in got])
+    b = np.array([np.frombuffer(e, dtype=np.float64) for _, e in expected])
+    err = np.max(np.abs(a - b))
+    print(f'replay of {bag.name}: max |du| {err:.3g} N of max |u| {np.max(np.abs(b)):.4g} N')
+    assert err <= rtol * np.max(np.abs(b)), (
+        f'{int(np.sum(np.any(a != b, axis=1)))} samples differ, max {err:.3g} N > '
+        f'{rtol:g} x max |u|: the core changed since the recording')
+
+
 def test_replay_of_a_fresh_offline_bag_reproduces_force_commands_bit_for_bit(ros, tmp_path):
     from hfd_control.bag.offline import write_offline_bag
     from hfd_control.core.scenario import load_scenario
@@ -79,7 +101,9 @@ def test_replay_of_a_fresh_offline_bag_reproduces_force_commands_bit_for_bit(ros
 
 
 @pytest.mark.skipif(not (REFERENCE / 'metadata.yaml').is_file(), reason='no reference bag')
-def test_replay_of_the_reference_bag_reproduces_force_commands_bit_for_bit(ros):
-    """Fails with 'the core changed since the recording' after a change of the core's numbers:
+def test_replay_of_the_reference_bag_reproduces_force_commands(ros):
+    """The committed bag was recorded on another machine: equal to :data:`CROSS_MACHINE_RTOL`
+    (bit for bit on the machine that made it; the fresh-bag test above shows bit for bit here).
+    Fails with 'the core changed since the recording' after a change of the core's numbers:
     remake the bag as bags/README.md says."""
-    assert_replay_bit_for_bit(ros, REFERENCE)
+    assert_replay_close(ros, REFERENCE)

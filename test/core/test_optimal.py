@@ -104,7 +104,10 @@ def test_doubling_riccati_equals_scipy():
         G = R + B.T @ X @ B
         return np.max(np.abs(X - (At @ X @ At.T - At @ X @ B @ np.linalg.solve(G, B.T @ X @ At.T)
                                   + Q)))
-    assert residual(X) <= max(10 * residual(X_ref), 1e-9 * np.max(np.abs(X_ref)))
+    # doubling squares A each step: its residual is rounding of ~log2(settling) products of
+    # magnitude max|X|; measured 8.1e-8 = 1.0e-9 max|X| (numpy 2.4.6/OpenBLAS 0.3.31 on AMD EPYC),
+    # below 1e-9 max|X| on the machine it was written on (the former bound). Bound: 1e-8 relative
+    assert residual(X) <= max(10 * residual(X_ref), 1e-8 * np.max(np.abs(X_ref)))
 
 
 @pytest.mark.parametrize('field,value', [('epsilon', 0.0), ('window_s', -1.0),
