@@ -16,6 +16,10 @@ to rounding. Keys that are not signals: ``wall_s`` is the span of the receive ti
 ``--plot DIR`` writes ``fig_3_7_error_forces.png`` (tracking error, u1, u2 over time, one line per
 bag; like thesis Fig. 3.7) and ``fig_3_8_force_spectra.png`` (amplitude spectra of u1 and u2;
 like Fig. 3.8).
+
+Topics, channels and codecs come from :mod:`hfd_control.contract`: reading a bag needs no rclpy
+(a message the contract's codec does not take as is is decoded by
+:func:`hfd_control.bag.reader.deserialize`).
 """
 from __future__ import annotations
 
@@ -29,22 +33,30 @@ from typing import Any, NamedTuple, TextIO
 
 import numpy as np
 
+from hfd_control import contract as c
 from hfd_control.bag.errors import BagError, BagReadError
 from hfd_control.bag.reader import BagReader, deserialize
 from hfd_control.bag.run_data import scenario_from_run_data
 
-#: topic -> (field, number of values, SampleLog array, column offset)
-SIGNALS: dict[str, tuple[str, int, str, int]] = {
-    '/hfd/reference': ('position', 1, 'y_d', 0),
-    '/hfd/joint_states': ('position', 2, 'z', 0),
-    '/hfd/nominal_force': ('effort', 2, 'u0', 0),
-    '/hfd/force_cmd': ('effort', 2, 'u', 0),
-    '/hfd/allocation': ('effort', 1, 'v', 0),
-    '/hfd/allocation_applied': ('effort', 1, 'v', 1),
-    '/hfd/proxy': ('effort', 2, 'proxy', 0),
-    '/hfd/disturbance': ('effort', 1, 'd', 0),
+#: topic -> (SampleLog array, column offset) of each signal read back
+_ARRAYS: dict[str, tuple[str, int]] = {
+    c.TOPIC_REFERENCE: ('y_d', 0),
+    c.TOPIC_JOINT_STATES: ('z', 0),
+    c.TOPIC_NOMINAL_FORCE: ('u0', 0),
+    c.TOPIC_FORCE_CMD: ('u', 0),
+    c.TOPIC_ALLOCATION: ('v', 0),
+    c.TOPIC_ALLOCATION_APPLIED: ('v', 1),
+    c.TOPIC_PROXY: ('proxy', 0),
+    c.TOPIC_DISTURBANCE: ('d', 0),
 }
-REQUIRED = ('/hfd/reference', '/hfd/joint_states', '/hfd/force_cmd')
+#: topic -> (first JointState field of the contract, number of values, SampleLog array, column)
+SIGNALS: dict[str, tuple[str, int, str, int]] = {
+    topic: (next(iter(c.TOPICS[topic].fields)), len(c.TOPICS[topic].names), name, col)
+    for topic, (name, col) in _ARRAYS.items()}
+#: topic -> (contract codec, SampleLog array, first column): no message objects
+_FAST: dict[str, tuple[c.JointStateCodec, str, int]] = {
+    topic: (c.CODECS[topic], name, col) for topic, (name, col) in _ARRAYS.items()}
+REQUIRED = (c.TOPIC_REFERENCE, c.TOPIC_JOINT_STATES, c.TOPIC_FORCE_CMD)
 
 
 class Progress:
@@ -100,7 +112,6 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
             recorded twice.
     """
     from hfd_control.core.simulation import SampleLog
-    from hfd_control.nodes.diagnostics import parse_status
 
     with BagReader(path) as bag:
         sc = scenario_from_run_data(bag.run_data())
@@ -115,18 +126,17 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
         missing = [t for t in REQUIRED if t not in present]
         if missing:
             raise BagReadError(f'{path}: required topic(s) {missing} not in the bag')
-        wanted = [t for t in SIGNALS if t in present] + ['/hfd/diagnostics']
+        wanted = [t for t in SIGNALS if t in present] + [c.TOPIC_DIAGNOSTICS]
         bar = Progress(bag.message_count(wanted), f'reading {Path(path).name}') \
             if progress else None
         u_times: list[int] = []
         from hfd_control.core.simulation import counters_from_values
         counters = None
-        fast = _fast_decoders()
         for i, raw in enumerate(bag.messages(wanted)):
             if bar is not None and i % 2000 == 0:
                 bar.update(i)
-            if raw.topic in fast:                  # the nodes' codec: no message objects
-                codec, name, col = fast[raw.topic]
+            if raw.topic in _FAST:                 # the nodes' codec: no message objects
+                codec, name, col = _FAST[raw.topic]
                 reason, stamp, values = codec.decode(raw.data)
                 if reason is None:
                     k, rest = divmod(stamp, dt_ns)
@@ -137,15 +147,15 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
                         target[k] = values[0]
                     else:
                         target[k, col:col + len(values)] = values
-                    if raw.topic == '/hfd/force_cmd':
+                    if raw.topic == c.TOPIC_FORCE_CMD:
                         u_times.append(raw.log_time)
                     counts[raw.topic][k] += 1
                     continue
             msg = deserialize(raw)                 # anything the codec does not take as is
-            if raw.topic == '/hfd/diagnostics':
+            if raw.topic == c.TOPIC_DIAGNOSTICS:
                 for status in msg.status:
-                    if status.name == 'hfd/saturation':
-                        counters = counters_from_values(parse_status(status))
+                    if status.name == c.status_name('saturation'):
+                        counters = counters_from_values(c.parse_status(status))
                 continue
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             k, rest = divmod(stamp, dt_ns)
@@ -158,9 +168,9 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
                 target[k] = values[0]
             else:
                 target[k, col:col + width] = values[:width]
-            if raw.topic == '/hfd/joint_states':
+            if raw.topic == c.TOPIC_JOINT_STATES:
                 target[k, 2:4] = msg.velocity[:2]
-            if raw.topic == '/hfd/force_cmd':
+            if raw.topic == c.TOPIC_FORCE_CMD:
                 u_times.append(raw.log_time)
             counts[raw.topic][k] += 1
         if bar is not None:
@@ -177,19 +187,6 @@ def load_run(path: str | Path, progress: bool = True) -> BagRun:
     log = SampleLog(t=np.arange(n) * sc.dt, **arrays)
     wall = (max(u_times) - min(u_times)) * 1e-9 if u_times else None
     return BagRun(Path(path), sc, log, wall, counters)
-
-
-def _fast_decoders() -> dict[str, tuple[Any, str, int]]:
-    """topic -> (node codec, SampleLog array, first column) for the signals of the contract."""
-    from hfd_control.nodes import messages as m
-    return {m.TOPIC_REFERENCE: (m.REFERENCE, 'y_d', 0),
-            m.TOPIC_JOINT_STATES: (m.JOINT_STATES, 'z', 0),
-            m.TOPIC_NOMINAL_FORCE: (m.FORCE, 'u0', 0),
-            m.TOPIC_FORCE_CMD: (m.FORCE, 'u', 0),
-            m.TOPIC_ALLOCATION: (m.ALLOCATION, 'v', 0),
-            m.TOPIC_ALLOCATION_APPLIED: (m.APPLIED, 'v', 1),
-            m.TOPIC_PROXY: (m.PROXY, 'proxy', 0),
-            m.TOPIC_DISTURBANCE: (m.DISTURBANCE, 'd', 0)}
 
 
 def run_metrics(run: BagRun) -> dict[str, Any]:

@@ -17,6 +17,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from hfd_control.contract import EXTRA_TOPICS, GRAPH_MATCHES, GRAPH_NODES, GRAPH_TOPICS
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.auth import authenticator
 from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
@@ -32,30 +33,6 @@ SUMMARY = ('Two-mass plant simulator (thesis eq. 2.9-2.11, ZOH at the scenario r
 SUBSCRIBES = m.topic_docs(m.TOPIC_FORCE_CMD)
 PUBLISHES = m.topic_docs(m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_DISTURBANCE,
                          m.TOPIC_DIAGNOSTICS)
-
-#: Nodes of the lock-step graph and what the plant needs from each.
-GRAPH_NODES = ('trajectory', 'controller', 'allocator', 'saturation')
-#: Topics that recorders and probes (``extra_subscribers``) subscribe to.
-EXTRA_TOPICS = (m.TOPIC_JOINT_STATES, m.TOPIC_REFERENCE, m.TOPIC_NOMINAL_FORCE,
-                m.TOPIC_FORCE_CMD, m.TOPIC_PROXY)
-#: node status name -> (topic, matched subscribers it must report, + extra_subscribers?): the
-#: writer side of every hop must be matched before sample 0, or the first samples are lost.
-GRAPH_MATCHES = {
-    'hfd/trajectory': ((m.TOPIC_REFERENCE, 1, True),),
-    'hfd/controller': ((m.TOPIC_NOMINAL_FORCE, 2, True),),
-    'hfd/allocator': ((m.TOPIC_ALLOCATION, 1, False), (m.TOPIC_PROXY, 0, True)),
-    'hfd/saturation': ((m.TOPIC_FORCE_CMD, 2, True), (m.TOPIC_ALLOCATION_APPLIED, 1, False)),
-}
-#: (topic, min publishers, min subscribers, who) - the endpoints the lock-step graph needs.
-GRAPH_TOPICS = (
-    (m.TOPIC_CLOCK, 1, 1, 'trajectory'),
-    (m.TOPIC_JOINT_STATES, 1, 1, 'controller'),
-    (m.TOPIC_REFERENCE, 1, 1, 'trajectory -> controller'),
-    (m.TOPIC_NOMINAL_FORCE, 1, 2, 'controller -> saturation, allocator'),
-    (m.TOPIC_ALLOCATION, 1, 1, 'allocator -> saturation'),
-    (m.TOPIC_FORCE_CMD, 1, 2, 'saturation -> plant_sim, allocator'),
-    (m.TOPIC_ALLOCATION_APPLIED, 1, 1, 'saturation -> allocator'),
-)
 
 
 def state_readers(scenario) -> int:

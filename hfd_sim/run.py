@@ -14,7 +14,6 @@ import sys
 import time
 from typing import List, Optional, Tuple
 
-from hfd_control.bag.errors import BagError
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
 from hfd_control.core.scenario import ALLOCATORS, load_scenario
@@ -188,7 +187,7 @@ def main(argv=None) -> int:
                 record = None
                 if not args.json:
                     print(f'  ran {label}: {m["wall_s"]:.2f} s wall', file=sys.stderr)
-    except (HfdError, BagError) as exc:
+    except HfdError as exc:                 # the one root: core, bag and CiA 402 errors
         print(f'error: {exc}', file=sys.stderr)
         return 2
     except Interrupted as exc:

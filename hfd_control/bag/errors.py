@@ -1,7 +1,11 @@
-"""Exceptions of the bag package: one class per thing that can go wrong."""
+"""Exceptions of the bag package: one class per thing that can go wrong.
+
+:class:`BagError` derives from :class:`hfd_control.core.errors.HfdError`, the one error root.
+"""
+from hfd_control.core.errors import HfdError
 
 
-class BagError(Exception):
+class BagError(HfdError):
     """Base class of every bag error."""
 
 

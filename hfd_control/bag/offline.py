@@ -5,10 +5,11 @@
 Per sample k, in the order the graph publishes them: ``/clock``, ``/hfd/joint_states``,
 ``/hfd/disturbance``, ``/hfd/reference``, ``/hfd/nominal_force``, ``/hfd/allocation``,
 ``/hfd/force_cmd``, ``/hfd/allocation_applied``, ``/hfd/proxy`` (PB only), each stamped
-``k * dt`` with channel names of the topic contract; MCAP ``sequence`` = k + 1 (as the recorder's
-``stamp`` sequence source) and receive time = ``k * dt`` (there is no wall clock offline). The CDR
-bytes come from the nodes' codecs (:mod:`hfd_control.nodes.messages`), as the graph publishes
-them. Used to make the reference bag without a running graph, and by the tests.
+``k * dt`` with the types and channel names of the topic contract (:mod:`hfd_control.contract`);
+MCAP ``sequence`` = k + 1 (as the recorder's ``stamp`` sequence source) and receive time =
+``k * dt`` (there is no wall clock offline). The CDR bytes come from the contract's codecs, the
+ones the nodes publish with; no rclpy is needed. Used to make the reference bag without a running
+graph, and by the tests.
 """
 from __future__ import annotations
 
@@ -17,48 +18,46 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hfd_control import contract as c
 from hfd_control.bag.run_data import run_data
 from hfd_control.bag.writer import BagWriter
-
-JS = 'sensor_msgs/msg/JointState'
 
 
 def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> dict[str, Any]:
     """Run scenario ``sc`` offline and write its bag to ``path``; returns the run's metrics.
 
-    The messages are serialized with the nodes' own codecs, so they are the bytes the graph
-    would publish for the same samples.
+    The messages are serialized with the nodes' own codecs (:mod:`hfd_control.contract`), so
+    they are the bytes the graph would publish for the same samples.
     """
     from hfd_control.core.simulation import run_offline
     from hfd_control.core.trajectory import TrajectoryGenerator
-    from hfd_control.nodes import messages as m
 
     res = run_offline(sc)
     log = res.log
     trajectory = TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps)
-    clock = m.ClockCodec()
+    clock = c.ClockCodec()
     pb = sc.allocator == 'pb'
-    topics = [m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_DISTURBANCE, m.TOPIC_REFERENCE,
-              m.TOPIC_NOMINAL_FORCE, m.TOPIC_ALLOCATION, m.TOPIC_FORCE_CMD,
-              m.TOPIC_ALLOCATION_APPLIED] + ([m.TOPIC_PROXY] if pb else [])
+    topics = [c.TOPIC_CLOCK, c.TOPIC_JOINT_STATES, c.TOPIC_DISTURBANCE, c.TOPIC_REFERENCE,
+              c.TOPIC_NOMINAL_FORCE, c.TOPIC_ALLOCATION, c.TOPIC_FORCE_CMD,
+              c.TOPIC_ALLOCATION_APPLIED] + ([c.TOPIC_PROXY] if pb else [])
     from hfd_control.core.simulation import SATURATION_COUNTERS
     writer = BagWriter(path, compression=compression, run_data=run_data(
         sc, origin='offline', **{key: str(res.metrics[key]) for key in SATURATION_COUNTERS}))
     for topic in topics:
-        writer.add_topic(topic, 'rosgraph_msgs/msg/Clock' if topic == m.TOPIC_CLOCK else JS)
-    dt_ns = m.dt_to_ns(sc.dt)
+        writer.add_topic(topic, c.CONTRACT_TOPICS[topic])
+    dt_ns = c.dt_to_ns(sc.dt)
     for k in range(len(log.t)):
         t_ns = k * dt_ns
         data = [
             clock.encode(t_ns),
-            m.JOINT_STATES.encode(t_ns, *log.z[k]),
-            m.DISTURBANCE.encode(t_ns, log.d[k]),
-            m.REFERENCE.encode(t_ns, *trajectory.sample(k)),
-            m.FORCE.encode(t_ns, *log.u0[k]),
-            m.ALLOCATION.encode(t_ns, log.v[k, 0]),
-            m.FORCE.encode(t_ns, *log.u[k]),
-            m.APPLIED.encode(t_ns, log.v[k, 1]),
-        ] + ([m.PROXY.encode(t_ns, *log.proxy[k])] if pb else [])
+            c.JOINT_STATES.encode(t_ns, *log.z[k]),
+            c.DISTURBANCE.encode(t_ns, log.d[k]),
+            c.REFERENCE.encode(t_ns, *trajectory.sample(k)),
+            c.FORCE.encode(t_ns, *log.u0[k]),
+            c.ALLOCATION.encode(t_ns, log.v[k, 0]),
+            c.FORCE.encode(t_ns, *log.u[k]),
+            c.APPLIED.encode(t_ns, log.v[k, 1]),
+        ] + ([c.PROXY.encode(t_ns, *log.proxy[k])] if pb else [])
         for topic, payload in zip(topics, data):
             writer.write(topic, payload, t_ns, t_ns, k + 1)
     writer.close()

@@ -1,6 +1,11 @@
-"""Read a bag written by :class:`~hfd_control.bag.writer.BagWriter` (or any rosbag2 MCAP bag)."""
+"""Read a bag written by :class:`~hfd_control.bag.writer.BagWriter` (or any rosbag2 MCAP bag).
+
+Needs no rclpy: messages stay CDR bytes (the contract's codecs decode the sampled topics, see
+:mod:`hfd_control.contract`); :func:`deserialize` decodes any other message.
+"""
 from __future__ import annotations
 
+import functools
 import json
 import os
 from collections.abc import Iterable, Iterator
@@ -14,7 +19,7 @@ from mcap.reader import make_reader
 from hfd_control.bag import integrity
 from hfd_control.bag.audit import TopicAudit, audit_sequences
 from hfd_control.bag.errors import BagReadError
-from hfd_control.bag.msgdefs import message_class
+from hfd_control.bag.msgdefs import full_type, message_class, message_definition
 from hfd_control.bag.writer import AUDIT_KEY, RUN_RECORD
 
 
@@ -142,6 +147,24 @@ class BagReader:
 
 
 def deserialize(msg: RawMessage) -> Any:
-    """Decode a message to its rosidl Python object (needs the interface package installed)."""
-    from rclpy.serialization import deserialize_message
+    """Decode a message to a Python object with the fields of its type.
+
+    With rclpy: its rosidl Python object. Without rclpy: an ``mcap_ros2`` object with the same
+    field names, decoded with the type's installed ``.msg`` definition (the one the writer
+    stores). Either way the interface package must be installed.
+    """
+    try:
+        from rclpy.serialization import deserialize_message
+    except ImportError:
+        return _ros_free_decoder(msg.msgtype)(msg.data)
     return deserialize_message(msg.data, message_class(msg.msgtype))
+
+
+@functools.lru_cache(maxsize=None)
+def _ros_free_decoder(msgtype: str) -> Any:
+    """``bytes -> object`` decoder of ``msgtype`` from its ``.msg`` definition (mcap_ros2)."""
+    from mcap.records import Schema
+    from mcap_ros2.decoder import DecoderFactory
+    schema = Schema(id=1, name=full_type(msgtype), encoding='ros2msg',
+                    data=message_definition(msgtype).encode())
+    return DecoderFactory().decoder_for('cdr', schema)

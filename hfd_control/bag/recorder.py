@@ -32,21 +32,9 @@ from hfd_control.bag import writer as bw
 from hfd_control.bag.audit import TopicAudit
 from hfd_control.bag.errors import MessageDefinitionError
 from hfd_control.bag.msgdefs import full_type, message_class
+from hfd_control.contract import CONTRACT_TOPICS, SAMPLED_TOPICS
 from hfd_control.nodes import messages as m
 
-#: Topics of the contract (SPEC §4) and their types.
-CONTRACT_TOPICS: dict[str, str] = {
-    m.TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
-    m.TOPIC_JOINT_STATES: 'sensor_msgs/msg/JointState',
-    m.TOPIC_REFERENCE: 'sensor_msgs/msg/JointState',
-    m.TOPIC_NOMINAL_FORCE: 'sensor_msgs/msg/JointState',
-    m.TOPIC_ALLOCATION: 'sensor_msgs/msg/JointState',
-    m.TOPIC_FORCE_CMD: 'sensor_msgs/msg/JointState',
-    m.TOPIC_ALLOCATION_APPLIED: 'sensor_msgs/msg/JointState',
-    m.TOPIC_PROXY: 'sensor_msgs/msg/JointState',
-    m.TOPIC_DISTURBANCE: 'sensor_msgs/msg/JointState',
-    m.TOPIC_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
-}
 #: The recorder's subscriptions lose nothing: RELIABLE, KEEP_ALL, VOLATILE.
 RECORDER_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
                           reliability=ReliabilityPolicy.RELIABLE,
@@ -55,8 +43,6 @@ DISCOVERY_PERIOD_S = 1.0
 DIAGNOSTICS_PERIOD_S = 1.0
 #: Where a message's publisher-side sequence number comes from (see :class:`RecorderNode`).
 SEQUENCE_SOURCES = ('rmw', 'stamp')
-#: Topics whose messages carry the sample stamp k*dt (every contract topic but diagnostics).
-SAMPLED_TOPICS = frozenset(CONTRACT_TOPICS) - {m.TOPIC_DIAGNOSTICS}
 _STAMP = struct.Struct('<iI')
 
 

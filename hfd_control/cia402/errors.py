@@ -1,8 +1,13 @@
-"""Exceptions of the CANopen CiA 402 subpackage (one module, specific messages)."""
+"""Exceptions of the CANopen CiA 402 subpackage (one module, specific messages).
+
+:class:`Cia402Error` derives from :class:`hfd_control.core.errors.HfdError`, the one error root.
+"""
 from __future__ import annotations
 
+from hfd_control.core.errors import HfdError
 
-class Cia402Error(Exception):
+
+class Cia402Error(HfdError):
     """Base class of every error raised by :mod:`hfd_control.cia402`."""
 
 

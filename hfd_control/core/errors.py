@@ -6,7 +6,8 @@ Every message says what was wrong and what is allowed, e.g.
 
 
 class HfdError(Exception):
-    """Base class of every error raised by hfd_control."""
+    """Base class of every error raised by hfd_control (the bag and CiA 402 errors included:
+    :class:`hfd_control.bag.errors.BagError`, :class:`hfd_control.cia402.errors.Cia402Error`)."""
 
 
 class ConfigError(HfdError, ValueError):

@@ -27,13 +27,13 @@ import struct
 import time
 from typing import Optional, Tuple
 
+from hfd_control.contract import TOPIC_RESET_AUTH  # noqa: F401 - the token topic, re-exported
 from hfd_control.core.errors import HfdError
 
 TAG_BYTES = 16
 TAG_HEX = 2 * TAG_BYTES
 MIN_KEY_BYTES = 16
 RESET_WINDOW_S = 2.0
-TOPIC_RESET_AUTH = '/hfd/reset_auth'
 
 _U32 = struct.Struct('<I')
 #: frame_id '' in our codecs' layout: length 1, NUL, 3 bytes of padding (bytes 12..20).

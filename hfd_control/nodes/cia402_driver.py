@@ -49,6 +49,7 @@ from std_srvs.srv import Trigger
 from hfd_control.cia402.driver import Cia402Driver
 from hfd_control.cia402.safety import Fault
 from hfd_control.cia402.units import load_config
+from hfd_control.contract import GRAPH_TOPICS, SERVICE_ESTOP, SERVICE_RESET, TOPIC_ESTOP
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.auth import TOPIC_RESET_AUTH, authenticator
 from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
@@ -59,10 +60,6 @@ from hfd_control.nodes.params import Param
 
 #: Watchdog ticks (10 ms) between two checks of the force command's writer (≤ 50 ms).
 WRITER_CHECK_TICKS = 5
-
-TOPIC_ESTOP = '/hfd/estop'
-SERVICE_ESTOP = '/hfd/estop'
-SERVICE_RESET = '/hfd/reset'
 
 SUMMARY = ('CANopen CiA 402 driver for the screw drive and the linear motor (cyclic synchronous '
            'torque, SYNC-driven): replaces plant_sim. Publishes /clock and /hfd/joint_states, '
@@ -173,7 +170,6 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
         sample published before a subscription matches is lost and the run stalls."""
         missing = []
         if self.lockstep and self.values['wait_for_graph'] == 'lockstep':
-            from hfd_sim.plant_node import GRAPH_TOPICS
             for topic, n_pub, n_sub, who in GRAPH_TOPICS:
                 if topic in (m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_FORCE_CMD):
                     continue            # checked below against this node's own endpoints

@@ -3,6 +3,8 @@ from typing import Dict, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+from hfd_control.contract import parse_status, status_name  # noqa: F401 - re-exported
+
 
 class Counters:
     """Accepted messages per topic and rejected messages per (topic, reason)."""
@@ -30,7 +32,7 @@ class Counters:
         <reason>``, ``accepted/<topic>`` and ``state``."""
         total = self.rejected_total()
         st = DiagnosticStatus()
-        st.name = f'hfd/{node_name}'
+        st.name = status_name(node_name)
         st.hardware_id = hardware_id
         st.level = DiagnosticStatus.WARN if total else DiagnosticStatus.OK
         st.message = f'{self.state}; rejected {total} message(s)'
@@ -49,11 +51,6 @@ def diagnostic_array(statuses, stamp) -> DiagnosticArray:
     arr.header.stamp = stamp
     arr.status = list(statuses)
     return arr
-
-
-def parse_status(status: DiagnosticStatus) -> Dict[str, str]:
-    """``KeyValue`` list of a status as a dict (for tests and tools)."""
-    return {kv.key: kv.value for kv in status.values}
 
 
 #: Keys of other nodes' statuses that are read as counts (>= 0 integers).

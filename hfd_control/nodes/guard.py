@@ -67,7 +67,7 @@ class CommandPathGuard:
 
     def __init__(self, node, sub, writer: str = DEFAULT_COMMAND_WRITER,
                  operators: str = DEFAULT_RESET_OPERATORS,
-                 reset_service: str = '/hfd/reset') -> None:
+                 reset_service: str = m.SERVICE_RESET) -> None:
         self.node = node
         self.sub = sub
         self.writer = writer

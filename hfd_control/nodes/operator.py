@@ -37,7 +37,7 @@ def _reset(key: Optional[str], timeout_s: float) -> int:
     deadline = time.monotonic() + timeout_s
     try:
         if auth is None:
-            client = node.create_client(Trigger, '/hfd/reset')
+            client = node.create_client(Trigger, m.SERVICE_RESET)
             if not client.wait_for_service(timeout_sec=timeout_s):
                 print(f'hfd_operator: no /hfd/reset service within {timeout_s} s',
                       file=sys.stderr)

@@ -1,0 +1,408 @@
+"""The topic contract of hfd_control, in one table, with no ROS import (SPEC §4).
+
+Every node, the recorder and player, the offline bag writer and ``analyze`` read the facts of the
+graph from here: topic and service names, message types (as ``pkg/msg/Type`` strings), the
+channel names and units of each ``sensor_msgs/JointState`` topic, who publishes and who
+subscribes in the lock-step graph (:data:`TOPICS`), the sample-stamp rules (:func:`dt_to_ns`,
+:class:`StampGate`, :class:`NodeTime`, :data:`REASONS`) and the pure-Python CDR codecs of the
+sampled topics (:class:`JointStateCodec`, :class:`ClockCodec`). ``hfd_control.nodes.messages``
+adds the rclpy part (QoS profiles, a check of the codecs against rclpy's serialization).
+
+Every sampled topic is a ``sensor_msgs/JointState`` with named channels, stamped with the sample
+time ``k * dt`` [s]. Decoding checks the channel names, the array lengths and that every used
+value is finite; a check gives ``None`` for a good message or a short reason (one of
+:data:`REASONS`) that the node counts on ``/hfd/diagnostics``.
+
+Import rule: this module imports the standard library only; ``hfd_control.bag``,
+``hfd_control.analyze`` and the nodes import it, never the other way round.
+"""
+import operator
+import struct
+from math import isfinite
+from typing import Any, Dict, NamedTuple, Optional, Sequence, Tuple
+
+# ---- topic and service names (absolute; /clock is global by ROS convention) ----
+TOPIC_CLOCK = '/clock'
+TOPIC_JOINT_STATES = '/hfd/joint_states'
+TOPIC_REFERENCE = '/hfd/reference'
+TOPIC_NOMINAL_FORCE = '/hfd/nominal_force'
+TOPIC_ALLOCATION = '/hfd/allocation'
+TOPIC_FORCE_CMD = '/hfd/force_cmd'
+TOPIC_ALLOCATION_APPLIED = '/hfd/allocation_applied'
+TOPIC_PROXY = '/hfd/proxy'
+TOPIC_DISTURBANCE = '/hfd/disturbance'
+TOPIC_DIAGNOSTICS = '/hfd/diagnostics'
+TOPIC_ESTOP = '/hfd/estop'              # std_msgs/Bool into cia402_driver (True = pressed)
+TOPIC_RESET_AUTH = '/hfd/reset_auth'    # std_msgs/String: signed reset token (nodes.auth)
+SERVICE_ESTOP = '/hfd/estop'            # std_srvs/Trigger of cia402_driver
+SERVICE_RESET = '/hfd/reset'            # std_srvs/Trigger of cia402_driver (faults latch)
+
+# ---- message types ----
+CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
+DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+
+# ---- channel names of each JointState topic ----
+JOINT_NAMES = ['screw', 'table']                  # position [z1, z2] [m], velocity [m/s]
+REFERENCE_NAMES = ['table']                       # y_d [m], v_d [m/s], effort = a_d [m/s^2]
+FORCE_NAMES = ['screw_drive', 'linear_motor']     # effort [u1, u2] or [u0_1, u0_2] [N]
+ALLOCATION_NAMES = ['v']                          # effort [v] [N]
+APPLIED_NAMES = ['v_applied']                     # effort [v_hat] [N]
+PROXY_NAMES = ['u_D0', 'u_D']                     # effort [u_D0, u_D] [sqrt(W)]
+DISTURBANCE_NAMES = ['table']                     # effort [d] [N]
+
+#: JointState fields in message order.
+FIELDS = ('position', 'velocity', 'effort')
+#: The plant (or the CiA 402 driver that replaces it), publisher of the sampled plant topics.
+PLANT = 'plant_sim'
+#: Nodes of the lock-step graph besides the plant, in the order of a sample.
+GRAPH_NODES = ('trajectory', 'controller', 'allocator', 'saturation')
+
+
+class Topic(NamedTuple):
+    """One topic of the contract.
+
+    ``fields`` maps each used JointState field to ``(symbol, unit)``: the field then holds one
+    value per channel name (``symbol`` may be empty). ``subscribers`` are the readers in the
+    lock-step graph the plant waits for before sample 0 (the optimal allocator reads
+    ``/hfd/joint_states`` too, :func:`hfd_sim.plant_node.state_readers`); ``extra_readers``
+    marks the topics recorders and probes read (the plant's ``extra_subscribers``).
+    """
+
+    name: str
+    msgtype: str
+    publisher: str = ''
+    subscribers: Tuple[str, ...] = ()
+    names: Tuple[str, ...] = ()
+    fields: Dict[str, Tuple[str, str]] = {}
+    note: str = ''
+    extra_readers: bool = False
+
+    def counts(self) -> Tuple[int, int, int]:
+        """Values per JointState field (position, velocity, effort); 0 = unused."""
+        return tuple(len(self.names) if f in self.fields else 0 for f in FIELDS)
+
+    def doc(self) -> str:
+        """One line for the nodes' ``--help``: type, channels, fields and units."""
+        text = self.msgtype.replace('/msg/', '/')
+        if self.names:
+            text += f' [{", ".join(self.names)}]'
+        parts = [f'{f} {sym} [{unit}]' if sym else f'{f} [{unit}]'
+                 for f, (sym, unit) in self.fields.items()]
+        if parts:
+            text += ': ' + ', '.join(parts) + (f' ({self.note})' if self.note else '')
+        elif self.note:
+            text += f': {self.note}'
+        return text
+
+
+_JS = JOINT_STATE_TYPE
+#: The contract, one row per topic (the recorder subscribes them in this order).
+TOPICS: Dict[str, Topic] = {t.name: t for t in (
+    Topic(TOPIC_CLOCK, CLOCK_TYPE, PLANT, ('trajectory',), note='simulated time k*dt'),
+    Topic(TOPIC_JOINT_STATES, _JS, PLANT, ('controller',), tuple(JOINT_NAMES),
+          {'position': ('', 'm'), 'velocity': ('', 'm/s')}, extra_readers=True),
+    Topic(TOPIC_REFERENCE, _JS, 'trajectory', ('controller',), tuple(REFERENCE_NAMES),
+          {'position': ('y_d', 'm'), 'velocity': ('v_d', 'm/s'), 'effort': ('a_d', 'm/s^2')},
+          extra_readers=True),
+    Topic(TOPIC_NOMINAL_FORCE, _JS, 'controller', ('saturation', 'allocator'),
+          tuple(FORCE_NAMES), {'effort': ('u0', 'N')}, extra_readers=True),
+    Topic(TOPIC_ALLOCATION, _JS, 'allocator', ('saturation',), tuple(ALLOCATION_NAMES),
+          {'effort': ('v', 'N')}),
+    Topic(TOPIC_FORCE_CMD, _JS, 'saturation', (PLANT, 'allocator'), tuple(FORCE_NAMES),
+          {'effort': ('u', 'N')}, extra_readers=True),
+    Topic(TOPIC_ALLOCATION_APPLIED, _JS, 'saturation', ('allocator',), tuple(APPLIED_NAMES),
+          {'effort': ('', 'N')}),
+    Topic(TOPIC_PROXY, _JS, 'allocator', (), tuple(PROXY_NAMES), {'effort': ('', 'sqrt(W)')},
+          extra_readers=True),
+    Topic(TOPIC_DISTURBANCE, _JS, PLANT, (), tuple(DISTURBANCE_NAMES), {'effort': ('d', 'N')},
+          note='simulated cut force'),
+    Topic(TOPIC_DIAGNOSTICS, DIAGNOSTICS_TYPE, 'every node'),
+)}
+
+#: Topic -> message type of every topic of the contract (the recorder's default).
+CONTRACT_TOPICS: Dict[str, str] = {name: t.msgtype for name, t in TOPICS.items()}
+#: Topics whose messages carry the sample stamp k*dt (every contract topic but diagnostics).
+SAMPLED_TOPICS = frozenset(CONTRACT_TOPICS) - {TOPIC_DIAGNOSTICS}
+#: One description per topic (type, channels, units) for the nodes' ``--help``.
+TOPIC_DOCS = {name: t.doc() for name, t in TOPICS.items()}
+
+
+def status_name(node: str) -> str:
+    """Name of ``node``'s ``DiagnosticStatus`` on ``/hfd/diagnostics`` (``hfd/<node>``)."""
+    return f'hfd/{node}'
+
+
+def parse_status(status: Any) -> Dict[str, str]:
+    """``KeyValue`` list of a ``DiagnosticStatus`` as a dict (for tests and tools)."""
+    return {kv.key: kv.value for kv in status.values}
+
+
+# ---- the lock-step graph, as the plant checks it before sample 0 ----
+#: Topics that recorders and probes (``extra_subscribers``) subscribe to.
+EXTRA_TOPICS = tuple(name for name, t in TOPICS.items() if t.extra_readers)
+#: node status name -> (topic, matched subscribers it must report, + extra_subscribers?): the
+#: writer side of every hop must be matched before sample 0, or the first samples are lost.
+GRAPH_MATCHES = {
+    status_name(node): tuple((name, len(t.subscribers), t.extra_readers)
+                             for name, t in TOPICS.items() if t.publisher == node)
+    for node in GRAPH_NODES}
+#: (topic, min publishers, min subscribers, who) - the endpoints the lock-step graph needs; the
+#: plant's own topics name only their readers.
+GRAPH_TOPICS = tuple(
+    (name, 1, len(t.subscribers),
+     ', '.join(t.subscribers) if t.publisher == PLANT
+     else f'{t.publisher} -> {", ".join(t.subscribers)}')
+    for name, t in TOPICS.items() if t.subscribers)
+
+
+def topic_docs(*topics: str):
+    """``[(topic, description)]`` for ``--help``."""
+    return [(t, TOPIC_DOCS[t]) for t in topics]
+
+
+#: Reasons a message is dropped; each is a counter on /hfd/diagnostics.
+REASONS = ('malformed', 'wrong_names', 'wrong_length', 'non_finite', 'out_of_order', 'stale',
+           'future', 'off_grid')
+
+NS_PER_S = 1_000_000_000
+
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+_CDR_LE = b'\x00\x01'           # encapsulation: plain CDR, little endian
+_ONE = _U32.pack(1)             # length of an empty string (its terminating NUL)
+
+
+def dt_to_ns(dt: float) -> int:
+    """Sample period [s] -> integer nanoseconds; raises if ``dt`` is not a whole number of ns."""
+    dt_ns = round(dt * NS_PER_S)
+    if dt_ns <= 0 or abs(dt_ns - dt * NS_PER_S) > 1e-3:
+        raise ValueError(f'sample period must be a positive whole number of ns, got {dt!r} s')
+    return dt_ns
+
+
+def _align(p: int, n: int) -> int:
+    """Offset ``p`` rounded up to a multiple of ``n`` relative to the CDR payload (byte 4)."""
+    return p + (-(p - 4)) % n
+
+
+class JointStateCodec:
+    """Serialized ``sensor_msgs/JointState`` of one topic of the contract, in CDR, both ways.
+
+    The nodes subscribe and publish the serialized bytes (rclpy ``raw=True`` and
+    ``publish(bytes)``): a hop costs about half as much as with message objects, whose
+    generated constructors import and allocate on every sample. The layout is the one
+    ``rclpy.serialization.serialize_message`` writes (little-endian CDR, stamp, frame_id,
+    name, position, velocity, effort; doubles 8-aligned from byte 4);
+    ``hfd_control.nodes.messages`` checks it against rclpy when the nodes import it.
+
+    ``n_position``, ``n_velocity``, ``n_effort`` are the lengths the topic uses (0 = unused: the
+    field may be empty or hold one entry per name, and is not decoded).
+    """
+
+    def __init__(self, names: Sequence[str], n_position: int = 0, n_velocity: int = 0,
+                 n_effort: int = 0) -> None:
+        self.names = list(names)
+        self.counts = (n_position, n_velocity, n_effort)
+        self.n_values = n_position + n_velocity + n_effort
+        segs = [(0, _U32.pack(len(self.names)))]
+        off = 4
+        for name in self.names:
+            raw = name.encode() + b'\x00'
+            off += (-off) % 4
+            segs.append((off, _U32.pack(len(raw)) + raw))
+            off += 4 + len(raw)
+        self._name_segs = tuple(segs)
+        self._names_len = off
+        self._doubles = {n: struct.Struct(f'<{n}d') for n in set(self.counts) | {len(names)}}
+        # one walk over the layout: the template of the exact CDR size with zero padding
+        # (rclpy's own buffer carries uninitialised padding bytes and 4 bytes past the end,
+        # which rosbags' reader rejects), the encoder's write offsets and the decoder's format
+        o = _align(16 + 1, 4)
+        self._write = []                   # (offset, Struct) of each used field, in order
+        counts, p = [], o + self._names_len
+        self._fast_off = p
+        fmt, idx, count_idx, value_idx = '<', 0, [], []
+        for n in self.counts:
+            pad = _align(p, 4) - p
+            counts.append((p + pad, n))
+            fmt += 'x' * pad + 'I'
+            p += pad + 4
+            count_idx.append(idx)
+            idx += 1
+            if n:
+                pad = _align(p, 8) - p
+                self._write.append((p + pad, self._doubles[n]))
+                fmt += 'x' * pad + 'd' * n
+                p += pad + 8 * n
+                value_idx += range(idx, idx + n)
+                idx += n
+        buf = bytearray(p)
+        buf[0:4] = _CDR_LE + b'\x00\x00'  # encapsulation
+        buf[12:17] = _ONE + b'\x00'        # frame_id: '' (length 1, NUL)
+        for off, seg in segs:
+            buf[o + off:o + off + len(seg)] = seg
+        for at, n in counts:
+            _U32.pack_into(buf, at, n)
+        self._buf = buf
+        # fast path: the exact layout our publishers write (empty frame_id, used lengths)
+        self._fast_len = len(self._buf)
+        self._fast_names = tuple((o + off, o + off + len(seg), seg) for off, seg in segs)
+        self._fast = struct.Struct(fmt)
+        self._fast_counts = operator.itemgetter(*count_idx)
+        self._fast_values = (operator.itemgetter(*value_idx) if len(value_idx) > 1
+                             else lambda t, i=value_idx[0]: (t[i],))
+
+    @classmethod
+    def of(cls, topic: Topic) -> 'JointStateCodec':
+        """The codec of a JointState topic of :data:`TOPICS`."""
+        return cls(topic.names, *topic.counts())
+
+    def encode(self, t_ns: int, *values: float) -> bytes:
+        """Serialized message stamped ``t_ns`` [ns] with ``values`` (position, velocity, effort
+        entries in order)."""
+        buf = self._buf
+        _STAMP.pack_into(buf, 4, *divmod(t_ns, NS_PER_S))
+        i = 0
+        for off, st in self._write:
+            j = i + st.size // 8
+            st.pack_into(buf, off, *values[i:j])
+            i = j
+        return bytes(buf)
+
+    def decode(self, buf: bytes) -> Tuple[Optional[str], int, Tuple[float, ...]]:
+        """``(reason, t_ns, values)`` of a serialized message; ``reason`` is ``None`` when the
+        message is good, else one of :data:`REASONS` (``values`` is then empty)."""
+        if len(buf) == self._fast_len and buf[12:16] == _ONE and buf[:2] == _CDR_LE:
+            sec, nsec = _STAMP.unpack_from(buf, 4)
+            t_ns = sec * NS_PER_S + nsec
+            for a, b, seg in self._fast_names:
+                if buf[a:b] != seg:
+                    return 'wrong_names', t_ns, ()
+            t = self._fast.unpack_from(buf, self._fast_off)
+            if self._fast_counts(t) == self.counts:
+                values = self._fast_values(t)
+                for v in values:
+                    if not isfinite(v):
+                        return 'non_finite', t_ns, ()
+                return None, t_ns, values
+        try:
+            if buf[:2] != _CDR_LE:
+                return 'malformed', 0, ()
+            sec, nsec = _STAMP.unpack_from(buf, 4)
+            t_ns = sec * NS_PER_S + nsec
+            o = _align(16 + _U32.unpack_from(buf, 12)[0], 4)
+            if len(buf) < o + self._names_len:
+                return 'malformed', t_ns, ()
+            for off, seg in self._name_segs:
+                if buf[o + off:o + off + len(seg)] != seg:
+                    return 'wrong_names', t_ns, ()
+            p = o + self._names_len
+            values: Tuple[float, ...] = ()
+            n_names = len(self.names)
+            for n in self.counts:
+                p = _align(p, 4)
+                count = _U32.unpack_from(buf, p)[0]
+                p += 4
+                if count != n and (n or count not in (0, n_names)):
+                    return 'wrong_length', t_ns, ()
+                if count:
+                    p = _align(p, 8)
+                    if n:
+                        values += self._doubles[n].unpack_from(buf, p)
+                    p += 8 * count
+            if p > len(buf):
+                return 'malformed', t_ns, ()
+        except (struct.error, IndexError):
+            return 'malformed', 0, ()
+        for v in values:
+            if not isfinite(v):
+                return 'non_finite', t_ns, ()
+        return None, t_ns, values
+
+
+class ClockCodec:
+    """Serialized ``rosgraph_msgs/Clock`` (CDR: stamp only)."""
+
+    _buf = bytearray(_CDR_LE + b'\x00\x00' + bytes(8))
+
+    def encode(self, t_ns: int) -> bytes:
+        """Serialized clock message at ``t_ns`` [ns]."""
+        _STAMP.pack_into(self._buf, 4, *divmod(t_ns, NS_PER_S))
+        return bytes(self._buf)
+
+    @staticmethod
+    def decode(buf: bytes) -> Tuple[Optional[str], int]:
+        """``(reason, t_ns)`` of a serialized clock message."""
+        if len(buf) < 12 or buf[:2] != _CDR_LE:
+            return 'malformed', 0
+        sec, nsec = _STAMP.unpack_from(buf, 4)
+        return None, sec * NS_PER_S + nsec
+
+
+#: Codecs of the sampled topics.
+JOINT_STATES = JointStateCodec.of(TOPICS[TOPIC_JOINT_STATES])     # z1, z2 [m], dz1, dz2 [m/s]
+REFERENCE = JointStateCodec.of(TOPICS[TOPIC_REFERENCE])   # y_d [m], v_d [m/s], a_d [m/s^2]
+FORCE = JointStateCodec.of(TOPICS[TOPIC_FORCE_CMD])       # u1, u2 (or u0_1, u0_2) [N]
+ALLOCATION = JointStateCodec.of(TOPICS[TOPIC_ALLOCATION])          # v [N]
+APPLIED = JointStateCodec.of(TOPICS[TOPIC_ALLOCATION_APPLIED])     # v_hat [N]
+PROXY = JointStateCodec.of(TOPICS[TOPIC_PROXY])                    # u_D0, u_D [sqrt(W)]
+DISTURBANCE = JointStateCodec.of(TOPICS[TOPIC_DISTURBANCE])        # d [N]
+#: Topic -> its codec, for every JointState topic of the contract.
+CODECS: Dict[str, JointStateCodec] = {
+    TOPIC_JOINT_STATES: JOINT_STATES, TOPIC_REFERENCE: REFERENCE, TOPIC_NOMINAL_FORCE: FORCE,
+    TOPIC_ALLOCATION: ALLOCATION, TOPIC_FORCE_CMD: FORCE, TOPIC_ALLOCATION_APPLIED: APPLIED,
+    TOPIC_PROXY: PROXY, TOPIC_DISTURBANCE: DISTURBANCE}
+
+
+class StampGate:
+    """Stamp checks of one subscription against its own history and the node's time.
+
+    A stamp ``t`` [ns] is dropped as
+
+    * ``out_of_order`` if ``t`` is not later than the last accepted stamp on this topic,
+    * ``stale`` if ``t < now - max_age``, ``future`` if ``t > now + max_lead``, where ``now`` is
+      the newest stamp the node accepted on any input (:class:`NodeTime`),
+    * ``off_grid`` (lock-step only) if ``t`` is not a whole number of sample periods.
+    """
+
+    __slots__ = ('clock', 'last_ns', 'grid_ns')
+
+    def __init__(self, clock: 'NodeTime', grid_ns: int = 0) -> None:
+        self.clock = clock
+        self.last_ns: Optional[int] = None
+        self.grid_ns = grid_ns
+
+    def check(self, t_ns: int) -> Optional[str]:
+        """Reason to drop a message stamped ``t_ns``, or ``None`` (then the stamp is taken)."""
+        last = self.last_ns
+        if last is not None and t_ns <= last:
+            return 'out_of_order'
+        clock = self.clock
+        now = clock.now_ns
+        if now is not None:
+            if t_ns < now - clock.max_age_ns:
+                return 'stale'
+            if t_ns > now + clock.max_lead_ns:
+                return 'future'
+        if self.grid_ns and t_ns % self.grid_ns:
+            return 'off_grid'
+        self.last_ns = t_ns
+        if now is None or t_ns > now:
+            clock.now_ns = t_ns
+        return None
+
+
+class NodeTime:
+    """The node's notion of time: the newest accepted input stamp [ns], with age/lead limits."""
+
+    __slots__ = ('now_ns', 'max_age_ns', 'max_lead_ns')
+
+    def __init__(self, max_age_s: float, max_lead_s: float) -> None:
+        self.now_ns: Optional[int] = None
+        self.set_limits(max_age_s, max_lead_s)
+
+    def set_limits(self, max_age_s: float, max_lead_s: float) -> None:
+        """Set the stale [s] and future [s] limits."""
+        self.max_age_ns = round(max_age_s * NS_PER_S)
+        self.max_lead_ns = round(max_lead_s * NS_PER_S)

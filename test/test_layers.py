@@ -1,0 +1,76 @@
+"""The import rule of the package (README "Layout"): core <- contract <- bag, analyze <- nodes <-
+hfd_sim. Checked on the source (every ``import``, also those inside functions), not by
+importing it: a lazy import up a layer is as much a dependency as one at the top."""
+import ast
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / 'hfd_control'
+#: The bag modules that are ROS nodes (they need rclpy and may import the nodes' QoS).
+BAG_NODES = ('hfd_control.bag.recorder', 'hfd_control.bag.player')
+#: module prefix -> the layers (first two name components) its imports may reach
+ALLOWED = {
+    'hfd_control.core': {'hfd_control.core'},
+    'hfd_control.contract': set(),
+    'hfd_control.bag': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag'},
+    'hfd_control.analyze': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag'},
+    'hfd_control.cia402': {'hfd_control.core', 'hfd_control.cia402'},
+}
+
+
+def _modules():
+    for path in sorted(PACKAGE.rglob('*.py')):
+        parts = path.relative_to(ROOT).with_suffix('').parts
+        is_pkg = parts[-1] == '__init__'
+        yield '.'.join(parts[:-1] if is_pkg else parts), is_pkg, path
+
+
+def _imports(name: str, is_pkg: bool, path: pathlib.Path):
+    """Absolute names of everything ``path`` imports (``from a import b`` gives a and a.b)."""
+    package = name if is_pkg else name.rpartition('.')[0]
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split('.')[:len(package.split('.')) - node.level + 1]
+                module = '.'.join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module
+            yield module
+            yield from (f'{module}.{alias.name}' for alias in node.names)
+
+
+def _layer(module: str) -> str:
+    return '.'.join(module.split('.')[:2])
+
+
+def test_the_scan_sees_imports():
+    # the scan itself: the known downward imports must be found, or the tests below prove nothing
+    found = {name: set(_imports(name, is_pkg, path)) for name, is_pkg, path in _modules()}
+    assert 'hfd_control.contract' in found['hfd_control.nodes.messages']
+    assert 'hfd_control.core.errors' in found['hfd_control.bag.errors']
+    assert 'hfd_control.core.simulation' in found['hfd_control.analyze']   # inside a function
+    assert 'hfd_control.core.errors' in found['hfd_control.core.scenario']  # relative import
+
+
+def test_no_module_of_hfd_control_imports_hfd_sim():
+    bad = [(name, m) for name, is_pkg, path in _modules() for m in _imports(name, is_pkg, path)
+           if m.split('.')[0] == 'hfd_sim']
+    assert not bad, f'hfd_control must not import hfd_sim (it runs hfd_control): {bad}'
+
+
+@pytest.mark.parametrize('prefix', sorted(ALLOWED))
+def test_layer_imports_only_from_below(prefix):
+    bad = []
+    for name, is_pkg, path in _modules():
+        if not (name == prefix or name.startswith(prefix + '.')) or name in BAG_NODES:
+            continue
+        for m in _imports(name, is_pkg, path):
+            if m.split('.')[0] in ('hfd_control', 'hfd_sim') and m != 'hfd_control' \
+                    and _layer(m) not in ALLOWED[prefix]:
+                bad.append((name, m))
+    allowed = sorted(ALLOWED[prefix]) or 'the standard library and third-party packages'
+    assert not bad, f'{prefix} may import only {allowed} of this project, found {bad}'
