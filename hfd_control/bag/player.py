@@ -31,6 +31,7 @@ from hfd_control.bag.errors import BagError
 from hfd_control.bag.msgdefs import message_class
 from hfd_control.bag.reader import BagReader, RawMessage
 from hfd_control.bag.recorder import RECORDER_QOS, stamp_from_cdr
+from hfd_control.contract import JOINT_STATE_TYPE
 
 DISCOVERY_TIMEOUT_S = 10.0
 ACK_TIMEOUT_S = 10.0
@@ -68,7 +69,7 @@ class PlayerNode(Node):
         self._ack_stamp = -1
         if lockstep:
             self._ack_sub = self.create_subscription(
-                message_class(available.get(lockstep, 'sensor_msgs/msg/JointState')), lockstep,
+                message_class(available.get(lockstep, JOINT_STATE_TYPE)), lockstep,
                 self._on_ack, RECORDER_QOS, raw=True)
 
     def _on_ack(self, data: bytes) -> None:
