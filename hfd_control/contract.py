@@ -139,21 +139,33 @@ def parse_status(status: Any) -> Dict[str, str]:
 
 
 # ---- the lock-step graph, as the plant checks it before sample 0 ----
-#: Topics that recorders and probes (``extra_subscribers``) subscribe to.
-EXTRA_TOPICS = tuple(name for name, t in TOPICS.items() if t.extra_readers)
-#: node status name -> (topic, matched subscribers it must report, + extra_subscribers?): the
-#: writer side of every hop must be matched before sample 0, or the first samples are lost.
-GRAPH_MATCHES = {
-    status_name(node): tuple((name, len(t.subscribers), t.extra_readers)
-                             for name, t in TOPICS.items() if t.publisher == node)
-    for node in GRAPH_NODES}
-#: (topic, min publishers, min subscribers, who) - the endpoints the lock-step graph needs; the
-#: plant's own topics name only their readers.
-GRAPH_TOPICS = tuple(
-    (name, 1, len(t.subscribers),
-     ', '.join(t.subscribers) if t.publisher == PLANT
-     else f'{t.publisher} -> {", ".join(t.subscribers)}')
-    for name, t in TOPICS.items() if t.subscribers)
+def extra_topics(topics: Dict[str, Topic]) -> Tuple[str, ...]:
+    """Topics of ``topics`` that recorders and probes (``extra_subscribers``) subscribe to."""
+    return tuple(name for name, t in topics.items() if t.extra_readers)
+
+
+def graph_matches(topics: Dict[str, Topic], nodes: Sequence[str]):
+    """node status name -> (topic, matched subscribers it must report, + extra_subscribers?):
+    the writer side of every hop must be matched before sample 0, or the first samples are
+    lost."""
+    return {status_name(node): tuple((name, len(t.subscribers), t.extra_readers)
+                                     for name, t in topics.items() if t.publisher == node)
+            for node in nodes}
+
+
+def graph_topics(topics: Dict[str, Topic]):
+    """(topic, min publishers, min subscribers, who) - the endpoints the lock-step graph needs;
+    the plant's own topics name only their readers."""
+    return tuple((name, 1, len(t.subscribers),
+                  ', '.join(t.subscribers) if t.publisher == PLANT
+                  else f'{t.publisher} -> {", ".join(t.subscribers)}')
+                 for name, t in topics.items() if t.subscribers)
+
+
+#: :func:`extra_topics`, :func:`graph_matches` and :func:`graph_topics` of :data:`TOPICS`.
+EXTRA_TOPICS = extra_topics(TOPICS)
+GRAPH_MATCHES = graph_matches(TOPICS, GRAPH_NODES)
+GRAPH_TOPICS = graph_topics(TOPICS)
 
 
 def topic_docs(*topics: str):
@@ -406,3 +418,47 @@ class NodeTime:
         """Set the stale [s] and future [s] limits."""
         self.max_age_ns = round(max_age_s * NS_PER_S)
         self.max_lead_ns = round(max_lead_s * NS_PER_S)
+
+
+# ---- a generic over-actuated LTI plant (plant.kind: lti, thesis §4.4) ----
+#: Nodes of the lock-step graph of an lti plant besides the plant: plant_sim publishes y[k],
+#: the controller (LQG) u0[k], the allocator u[k] = u0[k] + Δu[k] (hfd_control.nodes.lti).
+LTI_GRAPH_NODES = ('controller', 'allocator')
+#: The graph's topics (the HFD's names); the channel names come from the scenario
+#: (:data:`LTI_CHANNELS`, ``core.mimo.loop.channel_names``), the units are the plant's.
+LTI_TOPICS: Dict[str, Topic] = {t.name: t for t in (
+    Topic(TOPIC_CLOCK, CLOCK_TYPE, PLANT, note='simulated time k*dt'),
+    Topic(TOPIC_JOINT_STATES, _JS, PLANT, ('controller',),
+          fields={'position': ('y', 'plant output')}, note='channels y1..ym', extra_readers=True),
+    Topic(TOPIC_NOMINAL_FORCE, _JS, 'controller', ('allocator',),
+          fields={'effort': ('u0', 'plant input')}, note='channels u1..un', extra_readers=True),
+    Topic(TOPIC_ALLOCATION, _JS, 'allocator', (), fields={'effort': ('du', 'plant input')},
+          note='channels u1..un', extra_readers=True),
+    Topic(TOPIC_FORCE_CMD, _JS, 'allocator', (PLANT,),
+          fields={'effort': ('u = u0 + du', 'plant input')}, note='channels u1..un',
+          extra_readers=True),
+    Topic(TOPIC_PROXY, _JS, 'allocator', (), fields={'effort': ('u_D', 'sqrt(W)')},
+          note='channels u_D1..u_Dr, PB only', extra_readers=True),
+    Topic(TOPIC_DISTURBANCE, _JS, PLANT, (), ('d',), {'effort': ('d', 'disturbance input')}),
+    Topic(TOPIC_DIAGNOSTICS, DIAGNOSTICS_TYPE, 'every node'),
+)}
+#: JointState topic -> the scenario's channel set its names come from (a field of
+#: ``core.mimo.loop.Channels``); the disturbance has the fixed name ``d``.
+LTI_CHANNELS = {TOPIC_JOINT_STATES: 'outputs', TOPIC_NOMINAL_FORCE: 'inputs',
+                TOPIC_ALLOCATION: 'inputs', TOPIC_FORCE_CMD: 'inputs', TOPIC_PROXY: 'proxy'}
+#: :func:`extra_topics`, :func:`graph_matches` and :func:`graph_topics` of :data:`LTI_TOPICS`.
+LTI_EXTRA_TOPICS = extra_topics(LTI_TOPICS)
+LTI_GRAPH_MATCHES = graph_matches(LTI_TOPICS, LTI_GRAPH_NODES)
+LTI_GRAPH_TOPICS = graph_topics(LTI_TOPICS)
+
+
+def lti_codecs(channels: Any) -> Dict[str, JointStateCodec]:
+    """Topic -> codec of every JointState topic of :data:`LTI_TOPICS`, its channels named from
+    ``channels`` (``core.mimo.loop.Channels``: ``inputs``, ``outputs``, ``proxy``)."""
+    out = {}
+    for name, t in LTI_TOPICS.items():
+        if t.msgtype == JOINT_STATE_TYPE:
+            names = tuple(getattr(channels, LTI_CHANNELS[name])) if name in LTI_CHANNELS \
+                else t.names
+            out[name] = JointStateCodec.of(t._replace(names=names))
+    return out

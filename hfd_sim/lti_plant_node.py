@@ -4,12 +4,13 @@ loop (:class:`hfd_control.core.mimo.loop.LtiPlantBlock`).
 
 Sample k: publishes /clock, /hfd/joint_states ``[y1..ym]`` = y[k] and /hfd/disturbance d[k];
 waits for /hfd/force_cmd ``[u1..un]`` stamped k (from the allocator node), then advances to
-k+1. Channels: :mod:`hfd_control.nodes.lti_messages`.
+k+1. Topics and channels: :data:`hfd_control.contract.LTI_TOPICS`.
 """
 from typing import Any
 
 from hfd_control.nodes import messages as m
-from hfd_control.nodes.lti_messages import lti_codecs
+from hfd_control.contract import (LTI_EXTRA_TOPICS, LTI_GRAPH_MATCHES, LTI_GRAPH_NODES,
+                                  LTI_GRAPH_TOPICS, lti_codecs)
 from hfd_sim.plant_node import PlantSimNode
 
 
@@ -18,27 +19,21 @@ class LtiPlantSimNode(PlantSimNode):
 
     PARAMS = [p._replace(default='allocator') if p.name == 'command_writer' else p
               for p in PlantSimNode.PARAMS]
-    GRAPH_NODES = ('controller', 'allocator')
-    GRAPH_TOPICS = (
-        (m.TOPIC_JOINT_STATES, 1, 1, 'plant_sim -> controller'),
-        (m.TOPIC_NOMINAL_FORCE, 1, 1, 'controller -> allocator'),
-        (m.TOPIC_FORCE_CMD, 1, 1, 'allocator -> plant_sim'),
-    )
-    GRAPH_MATCHES = {
-        'hfd/controller': ((m.TOPIC_NOMINAL_FORCE, 1, True),),
-        'hfd/allocator': ((m.TOPIC_FORCE_CMD, 1, True), (m.TOPIC_ALLOCATION, 0, True),
-                          (m.TOPIC_PROXY, 0, True)),
-    }
-    EXTRA_TOPICS = (m.TOPIC_JOINT_STATES, m.TOPIC_NOMINAL_FORCE, m.TOPIC_FORCE_CMD)
+    GRAPH_NODES = LTI_GRAPH_NODES
+    GRAPH_TOPICS = LTI_GRAPH_TOPICS
+    GRAPH_MATCHES = LTI_GRAPH_MATCHES
+    EXTRA_TOPICS = LTI_EXTRA_TOPICS
     CLOCK_READERS = 0
     COMMAND_PATH = f'the allocator, which needs {m.TOPIC_NOMINAL_FORCE} (controller)'
 
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
         super().__init__(loop=loop, **kwargs)
         codecs = lti_codecs(self.loop.channels)
-        self._output_codec = codecs.output
-        self.command_codec = codecs.command
-        self.disturbance_codec = codecs.disturbance
+        for codec in set(codecs.values()):
+            m.check_layout(codec)
+        self._output_codec = codecs[m.TOPIC_JOINT_STATES]
+        self.command_codec = codecs[m.TOPIC_FORCE_CMD]
+        self.disturbance_codec = codecs[m.TOPIC_DISTURBANCE]
 
     def state_readers(self) -> int:
         """Nobody but the controller reads y."""

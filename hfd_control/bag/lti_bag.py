@@ -3,7 +3,7 @@
 A bag recorded by ``python -m hfd_sim.run --scenario <lti file> --backend ros --record DIR``
 carries :func:`hfd_control.bag.run_data.lti_run_data`; the signals are read by sample index
 ``k = stamp / dt`` with the channel names of the scenario
-(:mod:`hfd_control.nodes.lti_messages`): y from ``/hfd/joint_states``, u0 from
+(:data:`hfd_control.contract.LTI_TOPICS`): y from ``/hfd/joint_states``, u0 from
 ``/hfd/nominal_force``, Δu from ``/hfd/allocation``, u from ``/hfd/force_cmd``, u_D from
 ``/hfd/proxy`` (PB). Table 4.1's columns (:func:`hfd_control.core.mimo.loop.loop_metrics`):
 ``max_dy`` against the offline run without allocation of the same scenario
@@ -18,15 +18,15 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from hfd_control import contract as c
 from hfd_control.bag.errors import BagReadError
 from hfd_control.bag.reader import BagReader
 from hfd_control.bag.run_data import lti_scenario_from_run_data
 
-#: topic -> (run key, codec field of lti_codecs); the first two must hold every sample once
-SIGNALS = {'/hfd/joint_states': ('y', 'output'), '/hfd/force_cmd': ('u', 'command'),
-           '/hfd/nominal_force': ('u0', 'nominal'), '/hfd/allocation': ('du', 'allocation'),
-           '/hfd/proxy': ('u_D', 'proxy')}
-REQUIRED = ('/hfd/joint_states', '/hfd/force_cmd')
+#: topic -> run key (run_per_sample's); the REQUIRED ones must hold every sample once
+SIGNALS = {c.TOPIC_JOINT_STATES: 'y', c.TOPIC_FORCE_CMD: 'u', c.TOPIC_NOMINAL_FORCE: 'u0',
+           c.TOPIC_ALLOCATION: 'du', c.TOPIC_PROXY: 'u_D'}
+REQUIRED = (c.TOPIC_JOINT_STATES, c.TOPIC_FORCE_CMD)
 
 
 class LtiBagRun(NamedTuple):
@@ -56,14 +56,13 @@ def load_lti_run(path: str | Path) -> LtiBagRun:
     """
     from hfd_control.core.mimo.loop import system_channels
     from hfd_control.core.mimo.simulation import build_system
-    from hfd_control.nodes.lti_messages import lti_codecs
 
     with BagReader(path) as bag:
         sc, allocator = lti_scenario_from_run_data(bag.run_data())
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')          # scipy's BadCoefficients on W_d's tf2ss
             system = build_system(sc)
-        codecs = lti_codecs(system_channels(system))
+        codecs = c.lti_codecs(system_channels(system))
         n, dt_ns = sc.n_steps, round(sc.dt * 1e9)
         present = set(bag.topics())
         missing = [t for t in REQUIRED if t not in present]
@@ -72,19 +71,17 @@ def load_lti_run(path: str | Path) -> LtiBagRun:
         wanted = [t for t in SIGNALS if t in present]
         arrays, counts = {}, {}
         for topic in wanted:
-            key, field = SIGNALS[topic]
-            arrays[key] = np.full((n, len(getattr(codecs, field).names)), np.nan)
+            arrays[SIGNALS[topic]] = np.full((n, len(codecs[topic].names)), np.nan)
             counts[topic] = np.zeros(n, dtype=np.int64)
         for raw in bag.messages(wanted):
-            key, field = SIGNALS[raw.topic]
-            reason, stamp, values = getattr(codecs, field).decode(raw.data)
+            reason, stamp, values = codecs[raw.topic].decode(raw.data)
             if reason is not None:
                 raise BagReadError(f'{path}: a {raw.topic} message is {reason} for the '
                                    f'channels of the scenario')
             k, rest = divmod(stamp, dt_ns)
             if rest or not 0 <= k < n:
                 continue
-            arrays[key][k] = values
+            arrays[SIGNALS[raw.topic]][k] = values
             counts[raw.topic][k] += 1
         messages = dict(sorted(bag.message_counts().items()))
     for topic in REQUIRED:

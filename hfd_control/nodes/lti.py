@@ -5,7 +5,8 @@ Sample k: ``plant_sim`` publishes y[k] -> ``controller`` (the LQG) publishes u0[
 publishes it on /hfd/force_cmd (and Δu, u_D for recorders), then updates with u[k] ->
 ``plant_sim`` advances to k+1. Each node calls its block of the core loop
 (:mod:`hfd_control.core.mimo.loop`) exactly as :func:`~hfd_control.core.mimo.loop.run_per_sample`
-does, so the graph gives the offline reference bit for bit. Channels: :mod:`.lti_messages`.
+does, so the graph gives the offline reference bit for bit. Topics and channels:
+:data:`hfd_control.contract.LTI_TOPICS`.
 
 The nodes take the blocks of a loop built by the in-process runner (``hfd_sim.lti_graph``).
 """
@@ -17,7 +18,7 @@ from sensor_msgs.msg import JointState
 from hfd_control.core.errors import ConfigError
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import HfdNode
-from hfd_control.nodes.lti_messages import lti_codecs
+from hfd_control.contract import lti_codecs
 
 
 class LtiNode(HfdNode):
@@ -30,6 +31,8 @@ class LtiNode(HfdNode):
                               f'got no loop')
         super().__init__(name, loop=loop, **kwargs)
         self.codecs = lti_codecs(loop.channels)
+        for codec in set(self.codecs.values()):
+            m.check_layout(codec)
         self.counters.state = 'running'
 
 
@@ -40,16 +43,18 @@ class LtiControllerNode(LtiNode):
         super().__init__('controller', loop=loop, **kwargs)
         self.controller = self.loop.controller
         self._pub = self.sampled_publisher(m.TOPIC_NOMINAL_FORCE)
+        self._y = self.codecs[m.TOPIC_JOINT_STATES]
+        self._u0 = self.codecs[m.TOPIC_NOMINAL_FORCE]
         self._gate = self.gate()
         self.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_output,
                                  m.SAMPLED_QOS, raw=True)
 
     def _on_output(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_JOINT_STATES, self.codecs.output, self._gate, data)
+        got = self.receive(m.TOPIC_JOINT_STATES, self._y, self._gate, data)
         if got is None:
             return
         t_ns, y = got
-        self._pub.publish(self.codecs.nominal.encode(t_ns, *self.controller.step(y)))
+        self._pub.publish(self._u0.encode(t_ns, *self.controller.step(y)))
 
 
 class LtiAllocatorNode(LtiNode):
@@ -62,20 +67,23 @@ class LtiAllocatorNode(LtiNode):
         self._pub_du = self.sampled_publisher(m.TOPIC_ALLOCATION)
         self._proxy = hasattr(self.allocator, 'proxy')
         self._pub_proxy = self.sampled_publisher(m.TOPIC_PROXY)
+        c = self.codecs
+        self._u0, self._u = c[m.TOPIC_NOMINAL_FORCE], c[m.TOPIC_FORCE_CMD]
+        self._du, self._ud = c[m.TOPIC_ALLOCATION], c[m.TOPIC_PROXY]
         self._gate = self.gate()
         self.create_subscription(JointState, m.TOPIC_NOMINAL_FORCE, self._on_nominal,
                                  m.SAMPLED_QOS, raw=True)
 
     def _on_nominal(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_NOMINAL_FORCE, self.codecs.nominal, self._gate, data)
+        got = self.receive(m.TOPIC_NOMINAL_FORCE, self._u0, self._gate, data)
         if got is None:
             return
         t_ns, u0 = got
         du = self.allocator.output()
         u = np.add(u0, du)
-        self._pub_u.publish(self.codecs.command.encode(t_ns, *u))
+        self._pub_u.publish(self._u.encode(t_ns, *u))
         if self._pub_du.get_subscription_count():
-            self._pub_du.publish(self.codecs.allocation.encode(t_ns, *du))
+            self._pub_du.publish(self._du.encode(t_ns, *du))
         self.allocator.update(u)
         if self._proxy and self._pub_proxy.get_subscription_count():
-            self._pub_proxy.publish(self.codecs.proxy.encode(t_ns, *self.allocator.proxy))
+            self._pub_proxy.publish(self._ud.encode(t_ns, *self.allocator.proxy))
