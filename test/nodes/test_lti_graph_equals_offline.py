@@ -92,6 +92,16 @@ def test_recorded_bag_is_read_by_analyze(ros, system, tmp_path, capfd):
     assert analyze.main([str(bag), '--no-progress']) == 0
     text = capfd.readouterr().out
     assert 'thesis_4_4_sine (lti), pb, 1000 samples' in text and 'P3' in text
+    # and without ROS (the bag layer reads the contract, not the nodes)
+    import subprocess
+    import sys
+    code = ('import sys; sys.modules["rclpy"] = None\n'
+            'from hfd_control import analyze\n'
+            f'sys.exit(analyze.main([{str(bag)!r}, "--json", "--no-progress"]))\n')
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)['P_W'] == res['P_W']
 
 
 @pytest.mark.parametrize('argv,message', [
