@@ -7,7 +7,7 @@ Each bag recorded by ``python -m hfd_sim.run --record DIR`` carries its run desc
 from ``/hfd/reference`` (y_d), ``/hfd/joint_states`` (z), ``/hfd/nominal_force`` (u0),
 ``/hfd/force_cmd`` (u), ``/hfd/allocation`` and ``/hfd/allocation_applied`` (v, v̂),
 ``/hfd/proxy`` (u_D0, u_D) and ``/hfd/disturbance`` (d), and the metrics are computed by the same
-function as the run's own JSON (:func:`hfd_control.core.simulation.result_metrics`), so they agree
+function as the run's own JSON (:func:`hfd_control.core.simulation.run_metrics`), so they agree
 to rounding. Keys that are not signals: ``wall_s`` is the span of the receive times of
 ``/hfd/force_cmd`` [s]; ``K_AL`` comes from the scenario's allocator design;
 ``infeasible_samples`` and the raw-limit counters from the saturation node's last
@@ -193,17 +193,14 @@ def _fast_decoders() -> dict[str, tuple[Any, str, int]]:
 
 
 def run_metrics(run: BagRun) -> dict[str, Any]:
-    """The run's JSON metrics from its bag (same keys as ``hfd_sim.run``'s JSON)."""
+    """The run's JSON metrics from its bag (same keys as ``hfd_sim.run``'s JSON, assembled by
+    the same :func:`hfd_control.core.simulation.run_metrics`; no allocator counters)."""
     from hfd_control.core.allocator_design import design_pb
-    from hfd_control.core.simulation import result_metrics
+    from hfd_control.core.simulation import run_metrics as assemble
 
     sc = run.scenario
-    out = result_metrics(sc, run.log)
-    out['wall_s'] = run.wall_s
-    if sc.allocator == 'pb':
-        out['K_AL'] = design_pb(sc.plant, sc.motors, sc.pb).k_al
-    out.update(run.counters)
-    return out
+    k_al = design_pb(sc.plant, sc.motors, sc.pb).k_al if sc.allocator == 'pb' else None
+    return assemble(sc, run.log, run.wall_s, run.counters, k_al=k_al)
 
 
 def plot_runs(runs: list[BagRun], outdir: str | Path) -> list[Path]:

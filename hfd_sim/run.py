@@ -4,7 +4,9 @@
 [--controller pid|full|ee_direct|ee_indirect]``.
 
 Without ``--allocator`` the four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N),
-then the optimal allocator without and with the ±100 N limit.
+then the optimal allocator without and with the ±100 N limit. An offline row's ``wall_s`` is its
+sample loop, timed here (:func:`run_offline_timed`); a graph row's is the runner's
+(:mod:`hfd_sim.graph`).
 """
 from __future__ import annotations
 
@@ -12,13 +14,13 @@ import argparse
 import json
 import sys
 import time
-from typing import List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 from hfd_control.bag.errors import BagError
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
 from hfd_control.core.scenario import ALLOCATORS, load_scenario
-from hfd_control.core.simulation import run_offline
+from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
 from hfd_sim.signals import Interrupted, stop_on_signals
 
 # thesis Table 3.2 (simulation): max err, RMS err [µm], P1, P2, P_total [W]
@@ -171,7 +173,7 @@ def main(argv=None) -> int:
                 if sc.n_steps > LONG_RUN_SAMPLES:
                     print(f'  {label}: {estimate}', file=sys.stderr)
                 if args.backend == 'offline':
-                    m = run_offline(sc).metrics
+                    m = run_offline_timed(sc)
                 else:
                     from hfd_sim.graph import run_ros
                     record = None
@@ -201,6 +203,17 @@ def main(argv=None) -> int:
     else:
         print(format_table(results))
     return 0
+
+
+def run_offline_timed(sc) -> Dict[str, Any]:
+    """The offline core run of ``sc`` (its JSON object); ``wall_s`` [s] = the sample loop
+    alone, timed here (the core reads no clock): building the blocks, the saturation
+    handler's calibration and the metrics are outside it."""
+    loop = offline_loop(sc)
+    t0 = time.perf_counter()
+    log = run_loop(loop)
+    wall = time.perf_counter() - t0
+    return loop_metrics(loop, log, wall)
 
 
 def _check_new_bag(path: str) -> None:

@@ -9,14 +9,17 @@ One sample ``k`` (SPEC §4)::
     u1, u2, v̂ = saturation.step(*u0, v)      # u[k]
     allocator.update(*u0, u1, u2, v̂)
     plant.update(u1, u2, d[k])               # integrate to k+1
+
+A run's JSON object is assembled by :func:`run_metrics` alone, whoever made the run (this loop,
+the node graph, a bag read back by ``hfd_control.analyze``): the metrics of its
+:class:`SampleLog` plus the counters. The core reads no clock; ``wall_s`` is the runner's.
 """
 from __future__ import annotations
 
 import dataclasses
 import functools
-import time
 from dataclasses import dataclass
-from typing import Callable, Dict, Optional
+from typing import Callable, Dict, Mapping, Optional
 
 import numpy as np
 
@@ -217,7 +220,7 @@ def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) 
 
 
 def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:
-    """The run's JSON metrics (without ``wall_s``)."""
+    """The metrics of the run's signals ``log`` (the first keys of :func:`run_metrics`)."""
     m = compute_metrics(sc, log.t, log.y_d, log.z[:, 1], log.u,
                         proxy=log.proxy[:, 1] if sc.allocator == 'pb' else None, plant=plant)
     head = {'allocator': sc.allocator, 'force_limit_N': sc.saturation.force_limit,
@@ -249,21 +252,52 @@ def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None
     return float(causal_limit(sc, log.u0, log.d, plant, info_lag=LOOP_INFO_LAG)['P_causal_W'])
 
 
-def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> RunResult:
-    """Build the loop, run it, and compute the metrics (``wall_s`` = loop time only)."""
+def offline_loop(sc) -> Loop:
+    """:func:`build_loop` with the blocks a node builds on first use built now (the saturation
+    handler with its forecast calibration, a Ch. 2 state feedback design): what a runner does
+    before it starts its clock, so that a timed :func:`run_loop` is the loop alone."""
     loop = build_loop(sc)
-    loop.saturation                  # built (and calibrated) outside the timed loop
+    loop.saturation                  # built (and calibrated) on first use
     loop.controller                  # so is a Ch. 2 state feedback (designed on first use)
-    t0 = time.perf_counter()
+    return loop
+
+
+def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> RunResult:
+    """Build the loop, run it, and compute the metrics. ``wall_s`` is None: the core reads no
+    clock; the runner times the loop (``hfd_sim.run.run_offline_timed``)."""
+    loop = offline_loop(sc)
     log = run_loop(loop, progress)
-    wall = time.perf_counter() - t0
-    metrics = result_metrics(sc, log, loop.plant)
-    metrics['wall_s'] = wall
-    if loop.design is not None:
-        metrics['K_AL'] = loop.design.k_al
-    metrics.update(saturation_counters(loop.saturation))
-    metrics.update(allocator_counters(loop.allocator))
-    return RunResult(metrics=metrics, log=log)
+    return RunResult(metrics=loop_metrics(loop, log, None), log=log)
+
+
+def run_metrics(sc, log: SampleLog, wall_s: Optional[float], saturation: Mapping[str, object],
+                allocator: Optional[Mapping[str, object]] = None, k_al: Optional[float] = None,
+                plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:
+    """The run's JSON object, assembled in this one place for every way a run is made (offline,
+    the node graph in one process or one per node, a bag read back by ``hfd_control.analyze``):
+    :func:`result_metrics` of the signals, ``wall_s`` [s] as the runner measured it,
+    ``K_AL`` (PB), the saturation handler's counters (:data:`SATURATION_COUNTERS`) and the
+    optimal allocator's (:func:`allocator_counters`)."""
+    out = result_metrics(sc, log, plant)
+    out['wall_s'] = wall_s
+    if k_al is not None:
+        out['K_AL'] = k_al
+    out.update(saturation)
+    out.update(allocator or {})
+    return out
+
+
+def loop_metrics(loop: Loop, log: SampleLog, wall_s: Optional[float],
+                 saturation: Optional[Mapping[str, object]] = None,
+                 allocator: Optional[Mapping[str, object]] = None) -> Dict[str, object]:
+    """:func:`run_metrics` of a run of ``loop``'s blocks: ``K_AL`` from its design, the
+    counters read off its saturation handler and allocator unless given (a graph of node
+    processes has them from their diagnostics, not from blocks of this process)."""
+    return run_metrics(
+        loop.scenario, log, wall_s,
+        saturation_counters(loop.saturation) if saturation is None else saturation,
+        allocator_counters(loop.allocator) if allocator is None else allocator,
+        k_al=None if loop.design is None else loop.design.k_al, plant=loop.plant)
 
 
 def allocator_counters(alloc) -> Dict[str, object]:

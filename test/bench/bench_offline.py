@@ -4,11 +4,11 @@ Run: ``make bench`` (or ``.venv/bin/python test/bench/bench_offline.py``).
 Goal (issue 2): ratio < 0.25. Figures, not a timed assertion: machines are shared and noisy.
 """
 from hfd_control.core.scenario import load_scenario
-from hfd_control.core.simulation import run_offline
+from hfd_sim.run import run_offline_timed
 
 
 def _report(label, sc, goal=''):
-    walls = sorted(run_offline(sc).metrics['wall_s'] for _ in range(3))
+    walls = sorted(run_offline_timed(sc)['wall_s'] for _ in range(3))
     sim = sc.n_steps * sc.dt
     print(f'\noffline {label}, {sc.n_steps} samples at {sc.rate_hz:g} Hz: wall {walls[0]:.3f} s '
           f'(best of 3), simulated {sim:.2f} s, wall/simulated = {walls[0] / sim:.3f}{goal}, '

@@ -14,6 +14,7 @@ from hfd_control.core.optimal import OptimalAllocator
 from hfd_control.core.saturation import RawForceGovernor
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import run_offline
+from hfd_sim.run import run_offline_timed
 
 _SPENT = {'output': [0.0, 0], 'update': [0.0, 0], 'govern': [0.0, 0]}
 
@@ -45,7 +46,7 @@ def _reset():
 def main():
     sc = load_scenario(allocator='optimal')
     sim = sc.n_steps * sc.dt
-    walls = {a: min(run_offline(load_scenario(allocator=a)).metrics['wall_s'] for _ in range(3))
+    walls = {a: min(run_offline_timed(load_scenario(allocator=a))['wall_s'] for _ in range(3))
              for a in ('optimal', 'pb')}
     for a, w in walls.items():
         print(f'offline {a:7s} loop, {sc.n_steps} samples at {sc.rate_hz:g} Hz: wall {w:.3f} s '

@@ -15,7 +15,7 @@ import pytest
 
 from hfd_control.core.simulation import run_offline
 from hfd_control.nodes import messages as m
-from hfd_sim import graph
+from hfd_sim import inprocess
 from hfd_sim.graph import SimulationError, run_inprocess
 from node_helpers import short_scenario
 
@@ -87,16 +87,31 @@ class Outsider:
         self.node.destroy_node()
 
 
-@pytest.fixture
-def applied(monkeypatch):
-    """Every (u1, u2) the plant is updated with, in order."""
-    log = []
-    real = graph._RecPlant.update
+class _LoggedPlant:
+    """The plant, also appending every (u1, u2) it is updated with to ``applied``."""
+
+    def __init__(self, block, applied):
+        self._b, self._applied = block, applied
 
     def update(self, u1, u2, d):
-        log.append((u1, u2))
-        real(self, u1, u2, d)
-    monkeypatch.setattr(graph._RecPlant, 'update', update)
+        self._applied.append((u1, u2))
+        self._b.update(u1, u2, d)
+
+    def __getattr__(self, name):
+        return getattr(self._b, name)
+
+
+@pytest.fixture
+def applied(monkeypatch):
+    """Every (u1, u2) the plant of an in-process run is updated with, in order."""
+    log = []
+    build_loop = inprocess.build_loop
+
+    def build(sc):
+        loop = build_loop(sc)
+        loop.plant = _LoggedPlant(loop.plant, log)
+        return loop
+    monkeypatch.setattr(inprocess, 'build_loop', build)
     return log
 
 
