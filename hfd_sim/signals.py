@@ -8,8 +8,8 @@ callback may be running: an exception raised there is logged FATAL by rclpy and 
 being written), at the runner's next :func:`check_stop`. The runner's ``finally`` blocks then
 stop every child (SIGINT, a bounded wait, then SIGKILL: ``hfd_sim.processes.stop_processes``)
 and finish the bag, and the command prints one line. Further signals during that clean-up are
-counted and ignored (it is bounded: ``STOP_WAIT_S`` for the children, the recorder's drain), so a second
-Ctrl-C cannot leave a half-written bag.
+counted and ignored (it is bounded: ``STOP_WAIT_S`` for the children, the recorder's drain), so
+a second Ctrl-C cannot leave a half-written bag.
 
 rclpy installs its own signal handlers only for the default context; the runners use their own
 ``Context``, so nothing here competes with rclpy.
