@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -129,8 +130,18 @@ def test_sigterm_offline_run_is_one_line():
     proc = subprocess.Popen([sys.executable, '-m', 'hfd_sim.run', '--allocator', 'none',
                              '--duration', '120'], cwd=REPO, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
-    took, out, err = finish(proc, signal.SIGTERM)
+    # the estimate line is printed once the handlers are installed (a fixed sleep raced the
+    # imports, 3.8-5.4 s on the loaded test machine); then the loop runs
+    first = []
+    reader = threading.Thread(target=lambda: first.append(proc.stderr.readline()), daemon=True)
+    reader.start()
+    reader.join(timeout=60.0)
+    if not first:
+        proc.kill()
+        raise AssertionError('no estimate line from the runner within 60 s')
+    time.sleep(0.5)
+    took, out, rest = finish(proc, signal.SIGTERM)
+    err = first[0] + rest
     print(f'\nSIGTERM offline -> exit in {took:.2f} s; {err.strip()}')
     assert proc.returncode == 128 + signal.SIGTERM and out == ''
     lines = err.strip().splitlines()
