@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import ConfigError
 from .lti import DiscreteStateSpace
 
 
@@ -68,7 +69,8 @@ class SmbAllocator:
 class ProxyAllocator:
     """Proxy-based allocator as one discrete linear system plus model-recovery anti-windup.
 
-    Blocks (all discrete, built by :mod:`hfd_control.core.design`):
+    Blocks (all discrete, built by
+    :func:`~hfd_control.core.allocator_design.discrete_pb_blocks`):
 
     * ``beta``  — ``[β2, −β1]``: 2 inputs (u1, u2) → proxy; used on ``u0`` and on ``u``;
     * ``hff``   — ``H_ff`` of eq. (3.43) (ZPETC with ``H0``), input ``u_D0``;
@@ -78,6 +80,8 @@ class ProxyAllocator:
     Anti-windup (model recovery, Zaccarian & Teel): when the handler applies ``v̂ ≠ v``, the
     proxy fed to ``H_fb`` is that of the unsaturated forces, ``u + N(z)(v − v̂)``, so the
     integrating ``H_fb`` does not wind up; without saturation it is the measured ``u_D``.
+    The joined system is :attr:`system` (:func:`proxy_allocator_system`); per update one
+    product ``[x; U] → [x⁺; u_D0; u_D]``.
     """
 
     kind = 'pb'
@@ -86,51 +90,14 @@ class ProxyAllocator:
                  hfb: DiscreteStateSpace, null: DiscreteStateSpace, anti_windup: bool = True):
         self.blocks = dict(beta=beta, hff=hff, hfb=hfb, null=null)
         self.anti_windup = anti_windup
-        nb, nf, nh = beta.n_states, hff.n_states, hfb.n_states
-        nn = null.n_states if anti_windup else 0
-        nba = nb if anti_windup else 0
-        # state X = [x_beta(u0), x_beta(u), x_ff, x_fb, x_null(aw), x_beta(aw)]
-        n = 2 * nb + nf + nh + nn + nba
-        sb0, sb, sf, sh = slice(0, nb), slice(nb, 2 * nb), slice(2 * nb, 2 * nb + nf), \
-            slice(2 * nb + nf, 2 * nb + nf + nh)
-        sn = slice(sh.stop, sh.stop + nn)
-        sba = slice(sn.stop, n)
-        # inputs U = [u0_1, u0_2, u1, u2, dv] with dv = v − v̂
-        A = np.zeros((n, n))
-        B = np.zeros((n, 5))
-        Cb, Db = beta.C, beta.D                   # 1x nb, 1x2
-        # beta filters
-        A[sb0, sb0] = beta.A
-        B[sb0, 0:2] = beta.B
-        A[sb, sb] = beta.A
-        B[sb, 2:4] = beta.B
-        # H_ff driven by u_D0 = Cb x_b0 + Db u0
-        A[sf, sf] = hff.A
-        A[sf, sb0] = hff.B @ Cb
-        B[sf, 0:2] = hff.B @ Db
-        if anti_windup:  # copy: du = N(z) dv; proxy_aw = beta(du)
-            A[sn, sn] = null.A
-            B[sn, 4:5] = null.B
-            A[sba, sba] = beta.A
-            A[sba, sn] = beta.B @ null.C          # null has D = 0
-        # H_fb driven by u_D + proxy_aw (the proxy of u + N (v − v̂))
-        A[sh, sh] = hfb.A
-        A[sh, sb] = hfb.B @ Cb
-        B[sh, 2:4] = hfb.B @ Db
-        if anti_windup:
-            A[sh, sba] = hfb.B @ Cb
-            A[sh, sn] = hfb.B @ Db @ null.C
-        Cv = np.zeros(n)
-        Cv[sf] = hff.C[0]
-        Cv[sh] = hfb.C[0]
-        Cp = np.zeros((2, n))
-        Cp[0, sb0] = Cb[0]
-        Cp[1, sb] = Cb[0]
-        Dp = np.zeros((2, 5))
-        Dp[0, 0:2] = Db[0]
-        Dp[1, 2:4] = Db[0]
-        self._Cv = Cv
-        self._M = np.block([[A, B], [Cp, Dp]])        # one product per update
+        system = proxy_allocator_system(beta, hff, hfb, null, anti_windup)
+        if np.any(system.D[0] != 0):
+            raise ConfigError('the proxy allocator\'s H_ff and H_fb must be strictly proper '
+                              '(v[k] comes from the state after k-1), got a feedthrough')
+        self.system = system
+        n = system.n_states
+        self._Cv = system.C[0].copy()
+        self._M = np.block([[system.A, system.B], [system.C[1:], system.D[1:]]])
         self._n = n
         self._xU = np.zeros(n + 5)
         self.x = np.zeros(n)
@@ -154,3 +121,45 @@ class ProxyAllocator:
         self.x = np.zeros_like(self.x)
         self._v = 0.0
         self.proxy = (0.0, 0.0)
+
+
+def proxy_allocator_system(beta: DiscreteStateSpace, hff: DiscreteStateSpace,
+                           hfb: DiscreteStateSpace, null: DiscreteStateSpace,
+                           anti_windup: bool = True) -> DiscreteStateSpace:
+    """The proxy allocator as one block: inputs ``U = [u0_1, u0_2, u1, u2, dv]`` [N] with
+    ``dv = v − v̂``, outputs ``[v, u_D0, u_D]`` [N] (eq. 3.2, 3.21)::
+
+        v = H_ff β(u0) + H_fb (β(u) + β(N dv)),   u_D0 = β(u0),   u_D = β(u)
+
+    (the ``β(N dv)`` term, the anti-windup copy, only with ``anti_windup``; ``null`` must be
+    strictly proper). States ``[x_β(u0), x_β(u), x_ff, x_fb, x_N(dv), x_β(N dv)]``: the order
+    of the hand-written matrices this replaced, so every run stays bit-identical.
+    """
+    dt = beta.dt
+    one = DiscreteStateSpace.static([[1.0]], dt)
+    # u0 -> [u_D0, H_ff u_D0]; states [b0, f]
+    ff = beta.series(one.stack_outputs(hff))
+    if anti_windup:
+        # [u, du] -> [u_D, H_fb (u_D + β du)]; states [b, ba, h]
+        hfb_of_sum = DiscreteStateSpace.static([[1.0, 1.0]], dt).series(hfb)
+        fb = beta.append(beta).series(
+            DiscreteStateSpace.static([[1.0, 0.0]], dt).stack_outputs(hfb_of_sum))
+        # [u, dv] -> [u, du = N dv] -> ...; states [n, b, ba, h]
+        fb = DiscreteStateSpace.static(np.eye(2), dt).append(null).series(fb)
+        composed = (('b0', beta), ('f', hff), ('n', null), ('b', beta), ('ba', beta),
+                    ('h', hfb))
+    else:
+        # [u, dv] -> [u_D, H_fb u_D], dv unused; states [b, h]
+        fb = beta.series(one.stack_outputs(hfb)).append(
+            DiscreteStateSpace.static(np.zeros((0, 1)), dt))
+        composed = (('b0', beta), ('f', hff), ('b', beta), ('h', hfb))
+    # [u_D0, v_ff, u_D, v_fb] -> [v, u_D0, u_D]
+    pick = DiscreteStateSpace.static([[0.0, 1.0, 0.0, 1.0], [1.0, 0.0, 0.0, 0.0],
+                                      [0.0, 0.0, 1.0, 0.0]], dt)
+    start, where = 0, {}
+    for name, block in composed:
+        where[name] = start + np.arange(block.n_states)
+        start += block.n_states
+    order = np.concatenate([where[name] for name in ('b0', 'b', 'f', 'h', 'n', 'ba')
+                            if name in where])
+    return ff.append(fb).series(pick).reorder_states(order)

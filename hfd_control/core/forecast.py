@@ -28,32 +28,15 @@ from .errors import DesignError
 from .lti import DiscreteStateSpace
 
 
-def null_and_lowpass(null: DiscreteStateSpace, lowpass2: DiscreteStateSpace):
-    """``(A, B, C, D)`` of ``w = (u0_1, u0_2, v) → [u; F(u)]``, ``u = u0 + N v``.
-
-    States ``[x_N; x_F]``; ``lowpass2`` is ``F`` on both channels (2 in, 2 out).
-    """
-    nN, nF = null.n_states, lowpass2.n_states
-    CN, DN = null.C, null.D[:, 0]
-    A = np.zeros((nN + nF, nN + nF))
-    A[:nN, :nN] = null.A
-    A[nN:, :nN] = lowpass2.B @ CN
-    A[nN:, nN:] = lowpass2.A
-    B = np.zeros((nN + nF, 3))
-    B[:nN, 2] = null.B[:, 0]
-    B[nN:, :2] = lowpass2.B
-    B[nN:, 2] = lowpass2.B @ DN
-    Cu = np.hstack([CN, np.zeros((2, nF))])
-    Du = np.hstack([np.eye(2), DN[:, None]])
-    C = np.vstack([Cu, np.hstack([lowpass2.D @ CN, lowpass2.C])])
-    D = np.vstack([Du, lowpass2.D @ Du])
-    return A, B, C, D
+def forces(null: DiscreteStateSpace) -> DiscreteStateSpace:
+    """``w = (u0_1, u0_2, v) → u = u0 + N v`` (states ``x_N``)."""
+    return DiscreteStateSpace.static(np.eye(2), null.dt).stack_inputs(null)
 
 
 def pipeline(null: DiscreteStateSpace, lowpass2: DiscreteStateSpace) -> DiscreteStateSpace:
-    """``w = (u0_1, u0_2, v) → F(u0 + N v)`` as one block (states ``[x_N; x_F]``)."""
-    A, B, C, D = null_and_lowpass(null, lowpass2)
-    return DiscreteStateSpace(A, B, C[2:], D[2:], null.dt)
+    """``w = (u0_1, u0_2, v) → F(u0 + N v)`` as one block (states ``[x_N; x_F]``);
+    ``lowpass2`` is ``F`` on both channels (2 in, 2 out)."""
+    return forces(null).series(lowpass2)
 
 
 class PipelineForecaster:

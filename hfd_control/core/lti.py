@@ -3,16 +3,34 @@
 A block holds ``x[k+1] = A x[k] + B u[k]``, ``y[k] = C x[k] + D u[k]``. Matrices are built once
 for a fixed sample time; the per-sample path does one matrix-vector product on a preallocated
 buffer and checks nothing (inputs are validated where they enter the system).
+
+Blocks are joined into one block, with the conventions of python-control's ``bdalg`` (states
+of the first block first; checked against ``control.series`` / ``parallel`` / ``feedback`` /
+``append`` / ``interconnect`` in ``test/core/test_lti.py``):
+
+* :meth:`~DiscreteStateSpace.series` — ``self`` then ``other`` (``control.series(self, other)``);
+* :meth:`~DiscreteStateSpace.parallel` — one input, outputs added;
+* :meth:`~DiscreteStateSpace.feedback` — ``other`` in the feedback path, sign −1 by default;
+* :meth:`~DiscreteStateSpace.append` — inputs and outputs stacked (block diagonal);
+* :meth:`~DiscreteStateSpace.stack_outputs` — one input, outputs stacked;
+* :meth:`~DiscreteStateSpace.stack_inputs` — inputs stacked, outputs added;
+* :meth:`~DiscreteStateSpace.static` — a gain ``y = D u`` (no state), e.g. a selector or a sum;
+* :meth:`~DiscreteStateSpace.reorder_states` — the same block with its states permuted.
+
+A join checks that the sample times are equal and that the signal counts fit, and raises
+:class:`~.errors.ConfigError` (a ``ValueError``) naming the join, what did not match and what it
+must be. The products are those of the block formulas (e.g. ``B2 C1`` of a series), nothing
+else, so a join of blocks is bit-identical to the same formulas written out by hand.
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 from scipy import signal
 from scipy.linalg import matrix_balance
 
-from .errors import DesignError
+from .errors import ConfigError, DesignError
 
 
 class DiscreteStateSpace:
@@ -58,9 +76,106 @@ class DiscreteStateSpace:
         A, B, C, D = tf_to_ss(num, den)
         return cls(A, B, C, D, dt)
 
+    @classmethod
+    def static(cls, D, dt: float) -> 'DiscreteStateSpace':
+        """A gain ``y[k] = D u[k]`` without state (``D``: ny × nu)."""
+        D = np.atleast_2d(np.asarray(D, dtype=float))
+        ny, nu = D.shape
+        return cls(np.zeros((0, 0)), np.zeros((0, nu)), np.zeros((ny, 0)), D, dt)
+
     def copy(self) -> 'DiscreteStateSpace':
         """A fresh block with the same matrices and a zero state."""
         return DiscreteStateSpace(self.A, self.B, self.C, self.D, self.dt)
+
+    # -- joins (python-control's bdalg conventions; states of ``self`` first) --------------------
+    def series(self, other: 'DiscreteStateSpace') -> 'DiscreteStateSpace':
+        """``self`` then ``other``: ``y = other(self(u))`` (``control.series(self, other)``).
+
+        .. math:: A = \\begin{bmatrix} A_1 & 0 \\\\ B_2 C_1 & A_2 \\end{bmatrix},\\;
+                  B = \\begin{bmatrix} B_1 \\\\ B_2 D_1 \\end{bmatrix},\\;
+                  C = [D_2 C_1,\\; C_2],\\; D = D_2 D_1
+        """
+        _check_join('series', self, other, 'the first block\'s outputs', self.n_outputs,
+                    'the second block\'s inputs', other.n_inputs)
+        n1 = self.n_states
+        A = _block_diagonal(self.A, other.A)
+        A[n1:, :n1] = other.B @ self.C
+        B = np.vstack([self.B, other.B @ self.D])
+        C = np.hstack([other.D @ self.C, other.C])
+        return DiscreteStateSpace(A, B, C, other.D @ self.D, self.dt)
+
+    def parallel(self, other: 'DiscreteStateSpace') -> 'DiscreteStateSpace':
+        """One input to both, outputs added: ``y = self(u) + other(u)`` (``control.parallel``)."""
+        _check_join('parallel', self, other, 'the first block\'s inputs', self.n_inputs,
+                    'the second block\'s inputs', other.n_inputs)
+        _check_join('parallel', self, other, 'the first block\'s outputs', self.n_outputs,
+                    'the second block\'s outputs', other.n_outputs)
+        return DiscreteStateSpace(_block_diagonal(self.A, other.A), np.vstack([self.B, other.B]),
+                                  np.hstack([self.C, other.C]), self.D + other.D, self.dt)
+
+    def feedback(self, other: Optional['DiscreteStateSpace'] = None,
+                 sign: float = -1.0) -> 'DiscreteStateSpace':
+        """``y = self(u + sign · other(y))`` (``control.feedback(self, other, sign)``);
+        ``other`` None: unit feedback ``y → u`` (``self`` square).
+
+        With feedthrough the loop is solved algebraically, ``E = (I − sign D2 D1)⁻¹``; a singular
+        ``I − sign D2 D1`` (an ill-posed algebraic loop) raises :class:`~.errors.DesignError`.
+        """
+        if other is None:
+            other = DiscreteStateSpace.static(np.eye(self.n_outputs), self.dt)
+        _check_join('feedback', self, other, 'the forward block\'s outputs', self.n_outputs,
+                    'the feedback block\'s inputs', other.n_inputs)
+        _check_join('feedback', self, other, 'the feedback block\'s outputs', other.n_outputs,
+                    'the forward block\'s inputs', self.n_inputs)
+        A1, B1, C1, D1 = self.A, self.B, self.C, self.D
+        A2, B2, C2, D2 = other.A, other.B, other.C, other.D
+        F = np.eye(self.n_inputs) - sign * D2 @ D1
+        if np.linalg.matrix_rank(F) < self.n_inputs:
+            raise DesignError('feedback: I - sign D2 D1 is singular (an algebraic loop without '
+                              'a solution); the loop needs a strictly proper block or '
+                              'feedthroughs whose product is not the identity')
+        E_D2, E_C2 = np.hsplit(np.linalg.solve(F, np.hstack([D2, C2])), [other.n_inputs])
+        T1 = np.eye(self.n_outputs) + sign * D1 @ E_D2
+        T2 = np.eye(self.n_inputs) + sign * E_D2 @ D1
+        A = np.block([[A1 + sign * B1 @ E_D2 @ C1, sign * B1 @ E_C2],
+                      [B2 @ T1 @ C1, A2 + sign * B2 @ D1 @ E_C2]])
+        B = np.vstack([B1 @ T2, B2 @ D1 @ T2])
+        C = np.hstack([T1 @ C1, sign * D1 @ E_C2])
+        return DiscreteStateSpace(A, B, C, D1 @ T2, self.dt)
+
+    def append(self, other: 'DiscreteStateSpace') -> 'DiscreteStateSpace':
+        """Side by side: inputs ``[u1; u2]``, outputs ``[y1; y2]`` (``control.append``)."""
+        _check_join('append', self, other)
+        return DiscreteStateSpace(_block_diagonal(self.A, other.A),
+                                  _block_diagonal(self.B, other.B),
+                                  _block_diagonal(self.C, other.C),
+                                  _block_diagonal(self.D, other.D), self.dt)
+
+    def stack_outputs(self, other: 'DiscreteStateSpace') -> 'DiscreteStateSpace':
+        """One input to both, outputs stacked: ``[self(u); other(u)]``."""
+        _check_join('stack_outputs', self, other, 'the first block\'s inputs', self.n_inputs,
+                    'the second block\'s inputs', other.n_inputs)
+        return DiscreteStateSpace(_block_diagonal(self.A, other.A), np.vstack([self.B, other.B]),
+                                  _block_diagonal(self.C, other.C),
+                                  np.vstack([self.D, other.D]), self.dt)
+
+    def stack_inputs(self, other: 'DiscreteStateSpace') -> 'DiscreteStateSpace':
+        """Inputs stacked, outputs added: ``self(u1) + other(u2)`` for ``[u1; u2]``."""
+        _check_join('stack_inputs', self, other, 'the first block\'s outputs', self.n_outputs,
+                    'the second block\'s outputs', other.n_outputs)
+        return DiscreteStateSpace(_block_diagonal(self.A, other.A),
+                                  _block_diagonal(self.B, other.B),
+                                  np.hstack([self.C, other.C]), np.hstack([self.D, other.D]),
+                                  self.dt)
+
+    def reorder_states(self, order: Sequence[int]) -> 'DiscreteStateSpace':
+        """The same block with the states ``x_new = x[order]`` (a permutation; exact)."""
+        order = np.asarray(order, dtype=int)
+        if sorted(order.tolist()) != list(range(self.n_states)):
+            raise ConfigError(f'reorder_states: order must be a permutation of 0..'
+                              f'{self.n_states - 1}, got {order.tolist()}')
+        return DiscreteStateSpace(self.A[np.ix_(order, order)], self.B[order], self.C[:, order],
+                                  self.D, self.dt)
 
     # -- per-sample interface -------------------------------------------------------------
     def output(self, u) -> np.ndarray:
@@ -118,6 +233,27 @@ class DiscreteStateSpace:
     def dcgain(self) -> np.ndarray:
         """Gain at z = 1."""
         return self.C @ np.linalg.solve(np.eye(self.n_states) - self.A, self.B) + self.D
+
+
+def _check_join(op: str, first: DiscreteStateSpace, second: DiscreteStateSpace,
+                what1: str = '', n1: int = 0, what2: str = '', n2: int = 0) -> None:
+    """Raise :class:`ConfigError` unless both blocks share one sample time and ``n1 == n2``."""
+    if not isinstance(second, DiscreteStateSpace):
+        raise ConfigError(f'{op}: the second block must be a DiscreteStateSpace, got '
+                          f'{type(second).__name__}')
+    if first.dt != second.dt:
+        raise ConfigError(f'{op}: sample times differ ({first.dt!r} s and {second.dt!r} s); '
+                          'blocks joined must share one dt')
+    if n1 != n2:
+        raise ConfigError(f'{op}: {what1} ({n1}) must match {what2} ({n2})')
+
+
+def _block_diagonal(M1: np.ndarray, M2: np.ndarray) -> np.ndarray:
+    """``[[M1, 0], [0, M2]]`` (any shapes, empty ones included)."""
+    out = np.zeros((M1.shape[0] + M2.shape[0], M1.shape[1] + M2.shape[1]))
+    out[:M1.shape[0], :M1.shape[1]] = M1
+    out[M1.shape[0]:, M1.shape[1]:] = M2
+    return out
 
 
 def tf_to_ss(num: Sequence[float], den: Sequence[float]):

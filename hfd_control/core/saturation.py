@@ -35,7 +35,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from .errors import ConfigError
-from .forecast import PipelineForecaster, null_and_lowpass
+from .forecast import PipelineForecaster
 from .lti import DiscreteStateSpace
 
 OBJECTIVES = ('bound', 'energy')
@@ -55,15 +55,7 @@ class ForceLimits:
 
 def diag2(f: DiscreteStateSpace) -> DiscreteStateSpace:
     """Two independent copies of a SISO block as one 2-input 2-output block."""
-    n = f.n_states
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, :n] = A[n:, n:] = f.A
-    B = np.zeros((2 * n, 2))
-    B[:n, 0] = B[n:, 1] = f.B[:, 0]
-    C = np.zeros((2, 2 * n))
-    C[0, :n] = C[1, n:] = f.C[0]
-    D = np.eye(2) * f.D[0, 0]
-    return DiscreteStateSpace(A, B, C, D, f.dt)
+    return f.append(f)
 
 
 @dataclass(frozen=True)
@@ -388,10 +380,9 @@ class SaturationHandler:
         grid = np.arange(hz.grid_step, hz.length + 1, hz.grid_step)
         J = len(grid)
         self.forecaster = PipelineForecaster(null, F, grid, hz.lags)
-        # δ -> [Δu1, Δu2, F Δu1, F Δu2]: the v column of the same structure
-        A, B, C, D = null_and_lowpass(null, F)
-        A = self._closed(A)
-        Z = DiscreteStateSpace(A, B[:, 2:], C, D[:, 2:], null.dt)
+        # δ -> [Δu1, Δu2, F Δu1, F Δu2] (states [x_N; x_F], as in the forecast's pipeline)
+        Z = null.series(DiscreteStateSpace.static(np.eye(2), null.dt).stack_outputs(F))
+        Z = DiscreteStateSpace(self._closed(Z.A), Z.B, Z.C, Z.D, null.dt)
         self._Z = Z
         # free response at the grid points from the state at k (no new δ), flat per output
         self._Pz = Z.free_response(grid)
