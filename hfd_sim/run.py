@@ -17,7 +17,8 @@ from typing import List, Optional, Tuple
 from hfd_control.bag.errors import BagError
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
-from hfd_control.core.scenario import ALLOCATORS, load_scenario
+from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES, Backend, PlantKind
+from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import run_offline
 from hfd_sim.signals import Interrupted, stop_on_signals
 
@@ -105,7 +106,7 @@ def main(argv=None) -> int:
     ap.add_argument('--force-limit', type=float, metavar='N',
                     help='symmetric force limit [N] for the saturation handler (> 0)')
     ap.add_argument('--json', action='store_true', help='print JSON (one object per run)')
-    ap.add_argument('--backend', choices=['offline', 'ros'], default='offline',
+    ap.add_argument('--backend', choices=Backend.values(), default=Backend.OFFLINE.value,
                     help='offline core loop, or the ROS 2 node graph (lock-step)')
     ap.add_argument('--processes', action='store_true',
                     help='with --backend ros: one process per node')
@@ -114,10 +115,10 @@ def main(argv=None) -> int:
                     help='with --backend ros: ROS domain of the graph, 0..101 (default: '
                          '$ROS_DOMAIN_ID or 0); give concurrent runs different domains')
     ap.add_argument('--duration', type=float, metavar='S', help='override the run length [s]')
-    ap.add_argument('--controller', choices=['pid', 'full', 'ee_direct', 'ee_indirect'],
+    ap.add_argument('--controller', choices=CONTROLLER_CHOICES,
                     help='nominal feedback: the Table 3.1 PID or a Ch. 2 state feedback gain set '
                     '(overrides controller.feedback/gains of the scenario)')
-    ap.add_argument('--plant', choices=['sim', 'cia402'], default='sim',
+    ap.add_argument('--plant', choices=PlantKind.values(), default=PlantKind.SIM.value,
                     help='with --backend ros: plant_sim, or the cia402_driver node with '
                     'simulated CANopen CiA 402 drives (python-can virtual bus)')
     ap.add_argument('--rate', type=float, choices=sorted(RATE_PRESETS), metavar='HZ',
@@ -126,14 +127,14 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.rate is not None and args.scenario:
         ap.error('--rate picks a preset scenario; give --rate or --scenario, not both')
-    if args.plant != 'sim' and args.backend != 'ros':
+    if args.plant != PlantKind.SIM and args.backend != Backend.ROS:
         ap.error('--plant cia402 needs --backend ros')
     if args.rate is not None:
         args.scenario = preset_scenario(args.rate)
     if args.force_limit is not None and not args.force_limit > 0:
         ap.error(f'--force-limit must be > 0 N, got {args.force_limit}')
-    if args.backend == 'offline' and (args.processes or args.record or
-                                      args.domain_id is not None):
+    if args.backend == Backend.OFFLINE and (args.processes or args.record
+                                            or args.domain_id is not None):
         ap.error('--processes, --record and --domain-id need --backend ros')
     if args.seed is not None and args.seed < 0:
         ap.error(f'--seed must be an integer >= 0, got {args.seed}')
@@ -165,12 +166,12 @@ def main(argv=None) -> int:
                     sc = sc.with_raw_limit(lim)
                 label = _label(allocator, limit, sc.saturation.raw_limit)
                 backend = args.backend + ('-processes' if args.processes else '')
-                if args.backend == 'ros':
+                if args.backend == Backend.ROS:
                     check_graph_rate(sc)
                 estimate = check_resources(sc, backend)
                 if sc.n_steps > LONG_RUN_SAMPLES:
                     print(f'  {label}: {estimate}', file=sys.stderr)
-                if args.backend == 'offline':
+                if args.backend == Backend.OFFLINE:
                     m = run_offline(sc).metrics
                 else:
                     from hfd_sim.graph import run_ros
@@ -224,7 +225,7 @@ def interrupted_line(exc: Interrupted, label: str, elapsed_s: float, args, recor
     what = 'every node process stopped' if args.processes else 'graph stopped'
     line = f'stopped by {exc.name} after {elapsed_s:.1f} s during ' + (
         f'the {label} run' if label else 'start-up')
-    if args.backend == 'ros':
+    if args.backend == Backend.ROS:
         line += f': {what}'
     if record:
         from hfd_control.bag.errors import BagError

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .choices import AllocatorKind
 from .errors import ConfigError
 from .lti import DiscreteStateSpace
 
@@ -25,7 +26,7 @@ from .lti import DiscreteStateSpace
 class NoAllocator:
     """``u = u0``: the nominal controller alone."""
 
-    kind = 'none'
+    kind = AllocatorKind.NONE
 
     def __init__(self):
         self.proxy = (0.0, 0.0)
@@ -47,7 +48,7 @@ class SmbAllocator:
     from the applied ``ŵ`` so that a bounded ``w`` cannot wind up.
     """
 
-    kind = 'smb'
+    kind = AllocatorKind.SMB
 
     def __init__(self, R: np.ndarray, kz: float, dt: float):
         b = np.array([1.0, -1.0]) / np.sqrt(2.0)
@@ -84,7 +85,7 @@ class ProxyAllocator:
     product ``[x; U] → [x⁺; u_D0; u_D]``.
     """
 
-    kind = 'pb'
+    kind = AllocatorKind.PB
 
     def __init__(self, beta: DiscreteStateSpace, hff: DiscreteStateSpace,
                  hfb: DiscreteStateSpace, null: DiscreteStateSpace, anti_windup: bool = True):

@@ -38,7 +38,6 @@ from .errors import ConfigError, DesignError
 from .plant import MotorParams, PlantParams
 from .ratio import beta_causal
 
-GAIN_SETS = ('full', 'ee_direct', 'ee_indirect')
 W60 = 120 * np.pi                     # [rad/s] the harmonic of eq. (2.48)
 
 

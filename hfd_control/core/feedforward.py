@@ -34,24 +34,22 @@ from typing import Dict, Optional
 import numpy as np
 from scipy.linalg import expm, matrix_balance, solve_continuous_lyapunov
 
+from .choices import FeedforwardKind
 from .errors import ConfigError, DesignError
 from .plant import MotorParams, PlantParams
 from .trajectory import TrajectoryLimits
-
-FEEDFORWARD_KINDS = ('rb', 'neo')
 
 
 @dataclass(frozen=True)
 class FeedforwardConfig:
     """``kind``: 'rb' (eq. 2.46) or 'neo' (eq. 2.26); ``k_ff`` the NEO gain (eq. 2.25)."""
 
-    kind: str = 'rb'
+    kind: str = FeedforwardKind.RB.value
     k_ff: float = 1000.0        # [-] NEO FF gain; stable inverse for K_ff >= K_ff,min (30.25)
 
     def __post_init__(self):
-        if self.kind not in FEEDFORWARD_KINDS:
-            raise ConfigError('controller.feedforward must be one of '
-                              f'{", ".join(FEEDFORWARD_KINDS)}, got {self.kind!r}')
+        object.__setattr__(self, 'kind', FeedforwardKind.check(self.kind,
+                                                               'controller.feedforward'))
         if not (np.isfinite(self.k_ff) and self.k_ff >= 0):
             raise ConfigError(f'controller.k_ff must be a finite number >= 0, got {self.k_ff!r}')
 
@@ -82,7 +80,7 @@ class FeedforwardDesign:
     def __init__(self, plant: PlantParams, motors: MotorParams, config: FeedforwardConfig):
         self.plant, self.motors, self.config = plant, motors, config
         p = plant
-        if config.kind == 'rb':
+        if config.kind == FeedforwardKind.RB:
             An = np.zeros((0, 0))
             Bn = np.zeros((0, 1))
             Cu = np.zeros((2, 0))

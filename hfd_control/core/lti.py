@@ -24,7 +24,7 @@ else, so a join of blocks is bit-identical to the same formulas written out by h
 """
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 from scipy import signal
@@ -95,8 +95,7 @@ class DiscreteStateSpace:
                   B = \\begin{bmatrix} B_1 \\\\ B_2 D_1 \\end{bmatrix},\\;
                   C = [D_2 C_1,\\; C_2],\\; D = D_2 D_1
         """
-        _check_join('series', self, other, 'the first block\'s outputs', self.n_outputs,
-                    'the second block\'s inputs', other.n_inputs)
+        _check_join('series', self, other, (0, 'outputs', 1, 'inputs'))
         n1 = self.n_states
         A = _block_diagonal(self.A, other.A)
         A[n1:, :n1] = other.B @ self.C
@@ -106,10 +105,8 @@ class DiscreteStateSpace:
 
     def parallel(self, other: 'DiscreteStateSpace') -> 'DiscreteStateSpace':
         """One input to both, outputs added: ``y = self(u) + other(u)`` (``control.parallel``)."""
-        _check_join('parallel', self, other, 'the first block\'s inputs', self.n_inputs,
-                    'the second block\'s inputs', other.n_inputs)
-        _check_join('parallel', self, other, 'the first block\'s outputs', self.n_outputs,
-                    'the second block\'s outputs', other.n_outputs)
+        _check_join('parallel', self, other, (0, 'inputs', 1, 'inputs'),
+                    (0, 'outputs', 1, 'outputs'))
         return DiscreteStateSpace(_block_diagonal(self.A, other.A), np.vstack([self.B, other.B]),
                                   np.hstack([self.C, other.C]), self.D + other.D, self.dt)
 
@@ -123,10 +120,8 @@ class DiscreteStateSpace:
         """
         if other is None:
             other = DiscreteStateSpace.static(np.eye(self.n_outputs), self.dt)
-        _check_join('feedback', self, other, 'the forward block\'s outputs', self.n_outputs,
-                    'the feedback block\'s inputs', other.n_inputs)
-        _check_join('feedback', self, other, 'the feedback block\'s outputs', other.n_outputs,
-                    'the forward block\'s inputs', self.n_inputs)
+        _check_join('feedback', self, other, (0, 'outputs', 1, 'inputs'),
+                    (1, 'outputs', 0, 'inputs'), names=('forward', 'feedback'))
         A1, B1, C1, D1 = self.A, self.B, self.C, self.D
         A2, B2, C2, D2 = other.A, other.B, other.C, other.D
         F = np.eye(self.n_inputs) - sign * D2 @ D1
@@ -153,16 +148,14 @@ class DiscreteStateSpace:
 
     def stack_outputs(self, other: 'DiscreteStateSpace') -> 'DiscreteStateSpace':
         """One input to both, outputs stacked: ``[self(u); other(u)]``."""
-        _check_join('stack_outputs', self, other, 'the first block\'s inputs', self.n_inputs,
-                    'the second block\'s inputs', other.n_inputs)
+        _check_join('stack_outputs', self, other, (0, 'inputs', 1, 'inputs'))
         return DiscreteStateSpace(_block_diagonal(self.A, other.A), np.vstack([self.B, other.B]),
                                   _block_diagonal(self.C, other.C),
                                   np.vstack([self.D, other.D]), self.dt)
 
     def stack_inputs(self, other: 'DiscreteStateSpace') -> 'DiscreteStateSpace':
         """Inputs stacked, outputs added: ``self(u1) + other(u2)`` for ``[u1; u2]``."""
-        _check_join('stack_inputs', self, other, 'the first block\'s outputs', self.n_outputs,
-                    'the second block\'s outputs', other.n_outputs)
+        _check_join('stack_inputs', self, other, (0, 'outputs', 1, 'outputs'))
         return DiscreteStateSpace(_block_diagonal(self.A, other.A),
                                   _block_diagonal(self.B, other.B),
                                   np.hstack([self.C, other.C]), np.hstack([self.D, other.D]),
@@ -236,16 +229,23 @@ class DiscreteStateSpace:
 
 
 def _check_join(op: str, first: DiscreteStateSpace, second: DiscreteStateSpace,
-                what1: str = '', n1: int = 0, what2: str = '', n2: int = 0) -> None:
-    """Raise :class:`ConfigError` unless both blocks share one sample time and ``n1 == n2``."""
+                *pairs: Tuple[int, str, int, str], names: Tuple[str, str] = ('first', 'second')
+                ) -> None:
+    """Raise :class:`ConfigError` unless both blocks share one sample time and each pair
+    ``(i, 'inputs' | 'outputs', j, ...)`` of signal counts of block ``i`` and ``j`` (0: first,
+    1: second) match."""
     if not isinstance(second, DiscreteStateSpace):
-        raise ConfigError(f'{op}: the second block must be a DiscreteStateSpace, got '
+        raise ConfigError(f'{op}: the {names[1]} block must be a DiscreteStateSpace, got '
                           f'{type(second).__name__}')
     if first.dt != second.dt:
         raise ConfigError(f'{op}: sample times differ ({first.dt!r} s and {second.dt!r} s); '
                           'blocks joined must share one dt')
-    if n1 != n2:
-        raise ConfigError(f'{op}: {what1} ({n1}) must match {what2} ({n2})')
+    blocks = (first, second)
+    for i, what_i, j, what_j in pairs:
+        n_i, n_j = getattr(blocks[i], 'n_' + what_i), getattr(blocks[j], 'n_' + what_j)
+        if n_i != n_j:
+            raise ConfigError(f"{op}: the {names[i]} block's {what_i} ({n_i}) must match the "
+                              f"{names[j]} block's {what_j} ({n_j})")
 
 
 def _block_diagonal(M1: np.ndarray, M2: np.ndarray) -> np.ndarray:

@@ -25,37 +25,36 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from .choices import CONTROLLER_CHOICES, FeedbackKind, FeedforwardKind, GainSet
 from .errors import ConfigError
-from .feedback import GAIN_SETS, cached_designs
-from .feedforward import FEEDFORWARD_KINDS, FeedforwardBlock, FeedforwardConfig, FeedforwardDesign
+from .feedback import cached_designs
+from .feedforward import FeedforwardBlock, FeedforwardConfig, FeedforwardDesign
 from .lti import DiscreteStateSpace
 from .nominal import NominalController, PidGains
 from .plant import MotorParams, PlantParams, TwoMassPlant
 
-FEEDBACK_KINDS = ('pid', 'state')
-_DESIGN_KEYS = {'full': 'full_state', 'ee_direct': 'ee_direct', 'ee_indirect': 'ee_indirect'}
+#: the key of each gain set in :func:`.feedback.cached_designs`
+_DESIGN_KEYS = {GainSet.FULL: 'full_state', GainSet.EE_DIRECT: 'ee_direct',
+                GainSet.EE_INDIRECT: 'ee_indirect'}
 
 
 @dataclass(frozen=True)
 class NominalSpec:
     """``controller.feedforward`` / ``k_ff`` / ``feedback`` / ``gains`` of a scenario."""
 
-    feedforward: str = 'rb'
+    feedforward: str = FeedforwardKind.RB.value    # a FeedforwardKind (core.choices)
     k_ff: float = 1000.0
-    feedback: str = 'pid'
-    gains: str = 'full'                    # full | ee_direct | ee_indirect (feedback: state)
+    feedback: str = FeedbackKind.PID.value         # a FeedbackKind
+    gains: str = GainSet.FULL.value                # a GainSet (feedback: state)
     K: Optional[Tuple[Tuple[float, ...], ...]] = None   # a given 2×5 K [N/(m s), N/m, N s/m]
 
     def __post_init__(self):
-        FeedforwardConfig(self.feedforward, self.k_ff)           # validates both
-        if self.feedforward not in FEEDFORWARD_KINDS:            # pragma: no cover - above
-            raise ConfigError(f'controller.feedforward: {self.feedforward!r}')
-        if self.feedback not in FEEDBACK_KINDS:
-            raise ConfigError(f'controller.feedback must be one of {", ".join(FEEDBACK_KINDS)}, '
-                              f'got {self.feedback!r}')
-        if self.gains not in _DESIGN_KEYS:
-            raise ConfigError(f'controller.gains must be one of {", ".join(GAIN_SETS)}, '
-                              f'got {self.gains!r}')
+        # plain strings (the repr goes into bags); FeedforwardConfig checks k_ff too
+        object.__setattr__(self, 'feedforward',
+                           FeedforwardConfig(self.feedforward, self.k_ff).kind)
+        object.__setattr__(self, 'feedback',
+                           FeedbackKind.check(self.feedback, 'controller.feedback'))
+        object.__setattr__(self, 'gains', GainSet.check(self.gains, 'controller.gains'))
         if self.K is not None:
             K = np.asarray(self.K, dtype=float)
             if K.shape != (2, 5) or not np.all(np.isfinite(K)):
@@ -65,7 +64,7 @@ class NominalSpec:
     @property
     def is_thesis_ch3(self) -> bool:
         """RB FF + PID: the Table 3.1 controller (:class:`.nominal.NominalController`)."""
-        return self.feedforward == 'rb' and self.feedback == 'pid'
+        return self.feedforward == FeedforwardKind.RB and self.feedback == FeedbackKind.PID
 
 
 class Ch2Controller:
@@ -78,13 +77,14 @@ class Ch2Controller:
                  spec: NominalSpec, dt: float, track_allocation: bool = False):
         self.spec, self.dt = spec, float(dt)
         self._neo = None
-        if spec.feedforward == 'neo':
-            design = FeedforwardDesign(plant, motors, FeedforwardConfig('neo', spec.k_ff))
+        if spec.feedforward == FeedforwardKind.NEO:
+            design = FeedforwardDesign(plant, motors, FeedforwardConfig(spec.feedforward,
+                                                                        spec.k_ff))
             self._neo = FeedforwardBlock(design, dt)
         self._m = (plant.m1, plant.b1, plant.m2, plant.b2)
         self.pid = None
         self.K = None
-        if spec.feedback == 'pid':
+        if spec.feedback == FeedbackKind.PID:
             num, den = pid.transfer_function()
             self.pid = DiscreteStateSpace.from_tf(num, den, dt, method='tustin')
         else:
@@ -151,15 +151,12 @@ def build_nominal(sc):
                          track_allocation=sc.allocator != 'none')
 
 
-CONTROLLER_CHOICES = ('pid',) + tuple(_DESIGN_KEYS)
-
-
 def controller_choice(sc) -> str:
     """The ``--controller`` value that selects ``sc``'s nominal feedback ('' for a given K:
     the scenario file's own)."""
     n = sc.nominal
-    if n.feedback == 'pid':
-        return 'pid'
+    if n.feedback == FeedbackKind.PID:
+        return FeedbackKind.PID.value
     return '' if n.K is not None else n.gains
 
 
@@ -171,6 +168,7 @@ def with_controller(sc, choice: str):
         raise ConfigError(f'--controller must be one of {", ".join(CONTROLLER_CHOICES)}, '
                           f'got {choice!r}')
     spec = sc.nominal
-    spec = dataclasses.replace(spec, feedback='pid') if choice == 'pid' else \
-        dataclasses.replace(spec, feedback='state', gains=choice, K=None)
+    spec = dataclasses.replace(spec, feedback=FeedbackKind.PID.value) \
+        if choice == FeedbackKind.PID else \
+        dataclasses.replace(spec, feedback=FeedbackKind.STATE.value, gains=choice, K=None)
     return sc.replace(nominal=spec)

@@ -36,6 +36,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy import signal
 
+from .choices import AllocatorKind
 from .errors import ConfigError, DesignError
 from .lti import DiscreteStateSpace
 
@@ -331,7 +332,7 @@ class OptimalAllocator:
     before it starts, as the thesis' feedforward assumes).
     """
 
-    kind = 'optimal'
+    kind = AllocatorKind.OPTIMAL
     #: ``update`` needs the plant state ``z`` of the sample (the node subscribes to it)
     needs_state = True
 

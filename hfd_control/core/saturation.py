@@ -34,11 +34,10 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
+from .choices import SaturationObjective
 from .errors import ConfigError
 from .forecast import PipelineForecaster
 from .lti import DiscreteStateSpace
-
-OBJECTIVES = ('bound', 'energy')
 
 
 @dataclass(frozen=True)
@@ -66,15 +65,13 @@ class RecedingHorizon:
     period: int                        # samples between two solves
     grid_step: int                     # spacing of the forecast / bound / cost points
     margin: float = 1.5                # [N] the bounds are tightened by this much
-    objective: str = 'bound'
+    objective: str = SaturationObjective.BOUND
     penalty: float = 1e3               # per N² of bound violation, relative to the u2 heat
     hf_weight: float = 1.0             # weight of the correction's part above F
     lags: Tuple[int, ...] = (0,)       # input lags of the forecast's features
 
     def __post_init__(self):
-        if self.objective not in OBJECTIVES:
-            raise ConfigError(f'saturation.objective must be one of {OBJECTIVES}, '
-                              f'got {self.objective!r}')
+        SaturationObjective.check(self.objective, 'saturation.objective')
         if not self.blocks or min(self.blocks) < 1 or self.period < 1 or self.grid_step < 1:
             raise ConfigError('saturation horizon: blocks, period and grid step must be '
                               f'>= 1 sample, got {self.blocks}, {self.period}, {self.grid_step}')
@@ -87,7 +84,7 @@ class RecedingHorizon:
 
     @classmethod
     def from_seconds(cls, dt: float, horizon_s: float = 0.04, period_s: float = 1e-3,
-                     margin: float = 1.5, objective: str = 'bound',
+                     margin: float = 1.5, objective: str = SaturationObjective.BOUND,
                      lags_s: Sequence[float] = (0.0,)) -> 'RecedingHorizon':
         """Moves of 2p, 2p, 4p, 8p, ... samples (p = solve period) up to the horizon."""
         p = max(1, int(round(period_s / dt)))
@@ -413,7 +410,7 @@ class SaturationHandler:
         self._hi = np.repeat([lim.u1[1] - m, lim.u2[1] - m], J)
         self._J = J
         self._count = 0
-        self._energy = hz.objective == 'energy'
+        self._energy = hz.objective == SaturationObjective.ENERGY
 
     # -- per sample ------------------------------------------------------------------------------
     def step(self, u0_1: float, u0_2: float, v: float):

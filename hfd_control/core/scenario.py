@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
 
 from .allocator_design import PbDesign
+from .choices import NULL_SPACE_ALLOCATORS, AllocatorKind, SaturationObjective
 from .disturbance import DisturbanceConfig, Harmonic
 from .errors import ConfigError
 from .input_checks import (check_design, check_finite_fields, check_finite_tree, check_sampling,
@@ -22,10 +23,6 @@ from .nominal_ch2 import NominalSpec
 from .optimal import OptimalDesign
 from .plant import MotorParams, PlantParams
 from .trajectory import TrajectoryLimits
-
-ALLOCATORS = ('none', 'smb', 'pb', 'optimal')
-#: allocators with a dynamic null space, i.e. the ones the constraint handler can correct
-NULL_SPACE_ALLOCATORS = ('pb', 'optimal')
 
 
 def _find_default() -> Path:
@@ -59,7 +56,7 @@ class SaturationConfig:
     horizon_s: float = 0.040              # [s] receding horizon of the correction
     solve_period_s: float = 0.001         # [s] between two solves (>= one sample)
     margin: float = 1.5                   # [N] the bounds are tightened by this much
-    objective: str = 'bound'              # 'bound' | 'energy' (see core.saturation)
+    objective: str = 'bound'              # a SaturationObjective (see core.saturation)
     calibration_seed_offset: int = 1000   # forecast calibrated on a run with seed + this
     # [N] hard bound on the raw |u1|, |u2| (screw drive, linear motor); None: none. 444 N is what
     # the Roh'lix nut carries without slip (thesis §2.3.1); 1000 N for the linear motor is an
@@ -91,9 +88,9 @@ class SaturationConfig:
         if self.force_limit is not None and self.margin >= self.force_limit:
             raise ConfigError(f'saturation.margin_N must be < force_limit_N '
                               f'({self.force_limit} N), got {self.margin!r}')
-        if self.objective not in ('bound', 'energy'):
-            raise ConfigError("saturation.objective must be 'bound' or 'energy', "
-                              f'got {self.objective!r}')
+        # the plain string (a member passed in would change the repr that bags compare)
+        object.__setattr__(self, 'objective',
+                           SaturationObjective.check(self.objective, 'saturation.objective'))
         if self.raw_limit is not None and not (
                 len(self.raw_limit) == 2
                 and all(isinstance(x, float) and math.isfinite(x) and x > self.margin
@@ -114,7 +111,7 @@ class Scenario:
     rate_hz: float = 10000.0
     seed: int = 0
     duration_s: Optional[float] = None        # None: end of the move
-    allocator: str = 'pb'
+    allocator: str = 'pb'                     # an AllocatorKind (core.choices)
     plant: PlantParams = field(default_factory=PlantParams)
     motors: MotorParams = field(default_factory=MotorParams)
     trajectory: TrajectoryLimits = field(default_factory=TrajectoryLimits)
@@ -130,9 +127,8 @@ class Scenario:
     def __post_init__(self):
         if not (math.isfinite(self.rate_hz) and 10.0 <= self.rate_hz <= 1e6):
             raise ConfigError(f'rate_hz must be in [10, 1e6] Hz, got {self.rate_hz!r}')
-        if self.allocator not in ALLOCATORS:
-            raise ConfigError(f'allocator.kind must be one of {", ".join(ALLOCATORS)}, '
-                              f'got {self.allocator!r}')
+        object.__setattr__(self, 'allocator', AllocatorKind.check(self.allocator,
+                                                                  'allocator.kind'))
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f'seed must be an integer >= 0, got {self.seed!r}')
         if self.duration_s is not None and not (math.isfinite(self.duration_s)

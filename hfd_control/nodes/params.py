@@ -13,7 +13,7 @@ from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 
-from hfd_control.core.scenario import ALLOCATORS
+from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES
 
 
 class Param(NamedTuple):
@@ -28,19 +28,23 @@ class Param(NamedTuple):
     read_only: bool = False
 
 
+def _one_of(values: Sequence[str]) -> str:
+    """``a, b or c`` (a choice table in a description)."""
+    return ', '.join(values[:-1]) + ' or ' + values[-1]
+
+
 #: Parameters every hfd node declares.
 COMMON: List[Param] = [
     Param('scenario_file', '', 'scenario YAML; empty = the installed reference scenario '
           '(config/scenarios/thesis_table_3_2.yaml)', read_only=True),
-    Param('allocator', 'pb', 'allocator of the scenario: none, smb, pb or optimal',
+    Param('allocator', 'pb', 'allocator of the scenario: ' + _one_of(ALLOCATORS),
           choices=ALLOCATORS, read_only=True),
     Param('force_limit_N', 0.0, 'symmetric limit on u1 and u2 [N]; 0 = the scenario\'s limits',
           lo=0.0, hi=1.0e6, read_only=True),
     Param('duration_s', 0.0, 'simulated duration [s]; 0 = the whole scenario', lo=0.0,
           hi=3600.0, read_only=True),
-    Param('controller', '', 'nominal feedback (thesis Ch. 2): empty = the scenario\'s; pid, '
-          'full, ee_direct or ee_indirect', choices=('', 'pid', 'full', 'ee_direct',
-                                                     'ee_indirect'), read_only=True),
+    Param('controller', '', 'nominal feedback (thesis Ch. 2): empty = the scenario\'s; '
+          + _one_of(CONTROLLER_CHOICES), choices=('',) + CONTROLLER_CHOICES, read_only=True),
     Param('lockstep', True, 'true: wait for the inputs of sample k (simulation); false: '
           'free-running on the newest inputs (hardware)', read_only=True),
     Param('max_stamp_age_s', 0.01, 'drop a message older than the node\'s newest input by more '

@@ -1,0 +1,105 @@
+"""The string choices of scenarios, ROS parameters and command lines: one table each.
+
+Every choice is a :class:`enum.StrEnum`: a member *is* its string (``AllocatorKind.PB == 'pb'``,
+``f'{AllocatorKind.PB}'`` is ``pb``), so scenario YAML values, ROS parameter values and CLI
+spellings are the values below, unchanged. Scenario fields keep the plain string (their
+``repr`` goes into bags); code compares against the members. :meth:`Choice.check` is the one
+validation, and its message lists the allowed values from the table::
+
+    allocator.kind must be one of none, smb, pb, optimal, got 'lqr'
+
+* :class:`AllocatorKind` — ``allocator.kind``, the ``allocator`` parameter, ``--allocator``;
+  :data:`NULL_SPACE_ALLOCATORS` the ones with a dynamic null space (the constraint handler can
+  correct them);
+* :class:`SaturationObjective` — ``saturation.objective`` (:mod:`.saturation`);
+* :class:`FeedforwardKind`, :class:`FeedbackKind`, :class:`GainSet` — ``controller.feedforward``,
+  ``controller.feedback``, ``controller.gains`` (thesis Ch. 2, :mod:`.nominal_ch2`);
+  :data:`CONTROLLER_CHOICES` the ``--controller`` / ``controller`` parameter values (the PID or a
+  state-feedback gain set);
+* :class:`PlantKind`, :class:`Backend` — ``--plant`` and ``--backend`` of ``hfd_sim.run``.
+"""
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import Any, Tuple
+
+from .errors import ConfigError
+
+
+class Choice(StrEnum):
+    """Base of the choice tables: the allowed values and the check that names them."""
+
+    @classmethod
+    def values(cls) -> Tuple[str, ...]:
+        """The allowed values, in table order."""
+        return tuple(m.value for m in cls)
+
+    @classmethod
+    def check(cls, value: Any, where: str) -> str:
+        """``value`` as a plain ``str`` if it is one of the table's, else
+        :class:`~.errors.ConfigError` naming ``where`` and the allowed values."""
+        if isinstance(value, str) and value in cls.values():
+            return str.__str__(value)
+        raise ConfigError(f'{where} must be one of {", ".join(cls.values())}, got {value!r}')
+
+
+class AllocatorKind(Choice):
+    """Control allocators (:mod:`.allocators`, :mod:`.optimal`)."""
+
+    NONE = 'none'          # u = u0
+    SMB = 'smb'            # static-model-based, eq. (1.15)
+    PB = 'pb'              # proxy-based, §3.3-3.4
+    OPTIMAL = 'optimal'    # causal LQ preview (beyond the thesis)
+
+
+#: allocators with a dynamic null space, i.e. the ones the constraint handler can correct
+NULL_SPACE_ALLOCATORS: Tuple[AllocatorKind, ...] = (AllocatorKind.PB, AllocatorKind.OPTIMAL)
+#: the allocator values as a tuple (``Scenario.allocator``, ``--allocator``)
+ALLOCATORS: Tuple[str, ...] = AllocatorKind.values()
+
+
+class SaturationObjective(Choice):
+    """What the receding-horizon correction minimises (:mod:`.saturation`)."""
+
+    BOUND = 'bound'        # the heat of the correction N δ only
+    ENERGY = 'energy'      # the heat of the whole low-passed force
+
+
+class FeedforwardKind(Choice):
+    """Nominal feedforward of thesis Ch. 2 (:mod:`.feedforward`)."""
+
+    RB = 'rb'              # rigid body, eq. (2.46)
+    NEO = 'neo'            # near-energy-optimal, eq. (2.26)
+
+
+class FeedbackKind(Choice):
+    """Nominal feedback of thesis Ch. 2 (:mod:`.nominal_ch2`)."""
+
+    PID = 'pid'            # Table 3.1 PID on z2, eq. (3.38)
+    STATE = 'state'        # state feedback on the extended state, eq. (2.30)-(2.31)
+
+
+class GainSet(Choice):
+    """Designed state-feedback gain sets (:mod:`.feedback`, thesis Table 2.4)."""
+
+    FULL = 'full'
+    EE_DIRECT = 'ee_direct'
+    EE_INDIRECT = 'ee_indirect'
+
+
+#: ``--controller`` / the ``controller`` parameter: the PID or a state-feedback gain set
+CONTROLLER_CHOICES: Tuple[str, ...] = (FeedbackKind.PID.value,) + GainSet.values()
+
+
+class PlantKind(Choice):
+    """The plant of a ROS graph run (``hfd_sim.run --plant``)."""
+
+    SIM = 'sim'            # the plant_sim node
+    CIA402 = 'cia402'      # the cia402_driver node with simulated CiA 402 drives
+
+
+class Backend(Choice):
+    """Where a run executes (``hfd_sim.run --backend``)."""
+
+    OFFLINE = 'offline'    # the core loop (core.simulation)
+    ROS = 'ros'            # the ROS 2 node graph, lock-step
