@@ -28,7 +28,7 @@ from .errors import DesignError
 from .lti import DiscreteStateSpace
 
 
-def forces(null: DiscreteStateSpace) -> DiscreteStateSpace:
+def applied_forces(null: DiscreteStateSpace) -> DiscreteStateSpace:
     """``w = (u0_1, u0_2, v) → u = u0 + N v`` (states ``x_N``)."""
     return DiscreteStateSpace.static(np.eye(2), null.dt).stack_inputs(null)
 
@@ -36,7 +36,7 @@ def forces(null: DiscreteStateSpace) -> DiscreteStateSpace:
 def pipeline(null: DiscreteStateSpace, lowpass2: DiscreteStateSpace) -> DiscreteStateSpace:
     """``w = (u0_1, u0_2, v) → F(u0 + N v)`` as one block (states ``[x_N; x_F]``);
     ``lowpass2`` is ``F`` on both channels (2 in, 2 out)."""
-    return forces(null).series(lowpass2)
+    return applied_forces(null).series(lowpass2)
 
 
 class PipelineForecaster:

@@ -65,7 +65,7 @@ class RecedingHorizon:
     period: int                        # samples between two solves
     grid_step: int                     # spacing of the forecast / bound / cost points
     margin: float = 1.5                # [N] the bounds are tightened by this much
-    objective: str = SaturationObjective.BOUND
+    objective: str = SaturationObjective.BOUND.value
     penalty: float = 1e3               # per N² of bound violation, relative to the u2 heat
     hf_weight: float = 1.0             # weight of the correction's part above F
     lags: Tuple[int, ...] = (0,)       # input lags of the forecast's features
@@ -84,7 +84,7 @@ class RecedingHorizon:
 
     @classmethod
     def from_seconds(cls, dt: float, horizon_s: float = 0.04, period_s: float = 1e-3,
-                     margin: float = 1.5, objective: str = SaturationObjective.BOUND,
+                     margin: float = 1.5, objective: str = SaturationObjective.BOUND.value,
                      lags_s: Sequence[float] = (0.0,)) -> 'RecedingHorizon':
         """Moves of 2p, 2p, 4p, 8p, ... samples (p = solve period) up to the horizon."""
         p = max(1, int(round(period_s / dt)))
