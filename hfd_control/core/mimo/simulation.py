@@ -25,6 +25,7 @@ from typing import Dict, Optional
 import numpy as np
 from scipy import signal
 
+from ..choices import AllocatorKind
 from ..errors import DesignError
 from . import polymat as pm
 from .coprime import CoprimeFraction, numerator_matrix, right_coprime_fraction
@@ -34,7 +35,8 @@ from .scenario import LtiScenario
 from .smb import smb_allocator
 from .spectral import ProxyDesign, proxy_design
 
-ALLOCATORS = ('none', 'smb', 'pb')
+#: the allocators of the MIMO runner (core.choices; no optimal allocator for a generic plant)
+ALLOCATORS = tuple(k.value for k in (AllocatorKind.NONE, AllocatorKind.SMB, AllocatorKind.PB))
 
 
 @dataclass
