@@ -36,7 +36,9 @@ def test_bad_descriptions_are_refused():
         lti_scenario_from_run_data(dict(data, **{'hfd.scenario_yaml': bad}))
 
 
-def test_scenario_kind():
+def test_scenario_kind(tmp_path):
     assert is_lti_file(SINE) and is_lti_file(SCENARIOS / 'thesis_4_4_step.yaml')
     assert not is_lti_file(SCENARIOS / 'thesis_table_3_2.yaml')
     assert not is_lti_file(SCENARIOS / 'no_such_file.yaml')
+    (tmp_path / 'binary.yaml').write_bytes(b'\xff\xfe\x00')   # the HFD loader reports these
+    assert not is_lti_file(tmp_path / 'binary.yaml') and not is_lti_file(tmp_path)

@@ -224,7 +224,7 @@ def is_lti_file(path) -> bool:
     the loader of the other kind reports that)."""
     try:
         data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError):
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
         return False
     return isinstance(data, dict) and isinstance(data.get('plant'), dict) and \
         data['plant'].get('kind') == 'lti'
