@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import ConfigError, DesignError
 from .lti import DiscreteStateSpace, tf_to_ss
-from .nullspace import butterworth_poly, dynamic_null_space
+from .nullspace import butterworth_poly
 from .plant import MotorParams, PlantParams, TwoMassPlant
 from .ratio import proxy_factors
 
@@ -118,7 +118,8 @@ def design_pb(plant: PlantParams, motors: MotorParams, cfg: PbDesign) -> PbDesig
 
 
 def discrete_pb_blocks(plant: TwoMassPlant, motors: MotorParams, cfg: PbDesign):
-    """Discrete blocks ``beta, hff, hfb, null`` for :class:`~.allocators.ProxyAllocator`."""
+    """Discrete blocks ``beta, hff, hfb`` for :class:`~.allocators.ProxyAllocator` (its
+    null-space map is :func:`~.factory.build_null_map`'s, shared with the saturation handler)."""
     dt = plant.dt
     res = design_pb(plant.params, motors, cfg)
     beta = _two_input(res.beta2_num, -np.asarray(res.beta1_num), res.psi, dt)
@@ -133,8 +134,7 @@ def discrete_pb_blocks(plant: TwoMassPlant, motors: MotorParams, cfg: PbDesign):
         hfb = DiscreteStateSpace.from_tf([res.k_al * w0 ** 2], res.w_d_den, dt, 'zoh')
     else:
         hfb = _zero_siso(dt)
-    null = dynamic_null_space(plant, cfg.hv_order, cfg.hv_cutoff_hz)
-    return dict(beta=beta, hff=hff, hfb=hfb, null=null), res
+    return dict(beta=beta, hff=hff, hfb=hfb), res
 
 
 def _two_input(num1, num2, den, dt) -> DiscreteStateSpace:

@@ -250,9 +250,10 @@ def allocator_loop_radius(sc) -> float:
     check does not know (their own design code must check them)."""
     if sc.allocator not in ('smb', 'pb'):
         return 0.0
-    from .simulation import build_allocator
-    from .plant import TwoMassPlant
-    alloc, null, _ = build_allocator(sc, TwoMassPlant(sc.plant, sc.dt))
+    from .factory import build_allocator, build_null_map, build_plant
+    model = build_plant(sc)
+    null = build_null_map(sc, model)
+    alloc, _ = build_allocator(sc, model, null)
     if sc.allocator == 'smb':
         # w[k+1] = w - (g1, g2) . B_perp w, B_perp = [1, -1]/sqrt(2) (static null space)
         return abs(1.0 - (alloc._g1 - alloc._g2) / math.sqrt(2.0))

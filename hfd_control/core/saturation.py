@@ -326,7 +326,7 @@ class SaturationHandler:
     ``limits`` None: ``v̂ = v``. ``lowpass``: the SISO filter ``F`` whose output is bounded;
     ``horizon``: the receding-horizon settings (required with limits); ``weights``: the heat
     per N² of each motor (``R``'s diagonal). With limits, :attr:`forecaster` must be fitted on
-    an unconstrained run before the first step (``simulation.build_saturation`` does it).
+    an unconstrained run before the first step (``factory.build_saturation`` does it).
     """
 
     def __init__(self, null: DiscreteStateSpace, limits: Optional[ForceLimits] = None,

@@ -9,152 +9,23 @@ One sample ``k`` (SPEC §4)::
     u1, u2, v̂ = saturation.step(*u0, v)      # u[k]
     allocator.update(*u0, u1, u2, v̂)
     plant.update(u1, u2, d[k])               # integrate to k+1
+
+The blocks come from their factories (:mod:`.factory`, :class:`~.factory.Loop`); this module
+runs them and computes the metrics.
 """
 from __future__ import annotations
 
-import dataclasses
-import functools
 import time
 from dataclasses import dataclass
 from typing import Callable, Dict, Optional
 
 import numpy as np
 
-from .allocator_design import discrete_pb_blocks
-from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
 from .causal_limit import causal_limit
-from .disturbance import disturbance_sequence
-from .errors import ConfigError
-from .filters import lowpass_block
+from .factory import Loop, build_loop  # noqa: F401 - the loop's blocks (re-exported)
 from .metrics import compute_metrics
-from .nominal import NominalController
-from .nominal_ch2 import build_nominal
-from .nullspace import dynamic_null_space, static_null_space, zero_map
-from .optimal import NominalLoop, OptimalAllocator, null_space_lq
 from .plant import TwoMassPlant
-from .saturation import ForceLimits, RecedingHorizon, SaturationHandler
-from .trajectory import TrajectoryGenerator, profile
-
-
-@dataclass
-class Loop:
-    """Fresh blocks for one run of a scenario.
-
-    The saturation handler is built on first use: with a force limit its forecast calibration
-    (an unconstrained run, ~1 s) is only paid by whoever steps it (the saturation node, not
-    every node process of the graph). So is the nominal controller (a Ch. 2 state feedback is
-    designed at start-up, ~30 s: only the controller node pays it).
-    """
-
-    scenario: object
-    plant: TwoMassPlant
-    trajectory: TrajectoryGenerator
-    allocator: object
-    null_map: object
-    disturbance: np.ndarray
-    design: Optional[object] = None
-
-    @functools.cached_property
-    def controller(self):
-        """NominalController (Table 3.1) or nominal_ch2.Ch2Controller."""
-        return build_nominal(self.scenario)
-
-    @functools.cached_property
-    def saturation(self) -> SaturationHandler:
-        return build_saturation(self.scenario, self.null_map)
-
-    @property
-    def dt(self) -> float:
-        return self.scenario.dt
-
-    @property
-    def n_steps(self) -> int:
-        return self.scenario.n_steps
-
-
-def planned_reference(sc, extra: int = 0) -> np.ndarray:
-    """The planned ``(y_d, v_d, a_d)`` of every sample (and ``extra`` more), ``(n, 3)``."""
-    t = np.arange(sc.n_steps + extra) * sc.dt
-    return np.column_stack(profile(sc.trajectory, t))
-
-
-def build_allocator(sc, plant: TwoMassPlant):
-    """``(allocator, null_space_map, design)`` for ``sc.allocator``."""
-    if sc.allocator == 'optimal':
-        if not sc.nominal.is_thesis_ch3:
-            raise ConfigError(
-                'allocator optimal forecasts u0 with a model of the nominal loop and supports the '
-                'rigid-body FF + PID of Table 3.1 only, got controller.feedforward '
-                f'{sc.nominal.feedforward!r}, feedback {sc.nominal.feedback!r}; use controller '
-                'feedforward: rb, feedback: pid, or allocator pb')
-        null = dynamic_null_space(plant, sc.pb.hv_order, sc.pb.hv_cutoff_hz)
-        ctrl = NominalController(sc.plant, sc.controller, sc.dt)
-        alloc = OptimalAllocator(null, sc.motors.R, NominalLoop.build(plant.model, ctrl),
-                                 planned_reference(sc), sc.optimal,
-                                 model_recovery=sc.saturation.force_limit is not None)
-        return alloc, null.copy(), None
-    if sc.allocator == 'none':
-        return NoAllocator(), zero_map(sc.dt), None
-    if sc.allocator == 'smb':
-        return SmbAllocator(sc.motors.R, sc.smb.kz, sc.dt), static_null_space(sc.dt), None
-    blocks, design = discrete_pb_blocks(plant, sc.motors, sc.pb)
-    # the anti-windup copy only acts when v is bounded (v̂ = v otherwise): leave it out then
-    bounded = sc.saturation.force_limit is not None or sc.saturation.raw_limit is not None
-    alloc = ProxyAllocator(blocks['beta'], blocks['hff'], blocks['hfb'], blocks['null'],
-                           anti_windup=sc.pb.anti_windup and bounded)
-    # the saturation handler owns its own copy of the null-space map
-    return alloc, blocks['null'].copy(), design
-
-
-def build_saturation(sc, null) -> SaturationHandler:
-    """The handler of ``sc``; with a force limit its forecast is calibrated here."""
-    cfg = sc.saturation
-    raw = dict(raw_limits=cfg.raw_limit,
-               feedforward=NominalController(sc.plant, sc.controller, sc.dt).feedforward(
-                   planned_reference(sc, extra=1)) if cfg.raw_limit is not None else None)
-    if sc.allocator == 'optimal' and cfg.force_limit is None:
-        # it sees v̂ and feeds its null-space state back (v = −K x + ...): model its reaction
-        raw['feedback_gain'] = null_space_lq(null, sc.motors.R, sc.optimal.epsilon)[0]
-    if cfg.force_limit is None:
-        return SaturationHandler(null, **raw)
-    horizon = RecedingHorizon.from_seconds(sc.dt, cfg.horizon_s, cfg.solve_period_s,
-                                           cfg.margin, cfg.objective)
-    sat = SaturationHandler(null, ForceLimits.symmetric(cfg.force_limit),
-                            lowpass_block(cfg.lowpass_hz, sc.dt), horizon,
-                            weights=np.diag(sc.motors.R), **raw)
-    log = calibration_log(sc)
-    sat.forecaster.fit(log.u0, log.v[:, 0])
-    return sat
-
-
-_CALIBRATION: Dict[str, 'SampleLog'] = {}
-
-
-def calibration_log(sc) -> 'SampleLog':
-    """The unconstrained run the forecast is fitted on: ``sc`` without limits (low-passed and
-    raw: the allocators recover from every correction, so their wish is the unconstrained one),
-    with the independent noise seed ``seed + calibration_seed_offset`` and at least the whole
-    move (so a cut run forecasts like the full one); cached per scenario."""
-    full = sc.replace(duration_s=None).duration
-    cal = sc.with_force_limit(None).replace(
-        saturation=dataclasses.replace(sc.saturation, force_limit=None, raw_limit=None),
-        seed=sc.seed + sc.saturation.calibration_seed_offset,
-        duration_s=max(sc.duration, full))       # a cut run is calibrated like the whole one
-    key = repr(cal)
-    if key not in _CALIBRATION:
-        _CALIBRATION.clear()
-        _CALIBRATION[key] = run_loop(build_loop(cal))
-    return _CALIBRATION[key]
-
-
-def build_loop(sc) -> Loop:
-    plant = TwoMassPlant(sc.plant, sc.dt)
-    alloc, null, design = build_allocator(sc, plant)
-    return Loop(scenario=sc, plant=plant,
-                trajectory=TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps),
-                allocator=alloc, null_map=null,
-                disturbance=disturbance_sequence(sc.disturbance, sc.dt, sc.n_steps, sc.seed),
-                design=design)
+from .saturation import SaturationHandler
 
 
 @dataclass
@@ -251,9 +122,7 @@ def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None
 
 def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> RunResult:
     """Build the loop, run it, and compute the metrics (``wall_s`` = loop time only)."""
-    loop = build_loop(sc)
-    loop.saturation                  # built (and calibrated) outside the timed loop
-    loop.controller                  # so is a Ch. 2 state feedback (designed on first use)
+    loop = build_loop(sc).build()    # every block built (and calibrated) outside the timed loop
     t0 = time.perf_counter()
     log = run_loop(loop, progress)
     wall = time.perf_counter() - t0

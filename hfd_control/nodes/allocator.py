@@ -7,13 +7,13 @@ plant state ``z[k]`` of ``/hfd/joint_states`` for ``v[k]`` (it measures the cut 
 k-1 from it): its ``v[k]`` goes out once that joint state is in too — in parallel with the
 controller's ``u0[k]``, so the critical path stays plant -> controller -> saturation -> plant.
 """
-from collections import deque
-from typing import Any, Deque, Optional, Tuple
+from typing import Any, Optional
 
 from sensor_msgs.msg import JointState
 
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import HfdNode, node_main
+from hfd_control.nodes.inputs import SampleInputs
 
 U0_QUEUE = 64   # nominal forces waiting for their u and v_applied (lock-step: at most 2)
 
@@ -39,20 +39,18 @@ class AllocatorNode(HfdNode):
         self._gate_va = self.gate()
         self._next_ns: Optional[int] = None   # stamp of the sample whose v is out
         # u0[k+1] can arrive before u[k] and v_applied[k] (other publishers, other paths):
-        # nominal forces wait in a short queue of (stamp, (u0_1, u0_2) [N])
-        self._u0_queue: Deque[Tuple[int, Tuple[float, float]]] = deque(maxlen=U0_QUEUE)
-        self._u_ns = self._va_ns = None
-        self._u = (0.0, 0.0)                  # [N]
-        self._va = 0.0                        # [N]
+        # nominal forces (u0_1, u0_2) [N] wait in a short queue; u (u1, u2) [N], v_applied [N]
+        self._in = SampleInputs({'u': (0.0, 0.0), 'v_applied': 0.0}, queued=('u0',),
+                                depth=U0_QUEUE)
         self.create_subscription(JointState, m.TOPIC_NOMINAL_FORCE, self._on_nominal,
                                  m.SAMPLED_QOS, raw=True)
         self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_force_cmd,
                                  m.SAMPLED_QOS, raw=True)
         self.create_subscription(JointState, m.TOPIC_ALLOCATION_APPLIED, self._on_applied,
                                  m.SAMPLED_QOS, raw=True)
-        # the optimal allocator reads the plant state of each sample: (stamp, z) in a short queue
+        # the optimal allocator reads the plant state of each sample: z in a short queue
         self._needs_state = bool(getattr(self.allocator, 'needs_state', False))
-        self._z_queue: Deque[Tuple[int, Tuple[float, ...]]] = deque(maxlen=U0_QUEUE)
+        self._z = SampleInputs(queued=('z',), depth=U0_QUEUE)
         self._v_pending: Optional[int] = None    # stamp whose v waits for its joint state
         if self._needs_state:
             self._gate_z = self.gate()
@@ -77,14 +75,9 @@ class AllocatorNode(HfdNode):
     def _try_publish_v(self) -> None:
         """v of the pending sample once its joint state is in (optimal allocator)."""
         t_ns = self._v_pending
-        zq = self._z_queue
-        if t_ns is None:
+        if not self._z.complete(t_ns):
             return
-        while zq and zq[0][0] < t_ns:
-            zq.popleft()
-        if not zq or zq[0][0] != t_ns:
-            return
-        z = zq.popleft()[1]
+        z = self._z.pop('z')
         self._v_pending = None
         self._pub_v.publish(m.ALLOCATION.encode(t_ns, self.allocator.output(z)))
 
@@ -92,49 +85,36 @@ class AllocatorNode(HfdNode):
         got = self.receive(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._gate_u0, data)
         if got is None:
             return
-        t_ns, u0 = got
-        self._u0_queue.append((t_ns, u0))
+        t_ns = got[0]
+        complete = self._in.put('u0', *got)
         if self._next_ns is None or (not self.lockstep and t_ns > self._next_ns):
             self._publish_v(t_ns)
-        self._try_update()
+        if complete:
+            self._update(t_ns)
 
     def _on_force_cmd(self, data: bytes) -> None:
         got = self.receive(m.TOPIC_FORCE_CMD, m.FORCE, self._gate_u, data)
-        if got is None:
-            return
-        t_ns, u = got
-        self._u_ns = t_ns
-        self._u = u
-        self._try_update()
+        if got is not None and self._in.put('u', *got):
+            self._update(got[0])
 
     def _on_applied(self, data: bytes) -> None:
         got = self.receive(m.TOPIC_ALLOCATION_APPLIED, m.APPLIED, self._gate_va, data)
-        if got is None:
-            return
-        t_ns, va = got
-        self._va_ns = t_ns
-        self._va = va[0]
-        self._try_update()
+        if got is not None and self._in.put('v_applied', got[0], got[1][0]):
+            self._update(got[0])
 
     def _on_joint_states(self, data: bytes) -> None:
         got = self.receive(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._gate_z, data)
         if got is None:
             return
-        self._z_queue.append(got)
+        self._z.put('z', *got)
         self._try_publish_v()
 
-    def _try_update(self) -> None:
-        queue = self._u0_queue
-        t_ns = self._u_ns
-        if t_ns is None or t_ns != self._va_ns:
-            return
-        while queue and queue[0][0] < t_ns:   # free-running: a u0 whose u never came
-            queue.popleft()
-        if not queue or queue[0][0] != t_ns:
-            return
-        (u0_1, u0_2) = queue.popleft()[1]
-        u1, u2 = self._u
-        self.allocator.update(u0_1, u0_2, u1, u2, self._va)
+    def _update(self, t_ns: int) -> None:
+        """Sample ``t_ns`` is complete: update the allocator, publish v of the next sample."""
+        inputs = self._in
+        u0_1, u0_2 = inputs.pop('u0')
+        u1, u2 = inputs.value['u']
+        self.allocator.update(u0_1, u0_2, u1, u2, inputs.value['v_applied'])
         self._publish_v(t_ns + self.dt_ns)
         if self._pub_proxy.get_subscription_count():
             u_d0, u_d = self.allocator.proxy

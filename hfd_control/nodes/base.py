@@ -1,12 +1,15 @@
 """Common machinery of the hfd nodes: parameters, scenario, stamp gates, counters, ``main``.
 
-A node is thin: declare parameters -> build the scenario and its core block in one place ->
-subscription callbacks validate, convert and call the block. No node uses a timer to drive the
-simulation; the only timer is the wall-clock diagnostics publisher.
+A node is thin: declare parameters -> build the scenario in one place and take its own core
+block from the factories (:mod:`hfd_control.core.factory`) -> subscription callbacks validate,
+convert and call the block. The nodes that own time (plant_sim, cia402_driver) derive from
+:class:`hfd_control.nodes.time_owner.TimeOwnerNode`; the nodes that join several inputs of one
+sample use :mod:`hfd_control.nodes.inputs`. No node uses a timer to drive the simulation; the
+timers are wall-clock ones (diagnostics, the time owners' start-up wait and watchdog).
 """
 import sys
 import time
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Set, Tuple
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, KeyValue
@@ -31,10 +34,16 @@ STARTUP_DIAGNOSTICS_PERIOD_S = 0.1
 class HfdNode(Node):
     """Base class: declares :data:`COMMON` + ``params``, builds ``self.scenario``.
 
-    ``loop`` (optional) is a core ``Loop`` built by the caller (the in-process runner builds one
-    and each node takes its own block from it); then ``loop.scenario`` is the scenario and the
-    scenario parameters only document it. Without it the node builds the loop of the scenario
-    its parameters select.
+    ``self.loop`` is the core :class:`~hfd_control.core.factory.Loop` the node takes its block
+    from (``self.loop.controller``, ...); a Loop builds each block on first use, so a node
+    builds only the blocks it takes. ``loop`` (optional) is one built by the caller (the
+    in-process runner builds one Loop and each node takes its own block from it); then
+    ``loop.scenario`` is the scenario and the scenario parameters only document it. Without
+    it the node makes the Loop of the scenario its parameters select.
+
+    Parameters: a set request is validated in the on-set callback (ranges, choices,
+    read-only; a refused value leaves the old one in effect) and applied in the post-set
+    callback (:meth:`apply_parameters`), once rclpy has stored the values.
     """
 
     PARAMS: List[Param] = []
@@ -48,11 +57,12 @@ class HfdNode(Node):
             reason = check_value(p, self.get_parameter(p.name).value)
             if reason:
                 raise ValueError(reason)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
         self.values: Dict[str, Any] = {n: self.get_parameter(n).value for n in self._params}
         if loop is None:
-            from hfd_control.core.simulation import build_loop
-            loop = build_loop(scenario_from_params(self.values))
+            from hfd_control.core.factory import Loop
+            loop = Loop(scenario_from_params(self.values))
         self.loop = loop
         self.scenario = loop.scenario
         self.dt_ns = m.dt_to_ns(self.scenario.dt)
@@ -73,7 +83,9 @@ class HfdNode(Node):
             self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ---- parameters ----
-    def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
+    def _check_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
+        """On-set callback: refuse the whole request if one value is not allowed (nothing is
+        changed here; rclpy then keeps every old value)."""
         for prm in params:
             p = self._params.get(prm.name)
             if p is None:
@@ -84,14 +96,22 @@ class HfdNode(Node):
             reason = check_value(p, prm.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
-        for prm in params:
-            if prm.name in self._params:
-                self.values[prm.name] = prm.value
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: Sequence[Parameter]) -> None:
+        """Post-set callback: the values are set; take them into the node."""
+        changed = {prm.name for prm in params if prm.name in self._params}
+        for name in changed:
+            self.values[name] = self.get_parameter(name).value
+        self.apply_parameters(changed)
+
+    def apply_parameters(self, changed: Set[str]) -> None:
+        """Put the newly set parameters ``changed`` (names; ``self.values`` holds them) into
+        effect: stamp limits, diagnostics period."""
         self.time.set_limits(self.values['max_stamp_age_s'], self.values['max_stamp_lead_s'])
-        if any(prm.name == 'diagnostics_period_s' for prm in params):
+        if 'diagnostics_period_s' in changed:
             self._diag_timer.timer_period_ns = round(self.values['diagnostics_period_s'] * 1e9)
             self._diag_timer.reset()
-        return SetParametersResult(successful=True)
 
     # ---- validation ----
     def gate(self) -> m.StampGate:
@@ -133,27 +153,6 @@ class HfdNode(Node):
     def diagnostic_values(self) -> List[Tuple[str, Any]]:
         """Node-specific ``(key, value)`` pairs added to the diagnostics status."""
         return []
-
-    # ---- start-up handshake of the nodes that own time (plant_sim, hardware drivers) ----
-    def init_startup(self) -> None:
-        """Start the clock of :meth:`startup_tick`."""
-        self._ready_since: Optional[float] = None
-        self._created = time.monotonic()
-
-    def startup_tick(self, now: float) -> None:
-        """Call ``self.start()`` once ``self.graph_missing()`` has been empty for ``settle_s``;
-        after ``start_timeout_s`` with something missing, ``self._finish`` with what is missing.
-        ``now`` is steady time [s]."""
-        missing = self.graph_missing()
-        if missing:
-            self._ready_since = None
-            if now - self._created > self.values['start_timeout_s']:
-                self._finish(f'{self.get_name()}: the graph was not complete after '
-                             f'{self.values["start_timeout_s"]} s; missing: ' + '; '.join(missing))
-        elif self._ready_since is None:
-            self._ready_since = now
-        elif now - self._ready_since >= self.values['settle_s']:
-            self.start()
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
         """``Node.create_subscription``; a sampled-topic subscription is remembered for the
@@ -217,6 +216,16 @@ def spin_forever(executor: Any, context: Any) -> None:
     spin_until_done(executor, Future())
 
 
+def module_of(cls: type) -> str:
+    """The importable module of ``cls`` (its ``python -m`` name, also when it runs as
+    ``__main__``)."""
+    name = cls.__module__
+    if name == '__main__':
+        spec = getattr(sys.modules['__main__'], '__spec__', None)
+        name = spec.name if spec is not None else name
+    return name
+
+
 def node_main(node_cls: Callable[..., Node], executable: str, summary: str,
               subscribes: Sequence[Tuple[str, str]], publishes: Sequence[Tuple[str, str]],
               args: Optional[List[str]] = None, run: Optional[Callable[[Node, Any], int]] = None
@@ -229,7 +238,7 @@ def node_main(node_cls: Callable[..., Node], executable: str, summary: str,
     user_args = rclpy.utilities.remove_ros_args(argv)[1:]
     if '-h' in user_args or '--help' in user_args:
         print(help_text(executable, summary, COMMON + list(getattr(node_cls, 'PARAMS', [])),
-                        subscribes, publishes))
+                        subscribes, publishes, module_of(node_cls)))
         return 0
     if user_args:
         print(f'{executable}: unknown argument(s) {user_args}; see --help', file=sys.stderr)

@@ -40,8 +40,6 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rclpy.task import Future
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
@@ -50,12 +48,12 @@ from hfd_control.cia402.driver import Cia402Driver
 from hfd_control.cia402.safety import Fault
 from hfd_control.cia402.units import load_config
 from hfd_control.nodes import messages as m
-from hfd_control.nodes.auth import TOPIC_RESET_AUTH, authenticator
-from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
+from hfd_control.nodes.auth import TOPIC_RESET_AUTH
+from hfd_control.nodes.base import node_main, spin_until_done
 from hfd_control.nodes.diagnostics import diagnostic_array
-from hfd_control.nodes.guard import (DEFAULT_COMMAND_WRITER, DEFAULT_RESET_OPERATORS,
-                                     CommandPathGuard)
+from hfd_control.nodes.guard import DEFAULT_RESET_OPERATORS
 from hfd_control.nodes.params import Param
+from hfd_control.nodes.time_owner import CommandGate, TimeOwnerNode
 
 #: Watchdog ticks (10 ms) between two checks of the force command's writer (≤ 50 ms).
 WRITER_CHECK_TICKS = 5
@@ -80,11 +78,11 @@ PUBLISHES = [(m.TOPIC_CLOCK, 'rosgraph_msgs/Clock: sample time k*dt'),
              (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray: drive states, faults')]
 
 
-class Cia402DriverNode(HfdNode, LifecycleNode):
+class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
     """The driver, a managed node. ``finished`` completes after the scenario's ``n_steps``
     (lock-step), or with an error (start-up timeout, refused writer in lock-step, ...)."""
 
-    PARAMS = [
+    PARAMS = TimeOwnerNode.PARAMS + [
         Param('units_file', '', 'drive units and limits YAML; empty = config/cia402.yaml',
               read_only=True),
         Param('interface', '', 'python-can interface (socketcan, pcan, virtual, ...); empty = '
@@ -98,10 +96,6 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
         Param('stall_timeout_s', 5.0, 'lock-step: end the run with an error when no valid '
               'command came for this wall time [s] (the graph stalled), as plant_sim does',
               lo=0.01, hi=3600.0),
-        Param('start_timeout_s', 60.0, 'give up if the graph is not complete within this wall '
-              'time [s]', lo=0.1, hi=3600.0),
-        Param('settle_s', 0.3, 'the graph must be complete this long [s] before the drives are '
-              'enabled', lo=0.0, hi=60.0),
         Param('wait_for_graph', 'lockstep', 'before enabling, wait for every endpoint of the '
               'lock-step graph (lockstep) or only for a /hfd/force_cmd publisher and a '
               '/hfd/joint_states subscriber (own)', choices=('lockstep', 'own'), read_only=True),
@@ -109,21 +103,22 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
               lo=0, hi=100, read_only=True),
         Param('autostart', True, 'configure and activate (enable the drives) by itself once '
               'the graph is complete; false: wait for ros2 lifecycle set', read_only=True),
-        Param('command_writer', DEFAULT_COMMAND_WRITER, 'node name (or /ns/name, fnmatch '
-              'pattern) of the one allowed writer of /hfd/force_cmd; empty = the single writer '
-              'present at start', read_only=True),
         Param('reset_operators', DEFAULT_RESET_OPERATORS, 'comma-separated node names allowed '
               'to hold a client of /hfd/reset ("*" = anyone)', read_only=True),
         Param('auth_key_file', '', 'shared HMAC key file (mode 0600): take only signed '
               'commands and signed reset tokens; empty = off', read_only=True),
     ]
+    WATCHDOG_PERIOD_S = 0.01
 
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
         super().__init__('cia402_driver', loop=loop, **kwargs)
         v = self.values
         self.config = load_config(v['units_file'] or None)
+        # lock-step: only the command of sample k; free-running: one up to the command
+        # watchdog's age; never one that is not later than the last one taken
+        self.command_gate = CommandGate(
+            0 if self.lockstep else self.config.safety.watchdog_cycles * self.dt_ns)
         self.rate_hz = float(self.scenario.rate_hz)
-        self.n_steps = int(self.scenario.n_steps)
         self.driver = Cia402Driver(self.config, self.rate_hz, v['interface'] or None,
                                    v['channel'] or None)
         self.sim = None
@@ -134,36 +129,16 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
                 interface=self.driver.master.interface, channel=self.driver.master.channel)
             self.sim.start()
         self.supervisor = self.driver.supervisor
-        self._auth = authenticator(v['auth_key_file'])
-        self._clock_codec = m.ClockCodec()
-        self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.WRITER_QOS)
-        self._pub_js = self.create_publisher(JointState, m.TOPIC_JOINT_STATES, m.WRITER_QOS)
-        self._sub_cmd = self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_cmd,
-                                                 m.SAMPLED_QOS, raw=True)
         self._sub_ref = self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref,
                                                  m.SAMPLED_QOS, raw=True)
-        self.guard = CommandPathGuard(self, self._sub_cmd, v['command_writer'],
-                                      v['reset_operators'], SERVICE_RESET)
         self.create_subscription(Bool, TOPIC_ESTOP, self._on_estop_topic, 10)
         self.create_service(Trigger, SERVICE_ESTOP, self._on_estop_service)
         self.create_service(Trigger, SERVICE_RESET, self._on_reset_service)
         if self._auth is not None:
             self.create_subscription(String, TOPIC_RESET_AUTH, self._on_reset_token, 10)
-        self._ticks = 0
-        self._last_cmd_ns: Optional[int] = None
         self._faults_seen = 0
-        self.k = 0
-        self.running = False
-        self.error: Optional[str] = None
-        self.finished = Future()
-        self.t_start = self.t_end = 0.0
         self._waiting_since = time.monotonic()
-        self._last_cmd_wall = time.monotonic()
-        self.init_startup()
-        steady = RosClock(clock_type=ClockType.STEADY_TIME)
-        self._watchdog = self.create_timer(0.01, self._on_watchdog, clock=steady)
         self._cycle_timer = None
-        self.counters.state = 'waiting for the graph'
 
     # ---- start-up ----
     def graph_missing(self) -> List[str]:
@@ -181,28 +156,14 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
                     missing.append(f'a publisher of {topic} ({who})')
                 if self.count_subscribers(topic) < n_sub:
                     missing.append(f'{n_sub} subscriber(s) of {topic} ({who})')
-        if self._sub_cmd.get_publisher_count() < 1:
-            missing.append(f'a publisher of {m.TOPIC_FORCE_CMD}')
-        readers = 1 if self.loop.scenario.allocator == 'optimal' else 0   # it reads z too
-        if self._pub_js.get_subscription_count() < 1 + readers + self.values['extra_subscribers']:
-            missing.append(f'subscriber(s) of {m.TOPIC_JOINT_STATES}')
-        if self.lockstep and self._pub_clock.get_subscription_count() < 1:
-            missing.append(f'a subscriber of {m.TOPIC_CLOCK}')
-        if self._sub_cmd.get_publisher_count() and self.guard.writer_unidentified():
-            missing.append(f'the node name of the {m.TOPIC_FORCE_CMD} writer (discovery)')
-        return missing
+        return missing + self.own_endpoints_missing(clock=self.lockstep)
 
-    def start(self) -> None:
+    def begin(self) -> None:
         """The graph is complete (autostart): configure, then activate."""
-        problem = self.guard.other_graph((m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES)) \
-            or self.guard.writer_problem()
-        if problem:
-            self._finish(f'cia402_driver: refusing to start: {problem}')
-            return
         if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-            self._finish(f'cia402_driver: configure failed: {self._transition_error}')
+            self.finish(f'cia402_driver: configure failed: {self._transition_error}')
         elif self.trigger_activate() != TransitionCallbackReturn.SUCCESS:
-            self._finish(f'cia402_driver: activate failed: {self._transition_error}')
+            self.finish(f'cia402_driver: activate failed: {self._transition_error}')
 
     # ---- lifecycle ----
     _transition_error = ''
@@ -262,10 +223,7 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
             self.driver.disable()
 
     def _begin(self, fb) -> None:
-        self.running = True
-        self.counters.state = 'running'
-        self.t_start = time.perf_counter()
-        self._last_cmd_wall = time.monotonic()
+        self.running_from_here()
         self._publish(fb)
         if not self.lockstep and self._cycle_timer is None:
             steady = RosClock(clock_type=ClockType.STEADY_TIME)
@@ -275,7 +233,7 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
         self.k = fb.k if fb is not None else self.driver.k
         t_ns = self.k * self.dt_ns
         try:
-            self._pub_clock.publish(self._clock_codec.encode(t_ns))
+            self.publish_clock(t_ns)
             if fb is not None:
                 self._pub_js.publish(m.JOINT_STATES.encode(t_ns, *fb.position_m,
                                                            *fb.velocity_m_s))
@@ -285,20 +243,13 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
         self._waiting_since = time.monotonic()
 
     # ---- inputs ----
-    def _on_cmd(self, data: bytes) -> None:
+    def _on_force_cmd(self, data: bytes) -> None:
         if not self.context.ok():
             return
         if not self.guard.sample_ok():
             self._foreign_writer()
             return
-        if self._auth is not None:
-            plain = self._auth.verify(data)
-            if plain is None:
-                self.supervisor.reject_command('unauthenticated')
-                self.reject(m.TOPIC_FORCE_CMD, 'unauthenticated')
-                return
-            data = plain
-        reason, t_ns, u = m.FORCE.decode(data)
+        reason, t_ns, u = self.check_command(data)
         if reason == 'non_finite':
             self.supervisor.submit_command(math.nan, math.nan)
             self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
@@ -306,24 +257,10 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
             if self.lockstep and t_ns == self.k * self.dt_ns:
                 self._cycle()
             return
-        if reason is None and self.running:
-            now_ns = self.k * self.dt_ns
-            if self._last_cmd_ns is not None and t_ns <= self._last_cmd_ns:
-                reason = 'out_of_order'
-            elif t_ns > now_ns:
-                reason = 'future'
-            elif self.lockstep and t_ns < now_ns:
-                reason = 'stale'
-            elif now_ns - t_ns > self.config.safety.watchdog_cycles * self.dt_ns:
-                reason = 'stale'
-        elif reason is None:
-            reason = 'stale' if self.finished.done() else 'future'
         if reason:
             self.supervisor.reject_command(reason)
             self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
             return
-        self._last_cmd_ns = t_ns
-        self._last_cmd_wall = time.monotonic()
         refused = self.supervisor.submit_command(u[0], u[1])
         if refused and not self.supervisor.faulted:
             self.reject(m.TOPIC_FORCE_CMD, 'out_of_range', t_ns)
@@ -392,8 +329,7 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
     def _foreign_writer(self) -> None:
         """A sample while /hfd/force_cmd has more than one writer: refuse it, latch
         ``FOREIGN_WRITER`` (torque 0 at the next cycle), end a lock-step run."""
-        problem = self.guard.writer_problem() or (
-            f'{self.guard.sub.get_publisher_count()} writers of {m.TOPIC_FORCE_CMD}')
+        problem = self.writer_problem_text()
         self.supervisor.reject_command('foreign_writer')
         self.reject(m.TOPIC_FORCE_CMD, 'foreign_writer')
         if Fault.FOREIGN_WRITER not in self.supervisor.faults:
@@ -401,8 +337,8 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
             self._on_fault_change()
             if self.lockstep and self.running:
                 self._cycle()                       # torque 0 goes out now
-                self._finish(f'cia402_driver: refused {m.TOPIC_FORCE_CMD}: {problem}; '
-                             f'stopping the run (torque 0, drives quick-stopped)')
+                self.finish(f'cia402_driver: refused {m.TOPIC_FORCE_CMD}: {problem}; '
+                            f'stopping the run (torque 0, drives quick-stopped)')
 
     # ---- the cycle ----
     def _cycle(self) -> None:
@@ -414,18 +350,18 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
         self._on_fault_change()
         if fb is None and self.lockstep:
             if Fault.BUS_ERROR in self.supervisor.faults:
-                self._finish(f'cia402_driver: bus error at sample {self.driver.k}: '
-                             f'{self.supervisor.faults[Fault.BUS_ERROR]}; torque 0, quick stop')
+                self.finish(f'cia402_driver: bus error at sample {self.driver.k}: '
+                            f'{self.supervisor.faults[Fault.BUS_ERROR]}; torque 0, quick stop')
             else:
-                self._finish(f'cia402_driver: no TPDO from the drives within '
-                             f'{self.values["step_timeout_s"]} s at sample {self.driver.k}')
+                self.finish(f'cia402_driver: no TPDO from the drives within '
+                            f'{self.values["step_timeout_s"]} s at sample {self.driver.k}')
             return
         if self.lockstep and self.driver.k >= self.n_steps:
             self.k = self.driver.k
             faults = self.supervisor.faults
             # like plant_sim, sample n_steps is not published; a run that latched a fault
             # is a failed run (its metrics are those of a stopped machine)
-            self._finish('cia402_driver: the run ended with a latched fault: ' + '; '.join(
+            self.finish('cia402_driver: the run ended with a latched fault: ' + '; '.join(
                 f'{f.name}: {r}' for f, r in faults.items()) if faults else None)
             return
         self._publish(fb)
@@ -439,44 +375,28 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
                     f'{f.name}: {r}' for f, r in self.supervisor.faults.items()))
             self.publish_diagnostics()
 
-    def _finish(self, error: Optional[str]) -> None:
-        self.running = False
-        self.t_end = time.perf_counter()
-        self.error = error
-        self.counters.state = 'failed: ' + error if error else 'done'
+    def finish(self, error: Optional[str]) -> None:
+        """End the run (the cycle timer stops; the drives stay as the last cycle left them)."""
         if self._cycle_timer is not None:
             self._cycle_timer.cancel()
-        self._watchdog.cancel()
-        if error:
-            self.get_logger().error(error)
-        self.publish_diagnostics()
-        if not self.finished.done():
-            self.finished.set_result(error is None)
+        super().finish(error)
 
-    def _on_watchdog(self) -> None:
-        if not self.context.ok():
-            return                          # a signal: destroy_node stops the drives
-        now = time.monotonic()
-        self._ticks += 1
-        if self.running and self._ticks % WRITER_CHECK_TICKS == 0 \
+    def watch(self, now: float) -> None:
+        """A second writer (every :data:`WRITER_CHECK_TICKS` ticks); lock-step: a stalled graph
+        ends the run, a command late by ``step_timeout_s`` runs the cycle without it."""
+        if self.watchdog_ticks % WRITER_CHECK_TICKS == 0 \
                 and Fault.FOREIGN_WRITER not in self.supervisor.faults:
-            problem = self.guard.writer_problem()
-            if problem:
+            if self.guard.writer_problem():
                 self._foreign_writer()
                 if not self.running:
                     return
-        if self.running:
-            if self.lockstep and now - self._last_cmd_wall > self.values['stall_timeout_s']:
-                self._finish(f'cia402_driver: no valid {m.TOPIC_FORCE_CMD} for '
-                             f'{self.values["stall_timeout_s"]} s at sample {self.k} (the graph '
-                             f'stalled); faults: ' + (', '.join(
-                                 f.name for f in self.supervisor.faults) or 'none'))
-            elif self.lockstep and now - self._waiting_since > self.values['step_timeout_s']:
-                self._cycle()          # no command within step_timeout_s: the watchdog counts
-            return
-        if self.finished.done() or not self.values['autostart']:
-            return
-        self.startup_tick(now)
+        if self.lockstep and self.since_command_s(now) > self.values['stall_timeout_s']:
+            self.finish(f'cia402_driver: no valid {m.TOPIC_FORCE_CMD} for '
+                        f'{self.values["stall_timeout_s"]} s at sample {self.k} (the graph '
+                        f'stalled); faults: ' + (', '.join(
+                            f.name for f in self.supervisor.faults) or 'none'))
+        elif self.lockstep and now - self._waiting_since > self.values['step_timeout_s']:
+            self._cycle()          # no command within step_timeout_s: the watchdog counts
 
     # ---- diagnostics ----
     def publish_diagnostics(self) -> None:
@@ -494,14 +414,13 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
     def diagnostic_values(self):
         sup, drv = self.supervisor, self.driver
         fb = drv.feedback
-        vals = [('sample', self.k), ('n_steps', self.n_steps), ('supervisor', sup.state),
+        vals = self.owner_diagnostics() + [
+                ('supervisor', sup.state),
                 ('faults', ','.join(f.name for f in sup.faults) or 'none'),
                 ('missed_feedback', drv.missed_feedback),
                 ('bus_errors', drv.bus_errors), ('last_bus_error', drv.last_bus_error or 'none'),
-                ('foreign_samples', self.guard.foreign_samples),
                 ('last_reset', self.last_reset or 'none'),
                 ('reset_requests', self.reset_requests),
-                ('authentication', 'on' if self._auth is not None else 'off'),
                 ('controlwords', ' '.join(f'0x{c:04X}' for c in drv.last_controlwords)),
                 ('target_torque_per_mille', ' '.join(str(t) for t in drv.last_torques))]
         vals += [(f'fault/{f.name}', r) for f, r in sup.faults.items()]
@@ -511,11 +430,6 @@ class Cia402DriverNode(HfdNode, LifecycleNode):
                 vals += [(f'{axis.name}/state', state.value), (f'{axis.name}/statusword',
                                                                f'0x{sw:04X}')]
         return vals
-
-    @property
-    def wall_s(self) -> float:
-        end = self.t_end if not self.running else time.perf_counter()
-        return end - self.t_start
 
     def destroy_node(self) -> None:
         """Torque 0, drives disabled, bus closed (also after SIGINT/SIGTERM), then destroy."""

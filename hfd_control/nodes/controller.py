@@ -5,6 +5,7 @@ from sensor_msgs.msg import JointState
 
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import HfdNode, node_main
+from hfd_control.nodes.inputs import SampleInputs
 
 SUMMARY = ('Nominal controller (rigid-body feedforward + PID on the table error, thesis '
            'eq. 3.37-3.38). In lock-step it steps once both /hfd/joint_states and /hfd/reference '
@@ -27,9 +28,9 @@ class ControllerNode(HfdNode):
         self._pub = self.sampled_publisher(m.TOPIC_NOMINAL_FORCE)
         self._gate_z = self.gate()
         self._gate_r = self.gate()
-        self._z_ns: Optional[int] = None      # stamp of the pending measurement
-        self._z2 = 0.0                        # [m]
-        self._z = (0.0, 0.0, 0.0, 0.0)        # z1, z2 [m], ż1, ż2 [m/s] (Ch. 2 state feedback)
+        # z = (z1, z2 [m], ż1, ż2 [m/s]) (the PID uses z2; a Ch. 2 state feedback all of it),
+        # ref = (y_d [m], v_d [m/s], a_d [m/s^2]); z is consumed by the step, ref is kept
+        self._in = SampleInputs({'z': (0.0, 0.0, 0.0, 0.0), 'ref': (0.0, 0.0, 0.0)})
         self._full_state = getattr(self.controller, 'full_state', False)
         # Ch. 2 state feedback under an allocator: u[k-1] must be in before sample k is stepped
         self._track = getattr(self.controller, 'null_motion', None) is not None
@@ -39,8 +40,6 @@ class ControllerNode(HfdNode):
             self._gate_u = self.gate()
             self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_force_cmd,
                                      m.SAMPLED_QOS, raw=True)
-        self._r_ns: Optional[int] = None      # stamp of the pending reference
-        self._ref = (0.0, 0.0, 0.0)           # y_d [m], v_d [m/s], a_d [m/s^2]
         self.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_joint_states,
                                  m.SAMPLED_QOS, raw=True)
         self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_reference,
@@ -51,11 +50,7 @@ class ControllerNode(HfdNode):
         got = self.receive(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._gate_z, data)
         if got is None:
             return
-        t_ns, z = got
-        self._z_ns = t_ns
-        self._z2 = z[1]
-        self._z = z
-        if self._r_ns == t_ns or (not self.lockstep and self._r_ns is not None):
+        if self._in.put('z', *got) or (not self.lockstep and self._in.has('ref')):
             if self._waits_for_u():
                 return
             self._step()
@@ -64,10 +59,7 @@ class ControllerNode(HfdNode):
         got = self.receive(m.TOPIC_REFERENCE, m.REFERENCE, self._gate_r, data)
         if got is None:
             return
-        t_ns, ref = got
-        self._r_ns = t_ns
-        self._ref = ref
-        if self.lockstep and self._z_ns == t_ns:
+        if self._in.put('ref', *got) and self.lockstep:
             if self._waits_for_u():
                 return
             self._step()
@@ -87,29 +79,32 @@ class ControllerNode(HfdNode):
             return
         self.controller.applied(u[0], u[1])
         self._applied_ns = t_ns
-        if self._z_ns is not None and self._r_ns == self._z_ns:
+        if self._in.complete(self._in.stamp['z']):
             self._step()
 
     def _step(self) -> None:
-        t_ns = self._z_ns
-        self._z_ns = None
+        inputs = self._in
+        t_ns = inputs.stamp['z']
+        inputs.consume('z')
         self._stepped_ns = t_ns
-        y_d, v_d, a_d = self._ref
+        y_d, v_d, a_d = inputs.value['ref']
         if not self.lockstep:
-            age_ns = t_ns - self._r_ns
+            r_ns = inputs.stamp['ref']
+            age_ns = t_ns - r_ns
             if age_ns > self.time.max_age_ns:
                 # free-running on a reference that stopped: hold where it was, no feedforward
                 v_d = a_d = 0.0
-                self.reject(m.TOPIC_REFERENCE, 'stale_hold', self._r_ns)
+                self.reject(m.TOPIC_REFERENCE, 'stale_hold', r_ns)
                 self.counters.state = (f'holding y_d = {y_d:.6g} m: the newest '
                                        f'{m.TOPIC_REFERENCE} is {age_ns / 1e9:.3f} s old '
                                        f'(> max_stamp_age_s)')
             elif self.counters.state != 'running':
                 self.counters.state = 'running'
+        z = inputs.value['z']
         if self._full_state:
-            u0_1, u0_2 = self.controller.step_z(y_d, v_d, a_d, self._z)
+            u0_1, u0_2 = self.controller.step_z(y_d, v_d, a_d, z)
         else:
-            u0_1, u0_2 = self.controller.step(y_d, v_d, a_d, self._z2)
+            u0_1, u0_2 = self.controller.step(y_d, v_d, a_d, z[1])
         self._pub.publish(m.FORCE.encode(t_ns, u0_1, u0_2))
 
 

@@ -2,10 +2,12 @@
 
 Each node declares :data:`COMMON` plus its own :class:`Param` list. Ranges go into the
 ``ParameterDescriptor`` (rclpy refuses an out-of-range ``set_parameters`` itself) and
-:func:`check_value` repeats them, plus choices and finiteness, in the node's
-``add_on_set_parameters_callback``, so a refused value keeps the old one and the reason is
-returned to the caller. Read-only parameters (the scenario selection) are fixed at start-up:
-every node builds its core block from the same scenario in one place, :func:`scenario_from_params`.
+:func:`check_value` repeats them, plus choices and finiteness, in the node's on-set callback
+(``add_on_set_parameters_callback``: it only validates, so a refused value keeps the old one and
+the reason is returned to the caller); the node applies an accepted value in its post-set
+callback (``add_post_set_parameters_callback``, rclpy ≥ 7). Read-only parameters (the scenario
+selection) are fixed at start-up: every node takes the scenario from one place,
+:func:`scenario_from_params`, and builds its own core block of it.
 """
 import math
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
@@ -88,8 +90,10 @@ def check_value(p: Param, value: Any) -> Optional[str]:
 
 
 def help_text(executable: str, summary: str, params: Sequence[Param],
-              subscribes: Sequence[Tuple[str, str]], publishes: Sequence[Tuple[str, str]]) -> str:
-    """``--help`` text: what the node does, its parameters, topics and an example."""
+              subscribes: Sequence[Tuple[str, str]], publishes: Sequence[Tuple[str, str]],
+              module: str) -> str:
+    """``--help`` text: what the node does, its parameters, topics and an example
+    (``module``: the node's Python module, for ``python -m``)."""
     lines = [f'usage: {executable} [--help] [--ros-args --params-file config/hfd.yaml '
              '[-p name:=value ...]]', '', summary, '', 'parameters:']
     for p in params:
@@ -105,14 +109,9 @@ def help_text(executable: str, summary: str, params: Sequence[Param],
     lines += ['', 'example:',
               f'  ros2 run hfd_control {executable} --ros-args '
               '--params-file config/hfd.yaml -p allocator:=pb',
-              f'  python -m {executable_module(executable)} --ros-args '
+              f'  python -m {module} --ros-args '
               '--params-file config/hfd.yaml']
     return '\n'.join(lines)
-
-
-def executable_module(executable: str) -> str:
-    """Python module of an executable name (for ``python -m``)."""
-    return 'hfd_sim.plant_node' if executable == 'plant_sim' else f'hfd_control.nodes.{executable}'
 
 
 def scenario_from_params(values: Dict[str, Any]):

@@ -3,15 +3,17 @@
 It owns the null-space realisation ``u = u0 + C x_v`` and, with a force limit, the
 receding-horizon correction that keeps the low-passed forces inside it (thesis §3.3.3,
 re-designed: ``hfd_control.core.saturation``); its forecast is calibrated when the node starts
-(an unconstrained offline run of the scenario, ~1 s at 10 kHz).
+(``core.factory.calibrate``: an unconstrained offline run of the scenario, ~1 s at 10 kHz). The
+node builds only the handler, its null-space map and that calibration, not the allocator.
 """
-from typing import Any, Optional
+from typing import Any
 
 from sensor_msgs.msg import JointState
 
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.auth import authenticator
 from hfd_control.nodes.base import HfdNode, node_main
+from hfd_control.nodes.inputs import SampleInputs
 from hfd_control.nodes.params import Param
 
 SUMMARY = ('Saturation handler: once the nominal force u0[k] and the allocator command v[k] of '
@@ -39,10 +41,8 @@ class SaturationNode(HfdNode):
         self._pub_va = self.sampled_publisher(m.TOPIC_ALLOCATION_APPLIED)
         self._gate_u0 = self.gate()
         self._gate_v = self.gate()
-        self._u0_ns: Optional[int] = None
-        self._u0 = (0.0, 0.0)                 # [N]
-        self._v_ns: Optional[int] = None
-        self._v = 0.0                         # [N]
+        # u0 = (u0_1, u0_2) [N], consumed by the step; v [N], the newest kept
+        self._in = SampleInputs({'u0': (0.0, 0.0), 'v': 0.0})
         self.create_subscription(JointState, m.TOPIC_NOMINAL_FORCE, self._on_nominal,
                                  m.SAMPLED_QOS, raw=True)
         self.create_subscription(JointState, m.TOPIC_ALLOCATION, self._on_allocation,
@@ -53,14 +53,14 @@ class SaturationNode(HfdNode):
         got = self.receive(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._gate_u0, data)
         if got is None:
             return
-        t_ns, u0 = got
-        self._u0_ns = t_ns
-        self._u0 = u0
-        if self._v_ns == t_ns:
+        t_ns = got[0]
+        inputs = self._in
+        if inputs.put('u0', *got):
             self._step()
         elif not self.lockstep:
-            if self._v_ns is None or t_ns - self._v_ns > self.time.max_age_ns:
-                self._v = 0.0
+            v_ns = inputs.stamp['v']
+            if v_ns is None or t_ns - v_ns > self.time.max_age_ns:
+                inputs.value['v'] = 0.0
             self._step()
 
     def _on_allocation(self, data: bytes) -> None:
@@ -68,9 +68,7 @@ class SaturationNode(HfdNode):
         if got is None:
             return
         t_ns, v = got
-        self._v_ns = t_ns
-        self._v = v[0]
-        if self.lockstep and self._u0_ns == t_ns:
+        if self._in.put('v', t_ns, v[0]) and self.lockstep:
             self._step()
 
     def diagnostic_values(self):
@@ -79,10 +77,11 @@ class SaturationNode(HfdNode):
         return list(saturation_counters(self.saturation).items())
 
     def _step(self) -> None:
-        t_ns = self._u0_ns
-        self._u0_ns = None
-        u0_1, u0_2 = self._u0
-        u1, u2, v_applied = self.saturation.step(u0_1, u0_2, self._v)
+        inputs = self._in
+        t_ns = inputs.stamp['u0']
+        inputs.consume('u0')
+        u0_1, u0_2 = inputs.value['u0']
+        u1, u2, v_applied = self.saturation.step(u0_1, u0_2, inputs.value['v'])
         data = m.FORCE.encode(t_ns, u1, u2)
         self._pub_u.publish(data if self._auth is None else self._auth.sign(data))
         self._pub_va.publish(m.APPLIED.encode(t_ns, v_applied))

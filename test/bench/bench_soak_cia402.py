@@ -78,8 +78,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) ->
 
         def _cycle(self):
             self.t_cycle.append(time.perf_counter())
-            if self.running and (self._last_cmd_ns is None
-                                 or self._last_cmd_ns < self.k * self.dt_ns):
+            last_ns = self.command_gate.last_ns
+            if self.running and (last_ns is None or last_ns < self.k * self.dt_ns):
                 self.late += 1
             super()._cycle()
 
@@ -88,13 +88,13 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) ->
             if 0 <= self.k <= n:
                 self.t_pub[self.k] = time.perf_counter()
 
-        def _on_cmd(self, data):
+        def _on_force_cmd(self, data):
             t = time.perf_counter()
             reason, t_ns, _ = m.FORCE.decode(data)
             k = t_ns // dt_ns if reason is None else -1
             if 0 <= k <= n and not np.isnan(self.t_pub[k]):
                 self.latency.append(t - self.t_pub[k])
-            super()._on_cmd(data)
+            super()._on_force_cmd(data)
 
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)

@@ -1,0 +1,255 @@
+"""One factory per block of the loop, and :class:`Loop`, the blocks of one run built on demand.
+
+Each factory takes the scenario (and what it needs of the others' designs) and returns a fresh
+block at its state before sample 0:
+
+* :func:`build_plant` — the ZOH two-mass plant (also the model the allocator designs use),
+* :func:`build_trajectory`, :func:`build_controller` (the nominal controller),
+  :func:`build_disturbance` (the cut force of every sample),
+* :func:`build_null_map` and :func:`build_allocator` — the allocator and its null-space map come
+  from one design: the map is built once, the allocator is built around it and the saturation
+  handler steps its own copy,
+* :func:`calibrate` then :func:`build_saturation` — with a force limit the handler's forecast is
+  fitted on an unconstrained run; that run is an explicit step whose result
+  (:class:`Calibration`) is passed in, so whoever builds the handler pays for it and can keep
+  it (nothing is cached behind the caller's back).
+
+A node builds only its own block (the saturation node: the null-space map, the calibration and
+the handler; the controller node: the controller), as a ``PidROS`` holds one ``Pid``;
+:class:`Loop` gives every block of a scenario to whoever asks and builds each on first use.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+import numpy as np
+
+from .allocator_design import PbDesignResult, discrete_pb_blocks
+from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
+from .disturbance import disturbance_sequence
+from .errors import ConfigError
+from .filters import lowpass_block
+from .lti import DiscreteStateSpace
+from .nominal import NominalController
+from .nominal_ch2 import build_nominal
+from .nullspace import dynamic_null_space, static_null_space, zero_map
+from .optimal import NominalLoop, OptimalAllocator, null_space_lq
+from .plant import TwoMassPlant
+from .protocols import Allocator, Controller
+from .saturation import ForceLimits, RecedingHorizon, SaturationHandler
+from .trajectory import TrajectoryGenerator, profile
+
+
+def planned_reference(sc, extra: int = 0) -> np.ndarray:
+    """The planned ``(y_d, v_d, a_d)`` of every sample (and ``extra`` more), ``(n, 3)``."""
+    t = np.arange(sc.n_steps + extra) * sc.dt
+    return np.column_stack(profile(sc.trajectory, t))
+
+
+def build_plant(sc) -> TwoMassPlant:
+    """The two-mass plant of ``sc`` (ZOH at the scenario rate), at rest."""
+    return TwoMassPlant(sc.plant, sc.dt)
+
+
+def build_trajectory(sc) -> TrajectoryGenerator:
+    """The planned move of ``sc``, sampled."""
+    return TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps)
+
+
+def build_controller(sc) -> Controller:
+    """The nominal controller: :class:`~.nominal.NominalController` (Table 3.1) or a Ch. 2
+    :class:`~.nominal_ch2.Ch2Controller` (a state feedback is designed here, ~30 s)."""
+    return build_nominal(sc)
+
+
+def build_disturbance(sc) -> np.ndarray:
+    """The cut force ``d`` [N] of every sample (seeded)."""
+    return disturbance_sequence(sc.disturbance, sc.dt, sc.n_steps, sc.seed)
+
+
+def build_null_map(sc, model: TwoMassPlant) -> DiscreteStateSpace:
+    """The null-space map ``v -> u − u0`` of ``sc.allocator``'s design on the plant ``model``:
+    the exact discrete one (PB, optimal), SMB's static ``B⊥``, or zero (none)."""
+    if sc.allocator in ('pb', 'optimal'):
+        return dynamic_null_space(model, sc.pb.hv_order, sc.pb.hv_cutoff_hz)
+    if sc.allocator == 'smb':
+        return static_null_space(sc.dt)
+    return zero_map(sc.dt)
+
+
+def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] = None
+                    ) -> Tuple[Allocator, Optional[PbDesignResult]]:
+    """``(allocator, design)`` for ``sc.allocator`` around the null-space map ``null`` (default
+    :func:`build_null_map`); ``design`` is PB's (K_AL, θ roots), else None."""
+    if null is None:
+        null = build_null_map(sc, model)
+    if sc.allocator == 'optimal':
+        if not sc.nominal.is_thesis_ch3:
+            raise ConfigError(
+                'allocator optimal forecasts u0 with a model of the nominal loop and supports the '
+                'rigid-body FF + PID of Table 3.1 only, got controller.feedforward '
+                f'{sc.nominal.feedforward!r}, feedback {sc.nominal.feedback!r}; use controller '
+                'feedforward: rb, feedback: pid, or allocator pb')
+        ctrl = NominalController(sc.plant, sc.controller, sc.dt)
+        return OptimalAllocator(null, sc.motors.R, NominalLoop.build(model.model, ctrl),
+                                planned_reference(sc), sc.optimal,
+                                model_recovery=sc.saturation.force_limit is not None), None
+    if sc.allocator == 'none':
+        return NoAllocator(), None
+    if sc.allocator == 'smb':
+        return SmbAllocator(sc.motors.R, sc.smb.kz, sc.dt), None
+    blocks, design = discrete_pb_blocks(model, sc.motors, sc.pb)
+    # the anti-windup copy only acts when v is bounded (v̂ = v otherwise): leave it out then
+    bounded = sc.saturation.force_limit is not None or sc.saturation.raw_limit is not None
+    return ProxyAllocator(blocks['beta'], blocks['hff'], blocks['hfb'], null,
+                          anti_windup=sc.pb.anti_windup and bounded), design
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The unconstrained run a force-limited handler's forecast is fitted on: its nominal
+    forces ``u0`` (n×2) [N] and allocation ``v`` (n) [N], and the scenario it ran
+    (:func:`calibration_scenario`; ``key`` = its repr, to check a handler is given its own)."""
+
+    key: str
+    u0: np.ndarray
+    v: np.ndarray
+
+
+def calibration_scenario(sc):
+    """The scenario of ``sc``'s calibration run: ``sc`` without limits (low-passed and raw:
+    the allocators recover from every correction, so their wish is the unconstrained one),
+    with the independent noise seed ``seed + calibration_seed_offset`` and at least the whole
+    move (so a cut run forecasts like the full one)."""
+    full = sc.replace(duration_s=None).duration
+    return sc.with_force_limit(None).replace(
+        saturation=dataclasses.replace(sc.saturation, force_limit=None, raw_limit=None),
+        seed=sc.seed + sc.saturation.calibration_seed_offset,
+        duration_s=max(sc.duration, full))       # a cut run is calibrated like the whole one
+
+
+def calibrate(sc) -> Optional[Calibration]:
+    """Run ``sc``'s calibration (an offline run of :func:`calibration_scenario`, ~1 s at
+    10 kHz); None without a force limit (nothing to fit)."""
+    if sc.saturation.force_limit is None:
+        return None
+    from .simulation import run_loop
+    cal = calibration_scenario(sc)
+    log = run_loop(Loop(cal))
+    return Calibration(key=repr(cal), u0=log.u0, v=log.v[:, 0])
+
+
+def build_saturation(sc, null: DiscreteStateSpace,
+                     calibration: Optional[Calibration] = None) -> SaturationHandler:
+    """The handler of ``sc`` on its own null-space map ``null``; with a force limit its
+    forecast is fitted on ``calibration`` (:func:`calibrate` of the same scenario)."""
+    cfg = sc.saturation
+    raw = dict(raw_limits=cfg.raw_limit,
+               feedforward=NominalController(sc.plant, sc.controller, sc.dt).feedforward(
+                   planned_reference(sc, extra=1)) if cfg.raw_limit is not None else None)
+    if sc.allocator == 'optimal' and cfg.force_limit is None:
+        # it sees v̂ and feeds its null-space state back (v = −K x + ...): model its reaction
+        raw['feedback_gain'] = null_space_lq(null, sc.motors.R, sc.optimal.epsilon)[0]
+    if cfg.force_limit is None:
+        return SaturationHandler(null, **raw)
+    if calibration is None or calibration.key != repr(calibration_scenario(sc)):
+        raise ConfigError(
+            f'the saturation handler with force limit {cfg.force_limit} N needs the calibration '
+            'of its own scenario (core.factory.calibrate(scenario)), got '
+            + ('none' if calibration is None else 'the calibration of another scenario'))
+    horizon = RecedingHorizon.from_seconds(sc.dt, cfg.horizon_s, cfg.solve_period_s,
+                                           cfg.margin, cfg.objective)
+    sat = SaturationHandler(null, ForceLimits.symmetric(cfg.force_limit),
+                            lowpass_block(cfg.lowpass_hz, sc.dt), horizon,
+                            weights=np.diag(sc.motors.R), **raw)
+    sat.forecaster.fit(calibration.u0, calibration.v)
+    return sat
+
+
+class Loop:
+    """The blocks of one run of ``scenario``, each built by its factory on first use.
+
+    A node takes the block it owns (``loop.controller``, ...) and builds nothing else; the
+    offline run (:func:`~.simulation.run_offline`) and the in-process graph take them all from
+    one Loop. ``model`` is the plant model the allocator and the null-space map are designed
+    on (the simulated ``plant`` may be replaced by a wrapper). ``calibration`` (optional) is
+    the :func:`calibrate` result of ``scenario`` for the handler; without it the handler's
+    build runs it. A block may be replaced by assignment (a recording or test wrapper).
+    """
+
+    def __init__(self, scenario, calibration: Optional[Calibration] = None) -> None:
+        self.scenario = scenario
+        if calibration is not None:
+            self.calibration = calibration
+
+    @functools.cached_property
+    def model(self) -> TwoMassPlant:
+        return build_plant(self.scenario)
+
+    @functools.cached_property
+    def plant(self) -> TwoMassPlant:
+        return build_plant(self.scenario)
+
+    @functools.cached_property
+    def trajectory(self) -> TrajectoryGenerator:
+        return build_trajectory(self.scenario)
+
+    @functools.cached_property
+    def controller(self) -> Controller:
+        return build_controller(self.scenario)
+
+    @functools.cached_property
+    def disturbance(self) -> np.ndarray:
+        return build_disturbance(self.scenario)
+
+    @functools.cached_property
+    def null_map(self) -> DiscreteStateSpace:
+        """The designed map (never stepped: the allocator embeds it, the handler steps a copy)."""
+        return build_null_map(self.scenario, self.model)
+
+    @functools.cached_property
+    def _allocation(self) -> Tuple[Allocator, Optional[PbDesignResult]]:
+        return build_allocator(self.scenario, self.model, self.null_map)
+
+    @functools.cached_property
+    def allocator(self) -> Allocator:
+        return self._allocation[0]
+
+    @property
+    def design(self) -> Optional[PbDesignResult]:
+        """PB's design (K_AL, ...), else None."""
+        return self._allocation[1]
+
+    @functools.cached_property
+    def calibration(self) -> Optional[Calibration]:
+        return calibrate(self.scenario)
+
+    @functools.cached_property
+    def saturation(self) -> SaturationHandler:
+        return build_saturation(self.scenario, self.null_map.copy(), self.calibration)
+
+    def build(self) -> 'Loop':
+        """Build every block now (before a timed run); returns the Loop."""
+        for name in BLOCKS:
+            getattr(self, name)
+        return self
+
+    @property
+    def dt(self) -> float:
+        return self.scenario.dt
+
+    @property
+    def n_steps(self) -> int:
+        return self.scenario.n_steps
+
+
+#: The blocks of a :class:`Loop`, in the order :meth:`Loop.build` builds them.
+BLOCKS = ('plant', 'trajectory', 'controller', 'allocator', 'saturation', 'disturbance')
+
+
+def build_loop(sc, calibration: Optional[Calibration] = None) -> Loop:
+    """The :class:`Loop` of ``sc`` (its blocks are built on first use)."""
+    return Loop(sc, calibration)

@@ -1,0 +1,259 @@
+"""The node that owns simulated or real time: the base of ``plant_sim`` and ``cia402_driver``.
+
+Both publish ``/clock`` and ``/hfd/joint_states`` of sample k and take the ``/hfd/force_cmd`` of
+the graph (SPEC §4); :class:`TimeOwnerNode` holds what they share:
+
+* the start-up handshake: a steady-clock watchdog calls :meth:`~TimeOwnerNode.start` once
+  :meth:`graph_missing` has been empty for ``settle_s``, or ends the run with what is missing
+  after ``start_timeout_s``; :meth:`~TimeOwnerNode.start` refuses to begin when another graph
+  shares the domain or ``/hfd/force_cmd`` has a writer that is not the allowed one;
+* the command path: the one-writer guard (:mod:`.guard`), the optional HMAC check (:mod:`.auth`),
+  decoding and :class:`CommandGate` (the stamp rule of the time owner, a
+  :class:`~hfd_control.nodes.messages.StampGate` on its own clock ``k*dt``);
+* while running, the watchdog calls :meth:`~TimeOwnerNode.watch` (a stalled graph, a second
+  writer); :meth:`~TimeOwnerNode.finish` ends the run: ``finished`` (a Future) completes with
+  True, or with False and ``error`` set; ``wall_s`` is the wall time from sample 0 to the end.
+
+What differs stays in the subclass: how a sample is made (the ZOH model; the CiA 402 cycle on
+the bus), what a running watchdog checks, the safety supervisor of the driver.
+"""
+import time
+from typing import Any, List, Optional, Tuple
+
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from hfd_control.nodes import messages as m
+from hfd_control.nodes.auth import authenticator
+from hfd_control.nodes.base import HfdNode
+from hfd_control.nodes.guard import (DEFAULT_COMMAND_WRITER, DEFAULT_RESET_OPERATORS,
+                                     CommandPathGuard)
+from hfd_control.nodes.params import Param
+
+
+def state_readers(scenario) -> int:
+    """Subscribers of ``/hfd/joint_states`` in the graph besides the controller: the optimal
+    allocator reads the plant state of every sample (``core.optimal``: ``needs_state``)."""
+    return 1 if scenario.allocator == 'optimal' else 0
+
+
+class CommandGate:
+    """Stamp check of ``/hfd/force_cmd`` at the time owner, whose clock is the sample ``k`` it
+    published last: a command stamped ``t`` is
+
+    * ``future`` if ``t > k*dt`` (its sample was not published),
+    * ``stale`` if ``t < k*dt − max_age`` (lock-step: ``max_age = 0``, only the command of
+      sample k is taken; free-running: the command watchdog's age),
+    * ``out_of_order`` (``ordered``) if ``t`` is not later than the last command taken,
+
+    and before the first sample ``future``, after the last ``stale``. It is a
+    :class:`~hfd_control.nodes.messages.StampGate` whose node time is set to ``k*dt``.
+    """
+
+    __slots__ = ('_time', '_gate', 'ordered')
+
+    def __init__(self, max_age_ns: int = 0, ordered: bool = True) -> None:
+        self._time = m.NodeTime(0.0, 0.0)
+        self._time.max_age_ns = int(max_age_ns)
+        self._gate = m.StampGate(self._time)
+        self.ordered = ordered
+
+    @property
+    def last_ns(self) -> Optional[int]:
+        """Stamp of the last command taken [ns] (None: none yet)."""
+        return self._gate.last_ns
+
+    def check(self, t_ns: int, now_ns: Optional[int], done: bool = False) -> Optional[str]:
+        """Reason to drop a command stamped ``t_ns`` while the owner is at ``now_ns`` = k*dt
+        [ns] (None: not running; ``done``: the run is over), or None (then it is taken)."""
+        if now_ns is None:
+            return 'stale' if done else 'future'
+        self._time.now_ns = now_ns
+        if not self.ordered:
+            self._gate.last_ns = None
+        return self._gate.check(t_ns)
+
+
+class TimeOwnerNode(HfdNode):
+    """Base of the nodes that own time (see the module). Subclasses set ``PARAMS``
+    (:data:`TimeOwnerNode.PARAMS` + their own, which must include ``step_timeout_s``,
+    ``extra_subscribers``, ``autostart`` and ``auth_key_file``), set :attr:`command_gate` and
+    implement :meth:`graph_missing`, :meth:`begin`, :meth:`watch` and ``_on_force_cmd``."""
+
+    PARAMS = [
+        Param('start_timeout_s', 60.0, 'stop with an error if the graph is not complete within '
+              'this wall time [s]', lo=0.1, hi=3600.0),
+        Param('settle_s', 0.3, 'the graph must be complete this long [s] before sample 0',
+              lo=0.0, hi=60.0),
+        Param('command_writer', DEFAULT_COMMAND_WRITER, 'node name (or /ns/name, fnmatch '
+              'pattern) of the one allowed writer of /hfd/force_cmd; empty = the single writer '
+              'present at start', read_only=True),
+    ]
+    #: Period of the steady-clock watchdog [s].
+    WATCHDOG_PERIOD_S = 0.05
+
+    #: The stamp rule of the commands (set by the subclass).
+    command_gate: CommandGate
+
+    def __init__(self, name: str, *, loop: Any = None, **kwargs: Any) -> None:
+        super().__init__(name, loop=loop, **kwargs)
+        v = self.values
+        self.n_steps = int(self.scenario.n_steps)
+        self._auth = authenticator(v['auth_key_file'])
+        self._clock_codec = m.ClockCodec()
+        self._pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, m.WRITER_QOS)
+        self._pub_js = self.sampled_publisher(m.TOPIC_JOINT_STATES)
+        self._sub_cmd = self.create_subscription(JointState, m.TOPIC_FORCE_CMD,
+                                                 self._on_force_cmd, m.SAMPLED_QOS, raw=True)
+        self.guard = CommandPathGuard(self, self._sub_cmd, v['command_writer'],
+                                      v.get('reset_operators', DEFAULT_RESET_OPERATORS))
+        self.k = 0
+        self.running = False
+        self.error: Optional[str] = None
+        self.finished = Future()
+        self.t_start = self.t_end = 0.0
+        self._progress = time.monotonic()      # wall time of the last valid command [s]
+        self.watchdog_ticks = 0
+        self._ready_since: Optional[float] = None
+        self._created = time.monotonic()
+        self._watchdog = self.create_timer(self.WATCHDOG_PERIOD_S, self._on_watchdog,
+                                           clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self.counters.state = 'waiting for the graph'
+
+    # ---- start-up ----
+    def graph_missing(self) -> List[str]:
+        """What the graph still lacks before sample 0 (empty when complete)."""
+        raise NotImplementedError
+
+    def own_endpoints_missing(self, clock: bool = True) -> List[str]:
+        """The owner's own endpoints not matched yet: a writer of ``/hfd/force_cmd`` (and its
+        node name), the readers of ``/hfd/joint_states`` (the controller, the optimal
+        allocator, ``extra_subscribers``) and, with ``clock``, one of ``/clock``."""
+        missing = []
+        need = 1 + state_readers(self.scenario) + self.values['extra_subscribers']
+        if self._pub_js.get_subscription_count() < need:
+            missing.append(f'{need} subscriber(s) of {m.TOPIC_JOINT_STATES} (matched)')
+        if clock and self._pub_clock.get_subscription_count() < 1:
+            missing.append(f'a subscriber of {m.TOPIC_CLOCK} (matched)')
+        if self._sub_cmd.get_publisher_count() < 1:
+            missing.append(f'a publisher of {m.TOPIC_FORCE_CMD} (matched)')
+        elif self.guard.writer_unidentified():
+            missing.append(f'the node name of the {m.TOPIC_FORCE_CMD} writer (discovery)')
+        return missing
+
+    def startup_tick(self, now: float) -> None:
+        """Call :meth:`start` once :meth:`graph_missing` has been empty for ``settle_s``;
+        after ``start_timeout_s`` with something missing, :meth:`finish` with what is missing.
+        ``now`` is steady time [s]."""
+        missing = self.graph_missing()
+        if missing:
+            self._ready_since = None
+            if now - self._created > self.values['start_timeout_s']:
+                self.finish(f'{self.get_name()}: the graph was not complete after '
+                            f'{self.values["start_timeout_s"]} s; missing: ' + '; '.join(missing))
+        elif self._ready_since is None:
+            self._ready_since = now
+        elif now - self._ready_since >= self.values['settle_s']:
+            self.start()
+
+    def start(self) -> None:
+        """Begin the run (sample 0), unless another graph shares the domain or
+        ``/hfd/force_cmd`` has a writer that is not the expected one."""
+        problem = self.guard.other_graph((m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES)) \
+            or self.guard.writer_problem()
+        if problem:
+            self.finish(f'{self.get_name()}: refusing to start: {problem}')
+            return
+        self.begin()
+
+    def begin(self) -> None:
+        """Start sample 0 (the graph is complete and the writer checked)."""
+        raise NotImplementedError
+
+    def running_from_here(self) -> None:
+        """Mark the start of the run: running, wall clock of sample 0."""
+        self.running = True
+        self.counters.state = 'running'
+        self.t_start = time.perf_counter()
+        self._progress = time.monotonic()
+
+    def publish_clock(self, t_ns: int) -> None:
+        """``/clock`` at ``t_ns`` [ns]."""
+        self._pub_clock.publish(self._clock_codec.encode(t_ns))
+
+    # ---- the command ----
+    def check_command(self, data: bytes) -> Tuple[Optional[str], Optional[int], Tuple[float, ...]]:
+        """``(reason, t_ns, u)`` of one ``/hfd/force_cmd`` message (its writer already passed the
+        guard): ``unauthenticated`` (HMAC on), a content reason of
+        :data:`~hfd_control.nodes.messages.REASONS`, the :class:`CommandGate`'s stamp reason at
+        the current sample, or None (then ``u`` = ``(u1, u2)`` [N] of sample ``t_ns``)."""
+        if self._auth is not None:
+            plain = self._auth.verify(data)
+            if plain is None:
+                return 'unauthenticated', None, ()
+            data = plain
+        reason, t_ns, u = m.FORCE.decode(data)
+        if reason is None:
+            reason = self.command_gate.check(
+                t_ns, self.k * self.dt_ns if self.running else None, self.finished.done())
+        if reason is None:
+            self._progress = time.monotonic()
+        return reason, t_ns, u
+
+    def _on_force_cmd(self, data: bytes) -> None:
+        raise NotImplementedError
+
+    def writer_problem_text(self) -> str:
+        """Why the writer of ``/hfd/force_cmd`` is refused (the guard's reason, or the number
+        of writers)."""
+        return self.guard.writer_problem() or (
+            f'{self._sub_cmd.get_publisher_count()} writers of {m.TOPIC_FORCE_CMD}')
+
+    # ---- watchdog and the end ----
+    def _on_watchdog(self) -> None:
+        if not self.context.ok():
+            return                      # a signal: the node is being destroyed
+        now = time.monotonic()
+        self.watchdog_ticks += 1
+        if self.running:
+            self.watch(now)
+            return
+        if self.finished.done() or not self.values['autostart']:
+            return
+        self.startup_tick(now)
+
+    def watch(self, now: float) -> None:
+        """The running watchdog's check at steady time ``now`` [s]."""
+        raise NotImplementedError
+
+    def since_command_s(self, now: float) -> float:
+        """Wall time [s] since the last valid command (or sample 0)."""
+        return now - self._progress
+
+    def finish(self, error: Optional[str]) -> None:
+        """End the run: ``finished`` completes with ``error is None``; the error is logged."""
+        self.running = False
+        self.t_end = time.perf_counter()
+        self.error = error
+        self.counters.state = 'failed: ' + error if error else 'done'
+        self._watchdog.cancel()
+        if error:
+            self.get_logger().error(error)
+        self.publish_diagnostics()
+        if not self.finished.done():
+            self.finished.set_result(error is None)
+
+    def owner_diagnostics(self) -> List[Tuple[str, Any]]:
+        """The sample, the run length, refused foreign samples and the authentication."""
+        return [('sample', self.k), ('n_steps', self.n_steps),
+                ('foreign_samples', self.guard.foreign_samples),
+                ('authentication', 'on' if self._auth is not None else 'off')]
+
+    @property
+    def wall_s(self) -> float:
+        """Wall time from sample 0 to the end [s]."""
+        end = self.t_end if not self.running else time.perf_counter()
+        return end - self.t_start
