@@ -21,7 +21,8 @@ def test_help_lists_parameters_topics_and_example(name):
     assert out.returncode == 0, out.stderr
     text = out.stdout
     for part in ('parameters:', 'subscribes:', 'publishes:', 'example:', topic, param,
-                 f'ros2 run hfd_control {name} --ros-args --params-file config/hfd.yaml'):
+                 f'ros2 run hfd_control {name} --ros-args --params-file config/hfd.yaml',
+                 f'python -m {module} --ros-args --params-file config/hfd.yaml'):
         assert part in text, part
 
 

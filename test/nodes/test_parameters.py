@@ -65,3 +65,24 @@ def test_bad_value_at_start_up_is_refused(ros):
     with pytest.raises(Exception, match='max_stamp_lead_s'):
         AllocatorNode(loop=build_loop(short_scenario('none')), context=ros.context,
                       parameter_overrides=[Parameter('max_stamp_lead_s', value=-5.0)])
+
+
+def test_a_rejected_value_leaves_the_old_one_in_effect_and_an_accepted_one_is_applied(node):
+    """Validation in the on-set callback, application in the post-set one (rclpy 7): the
+    stamp limits the gates use and the diagnostics timer follow only accepted values."""
+    results = node.set_parameters([Parameter('max_stamp_lead_s', value=0.25),
+                                   Parameter('diagnostics_period_s', value=0.5)])
+    assert all(r.successful for r in results)
+    assert node.time.max_lead_ns == 250_000_000                  # 0.25 s in the gates
+    assert node._diag_timer.timer_period_ns == 500_000_000      # 0.5 s
+    # an atomic request with one bad value: nothing of it is taken
+    result = node.set_parameters_atomically([Parameter('max_stamp_age_s', value=0.125),
+                                             Parameter('max_stamp_lead_s', value=-1.0)])
+    assert not result.successful and 'max_stamp_lead_s' in result.reason
+    assert node.time.max_lead_ns == 250_000_000
+    assert node.time.max_age_ns == 10_000_000                    # the default 0.01 s
+    assert node.values['max_stamp_age_s'] == 0.01
+    # the on-set callback only validates: a good value it passes is not in effect until rclpy
+    # has set it and the post-set callback applied it (another validator may still refuse)
+    assert node._check_parameters([Parameter('max_stamp_lead_s', value=0.5)]).successful
+    assert node.time.max_lead_ns == 250_000_000 and node.values['max_stamp_lead_s'] == 0.25
