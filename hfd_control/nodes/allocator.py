@@ -9,8 +9,6 @@ controller's ``u0[k]``, so the critical path stays plant -> controller -> satura
 """
 from typing import Any, Optional
 
-from sensor_msgs.msg import JointState
-
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import HfdNode, node_main
 from hfd_control.nodes.inputs import SampleInputs
@@ -34,28 +32,20 @@ class AllocatorNode(HfdNode):
         self.allocator = self.loop.allocator
         self._pub_v = self.sampled_publisher(m.TOPIC_ALLOCATION)
         self._pub_proxy = self.sampled_publisher(m.TOPIC_PROXY)
-        self._gate_u0 = self.gate()
-        self._gate_u = self.gate()
-        self._gate_va = self.gate()
         self._next_ns: Optional[int] = None   # stamp of the sample whose v is out
         # u0[k+1] can arrive before u[k] and v_applied[k] (other publishers, other paths):
         # nominal forces (u0_1, u0_2) [N] wait in a short queue; u (u1, u2) [N], v_applied [N]
         self._in = SampleInputs({'u': (0.0, 0.0), 'v_applied': 0.0}, queued=('u0',),
                                 depth=U0_QUEUE)
-        self.create_subscription(JointState, m.TOPIC_NOMINAL_FORCE, self._on_nominal,
-                                 m.SAMPLED_QOS, raw=True)
-        self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_force_cmd,
-                                 m.SAMPLED_QOS, raw=True)
-        self.create_subscription(JointState, m.TOPIC_ALLOCATION_APPLIED, self._on_applied,
-                                 m.SAMPLED_QOS, raw=True)
+        self.sampled_input(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._on_nominal)
+        self.sampled_input(m.TOPIC_FORCE_CMD, m.FORCE, self._on_force_cmd)
+        self.sampled_input(m.TOPIC_ALLOCATION_APPLIED, m.APPLIED, self._on_applied)
         # the optimal allocator reads the plant state of each sample: z in a short queue
         self._needs_state = bool(getattr(self.allocator, 'needs_state', False))
         self._z = SampleInputs(queued=('z',), depth=U0_QUEUE)
         self._v_pending: Optional[int] = None    # stamp whose v waits for its joint state
         if self._needs_state:
-            self._gate_z = self.gate()
-            self.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_joint_states,
-                                     m.SAMPLED_QOS, raw=True)
+            self.sampled_input(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._on_joint_states)
         self.counters.state = 'running'
 
     def diagnostic_values(self):
@@ -81,32 +71,23 @@ class AllocatorNode(HfdNode):
         self._v_pending = None
         self._pub_v.publish(m.ALLOCATION.encode(t_ns, self.allocator.output(z)))
 
-    def _on_nominal(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._gate_u0, data)
-        if got is None:
-            return
-        t_ns = got[0]
-        complete = self._in.put('u0', *got)
+    def _on_nominal(self, t_ns: int, u0) -> None:
+        complete = self._in.put('u0', t_ns, u0)
         if self._next_ns is None or (not self.lockstep and t_ns > self._next_ns):
             self._publish_v(t_ns)
         if complete:
             self._update(t_ns)
 
-    def _on_force_cmd(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_FORCE_CMD, m.FORCE, self._gate_u, data)
-        if got is not None and self._in.put('u', *got):
-            self._update(got[0])
+    def _on_force_cmd(self, t_ns: int, u) -> None:
+        if self._in.put('u', t_ns, u):
+            self._update(t_ns)
 
-    def _on_applied(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_ALLOCATION_APPLIED, m.APPLIED, self._gate_va, data)
-        if got is not None and self._in.put('v_applied', got[0], got[1][0]):
-            self._update(got[0])
+    def _on_applied(self, t_ns: int, v_applied) -> None:
+        if self._in.put('v_applied', t_ns, v_applied[0]):
+            self._update(t_ns)
 
-    def _on_joint_states(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._gate_z, data)
-        if got is None:
-            return
-        self._z.put('z', *got)
+    def _on_joint_states(self, t_ns: int, z) -> None:
+        self._z.put('z', t_ns, z)
         self._try_publish_v()
 
     def _update(self, t_ns: int) -> None:

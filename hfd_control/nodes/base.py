@@ -162,6 +162,20 @@ class HfdNode(Node):
             self._inputs[topic] = sub
         return sub
 
+    def sampled_input(self, topic: str, codec: Any,
+                      on_sample: Callable[[int, Tuple[float, ...]], None]) -> Any:
+        """Subscribe to the sampled ``JointState`` topic ``topic``: each message is checked by
+        :meth:`receive` with its own stamp gate (:meth:`gate`), a good one is passed on as
+        ``on_sample(t_ns, values)``."""
+        gate = self.gate()
+        receive = self.receive
+
+        def callback(data: bytes) -> None:
+            got = receive(topic, codec, gate, data)
+            if got is not None:
+                on_sample(*got)
+        return self.create_subscription(JointState, topic, callback, m.SAMPLED_QOS, raw=True)
+
     def receive(self, topic: str, codec: Any, gate: 'm.StampGate', data: bytes):
         """Decode and check one message: ``(t_ns, values)``, or None after rejecting it
         (logged, counted) for its content, its stamp, or because its topic has more than one

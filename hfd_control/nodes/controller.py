@@ -1,8 +1,6 @@
 """Nominal controller node: ``u0[k] = controller.step(y_d[k], v_d[k], a_d[k], z2[k])``."""
 from typing import Any, Optional
 
-from sensor_msgs.msg import JointState
-
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import HfdNode, node_main
 from hfd_control.nodes.inputs import SampleInputs
@@ -26,8 +24,6 @@ class ControllerNode(HfdNode):
         super().__init__('controller', loop=loop, **kwargs)
         self.controller = self.loop.controller
         self._pub = self.sampled_publisher(m.TOPIC_NOMINAL_FORCE)
-        self._gate_z = self.gate()
-        self._gate_r = self.gate()
         # z = (z1, z2 [m], ż1, ż2 [m/s]) (the PID uses z2; a Ch. 2 state feedback all of it),
         # ref = (y_d [m], v_d [m/s], a_d [m/s^2]); z is consumed by the step, ref is kept
         self._in = SampleInputs({'z': (0.0, 0.0, 0.0, 0.0), 'ref': (0.0, 0.0, 0.0)})
@@ -37,29 +33,19 @@ class ControllerNode(HfdNode):
         self._stepped_ns: Optional[int] = None    # stamp of the last stepped sample
         self._applied_ns: Optional[int] = None    # stamp of the last u fed to the controller
         if self._track:
-            self._gate_u = self.gate()
-            self.create_subscription(JointState, m.TOPIC_FORCE_CMD, self._on_force_cmd,
-                                     m.SAMPLED_QOS, raw=True)
-        self.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_joint_states,
-                                 m.SAMPLED_QOS, raw=True)
-        self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_reference,
-                                 m.SAMPLED_QOS, raw=True)
+            self.sampled_input(m.TOPIC_FORCE_CMD, m.FORCE, self._on_force_cmd)
+        self.sampled_input(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._on_joint_states)
+        self.sampled_input(m.TOPIC_REFERENCE, m.REFERENCE, self._on_reference)
         self.counters.state = 'running'
 
-    def _on_joint_states(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._gate_z, data)
-        if got is None:
-            return
-        if self._in.put('z', *got) or (not self.lockstep and self._in.has('ref')):
+    def _on_joint_states(self, t_ns: int, z) -> None:
+        if self._in.put('z', t_ns, z) or (not self.lockstep and self._in.has('ref')):
             if self._waits_for_u():
                 return
             self._step()
 
-    def _on_reference(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_REFERENCE, m.REFERENCE, self._gate_r, data)
-        if got is None:
-            return
-        if self._in.put('ref', *got) and self.lockstep:
+    def _on_reference(self, t_ns: int, ref) -> None:
+        if self._in.put('ref', t_ns, ref) and self.lockstep:
             if self._waits_for_u():
                 return
             self._step()
@@ -70,11 +56,7 @@ class ControllerNode(HfdNode):
         return (self._track and self.lockstep and self._stepped_ns is not None
                 and self._applied_ns != self._stepped_ns)
 
-    def _on_force_cmd(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_FORCE_CMD, m.FORCE, self._gate_u, data)
-        if got is None:
-            return
-        t_ns, u = got
+    def _on_force_cmd(self, t_ns: int, u) -> None:
         if t_ns != self._stepped_ns:          # free-running: a u of an older sample
             return
         self.controller.applied(u[0], u[1])

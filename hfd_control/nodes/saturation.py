@@ -8,8 +8,6 @@ node builds only the handler, its null-space map and that calibration, not the a
 """
 from typing import Any
 
-from sensor_msgs.msg import JointState
-
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.auth import authenticator
 from hfd_control.nodes.base import HfdNode, node_main
@@ -39,23 +37,15 @@ class SaturationNode(HfdNode):
         self._auth = authenticator(self.values['auth_key_file'])
         self._pub_u = self.sampled_publisher(m.TOPIC_FORCE_CMD)
         self._pub_va = self.sampled_publisher(m.TOPIC_ALLOCATION_APPLIED)
-        self._gate_u0 = self.gate()
-        self._gate_v = self.gate()
         # u0 = (u0_1, u0_2) [N], consumed by the step; v [N], the newest kept
         self._in = SampleInputs({'u0': (0.0, 0.0), 'v': 0.0})
-        self.create_subscription(JointState, m.TOPIC_NOMINAL_FORCE, self._on_nominal,
-                                 m.SAMPLED_QOS, raw=True)
-        self.create_subscription(JointState, m.TOPIC_ALLOCATION, self._on_allocation,
-                                 m.SAMPLED_QOS, raw=True)
+        self.sampled_input(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._on_nominal)
+        self.sampled_input(m.TOPIC_ALLOCATION, m.ALLOCATION, self._on_allocation)
         self.counters.state = 'running'
 
-    def _on_nominal(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._gate_u0, data)
-        if got is None:
-            return
-        t_ns = got[0]
+    def _on_nominal(self, t_ns: int, u0) -> None:
         inputs = self._in
-        if inputs.put('u0', *got):
+        if inputs.put('u0', t_ns, u0):
             self._step()
         elif not self.lockstep:
             v_ns = inputs.stamp['v']
@@ -63,11 +53,7 @@ class SaturationNode(HfdNode):
                 inputs.value['v'] = 0.0
             self._step()
 
-    def _on_allocation(self, data: bytes) -> None:
-        got = self.receive(m.TOPIC_ALLOCATION, m.ALLOCATION, self._gate_v, data)
-        if got is None:
-            return
-        t_ns, v = got
+    def _on_allocation(self, t_ns: int, v) -> None:
         if self._in.put('v', t_ns, v[0]) and self.lockstep:
             self._step()
 

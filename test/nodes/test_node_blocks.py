@@ -35,8 +35,8 @@ def test_a_node_builds_only_its_own_blocks(ros, name, allocator):
     values = {'allocator': allocator, 'duration_s': 0.05, **extra}
     if extra.get('interface') == 'virtual':
         values['channel'] = f'hfd_test_blocks_{os.getpid()}'
-    node = cls(context=ros.context, parameter_overrides=[Parameter(k, value=v)
-                                                          for k, v in values.items()])
+    params = [Parameter(k, value=v) for k, v in values.items()]
+    node = cls(context=ros.context, parameter_overrides=params)
     try:
         built = set(vars(node.loop)) - {'scenario'}
         assert built == owned, f'{name} built {sorted(built)}, owns {sorted(owned)}'
