@@ -3,8 +3,9 @@
 Each case constructs ONE node (``Node(context=ctx, parameter_overrides=...)``, the scenario
 ``config/scenarios/thesis_table_3_2.yaml`` with ``allocator`` pb or optimal, saturation also with
 ``force_limit_N: 100``) on its own rclpy Context in a fresh Python process (no cache of an
-earlier case helps it; imports are done before the clock starts), and prints the time to
-construct it [s]: what the node builds of the core before it can take its first input.
+earlier case helps it; the node's module is imported before the clock starts, the core modules
+it imports on construction count), and prints the time to construct it [s]: what the node
+builds of the core before it can take its first input.
 
 Run: ``.venv/bin/python test/bench/bench_startup.py [--repeat N]`` — this tree's figures;
 ``--before DIR`` adds the figures of another checkout (its package root on ``PYTHONPATH``, e.g. a
