@@ -34,11 +34,10 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
+from .choices import SaturationObjective
 from .errors import ConfigError
-from .forecast import PipelineForecaster, null_and_lowpass
+from .forecast import PipelineForecaster
 from .lti import DiscreteStateSpace
-
-OBJECTIVES = ('bound', 'energy')
 
 
 @dataclass(frozen=True)
@@ -55,15 +54,7 @@ class ForceLimits:
 
 def diag2(f: DiscreteStateSpace) -> DiscreteStateSpace:
     """Two independent copies of a SISO block as one 2-input 2-output block."""
-    n = f.n_states
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, :n] = A[n:, n:] = f.A
-    B = np.zeros((2 * n, 2))
-    B[:n, 0] = B[n:, 1] = f.B[:, 0]
-    C = np.zeros((2, 2 * n))
-    C[0, :n] = C[1, n:] = f.C[0]
-    D = np.eye(2) * f.D[0, 0]
-    return DiscreteStateSpace(A, B, C, D, f.dt)
+    return f.append(f)
 
 
 @dataclass(frozen=True)
@@ -74,15 +65,13 @@ class RecedingHorizon:
     period: int                        # samples between two solves
     grid_step: int                     # spacing of the forecast / bound / cost points
     margin: float = 1.5                # [N] the bounds are tightened by this much
-    objective: str = 'bound'
+    objective: str = SaturationObjective.BOUND.value
     penalty: float = 1e3               # per N² of bound violation, relative to the u2 heat
     hf_weight: float = 1.0             # weight of the correction's part above F
     lags: Tuple[int, ...] = (0,)       # input lags of the forecast's features
 
     def __post_init__(self):
-        if self.objective not in OBJECTIVES:
-            raise ConfigError(f'saturation.objective must be one of {OBJECTIVES}, '
-                              f'got {self.objective!r}')
+        SaturationObjective.check(self.objective, 'saturation.objective')
         if not self.blocks or min(self.blocks) < 1 or self.period < 1 or self.grid_step < 1:
             raise ConfigError('saturation horizon: blocks, period and grid step must be '
                               f'>= 1 sample, got {self.blocks}, {self.period}, {self.grid_step}')
@@ -95,7 +84,7 @@ class RecedingHorizon:
 
     @classmethod
     def from_seconds(cls, dt: float, horizon_s: float = 0.04, period_s: float = 1e-3,
-                     margin: float = 1.5, objective: str = 'bound',
+                     margin: float = 1.5, objective: str = SaturationObjective.BOUND.value,
                      lags_s: Sequence[float] = (0.0,)) -> 'RecedingHorizon':
         """Moves of 2p, 2p, 4p, 8p, ... samples (p = solve period) up to the horizon."""
         p = max(1, int(round(period_s / dt)))
@@ -388,10 +377,9 @@ class SaturationHandler:
         grid = np.arange(hz.grid_step, hz.length + 1, hz.grid_step)
         J = len(grid)
         self.forecaster = PipelineForecaster(null, F, grid, hz.lags)
-        # δ -> [Δu1, Δu2, F Δu1, F Δu2]: the v column of the same structure
-        A, B, C, D = null_and_lowpass(null, F)
-        A = self._closed(A)
-        Z = DiscreteStateSpace(A, B[:, 2:], C, D[:, 2:], null.dt)
+        # δ -> [Δu1, Δu2, F Δu1, F Δu2] (states [x_N; x_F], as in the forecast's pipeline)
+        Z = null.series(DiscreteStateSpace.static(np.eye(2), null.dt).stack_outputs(F))
+        Z = DiscreteStateSpace(self._closed(Z.A), Z.B, Z.C, Z.D, null.dt)
         self._Z = Z
         # free response at the grid points from the state at k (no new δ), flat per output
         self._Pz = Z.free_response(grid)
@@ -422,7 +410,7 @@ class SaturationHandler:
         self._hi = np.repeat([lim.u1[1] - m, lim.u2[1] - m], J)
         self._J = J
         self._count = 0
-        self._energy = hz.objective == 'energy'
+        self._energy = hz.objective == SaturationObjective.ENERGY
 
     # -- per sample ------------------------------------------------------------------------------
     def step(self, u0_1: float, u0_2: float, v: float):
