@@ -71,7 +71,8 @@ class ProxyAllocator:
     """Proxy-based allocator as one discrete linear system plus model-recovery anti-windup.
 
     Blocks (all discrete, built by
-    :func:`~hfd_control.core.allocator_design.discrete_pb_blocks`):
+    :func:`~hfd_control.core.allocator_design.discrete_pb_blocks`; ``null`` by
+    :func:`~hfd_control.core.factory.build_null_map`):
 
     * ``beta``  — ``[β2, −β1]``: 2 inputs (u1, u2) → proxy; used on ``u0`` and on ``u``;
     * ``hff``   — ``H_ff`` of eq. (3.43) (ZPETC with ``H0``), input ``u_D0``;

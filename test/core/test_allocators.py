@@ -20,6 +20,7 @@ import pytest
 
 from hfd_control.core.allocator_design import PbDesign, discrete_pb_blocks
 from hfd_control.core.allocators import ProxyAllocator, proxy_allocator_system
+from hfd_control.core.nullspace import dynamic_null_space
 from hfd_control.core.plant import MotorParams, PlantParams, TwoMassPlant
 
 DT = 1e-4                       # [s] thesis Table 3.2 rate, 10 kHz
@@ -30,7 +31,9 @@ T = np.arange(N_STEPS) * DT
 @pytest.fixture(scope='module')
 def design():
     plant = TwoMassPlant(PlantParams(), DT)
-    return discrete_pb_blocks(plant, MotorParams(), PbDesign())
+    blocks, res = discrete_pb_blocks(plant, MotorParams(), PbDesign())
+    cfg = PbDesign()        # the null-space map of the same design (core.factory.build_null_map)
+    return dict(blocks, null=dynamic_null_space(plant, cfg.hv_order, cfg.hv_cutoff_hz)), res
 
 
 def _allocator(blocks, anti_windup=True) -> ProxyAllocator:
