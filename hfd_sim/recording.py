@@ -102,5 +102,5 @@ class LoopRecording:
 
 def record_loop(loop) -> LoopRecording:
     """Wrap every block of ``loop`` so that its calls fill a :func:`blank_log` (the lazy
-    saturation handler and controller are built here)."""
+    blocks, each built on first use, are built here)."""
     return LoopRecording(loop, blank_log(loop.scenario, loop.disturbance))
