@@ -114,7 +114,9 @@ def publish_burst(ros, n, rate_hz):
                 pass
             publish_blocking(pub, data[k])
         wall = time.perf_counter() - t0
-        assert pub.wait_for_all_acked(Duration(seconds=30.0)), 'not acknowledged in 30 s'
+        # the Python recorder drains ~400-700 msg/s under a loaded machine (whole test 34-39 s
+        # quiet): 10 000 samples need up to ~25 s, so 30 s failed under load; bounded at 90 s
+        assert pub.wait_for_all_acked(Duration(seconds=90.0)), 'not acknowledged in 90 s'
         return n / wall
     finally:
         executor.shutdown()
