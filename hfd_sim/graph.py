@@ -31,22 +31,26 @@ __all__ = ['NODE_MODULES', 'SimulationError', 'build_nodes', 'config_file', 'ros
 
 
 def run_ros(scenario, processes: bool = False, record: Optional[str] = None,
-            domain_id: Optional[int] = None, plant: str = 'sim') -> Dict[str, Any]:
-    """``--backend ros [--processes] [--plant sim|cia402]``: the lock-step node graph; offline
-    keys + ``rtf``. ``plant='cia402'``: the driver node and simulated drives (in-process).
-    Under :func:`hfd_sim.signals.stop_on_signals` a SIGINT/SIGTERM stops it between two spins."""
+            domain_id: Optional[int] = None, plant: str = 'sim',
+            handoff: str = 'intra') -> Dict[str, Any]:
+    """``--backend ros [--processes] [--plant sim|cia402] [--handoff intra|dds]``: the
+    lock-step node graph; offline keys + ``rtf``. ``plant='cia402'``: the driver node and
+    simulated drives (in-process). ``handoff``: how the nodes of one process pass samples
+    (``--processes``: always DDS). Under :func:`hfd_sim.signals.stop_on_signals` a
+    SIGINT/SIGTERM stops it between two spins."""
     with deferred():
-        return _run_ros(scenario, processes, record, domain_id, plant)
+        return _run_ros(scenario, processes, record, domain_id, plant, handoff)
 
 
-def _run_ros(scenario, processes, record, domain_id, plant):
+def _run_ros(scenario, processes, record, domain_id, plant, handoff):
     if plant == 'cia402':
         if processes:
             raise SimulationError('--plant cia402 runs in one process only (the simulated '
                                   'drives share the python-can virtual bus of the process)')
-        out = run_inprocess(scenario, record=record, domain_id=domain_id, plant_kind='cia402')
+        out = run_inprocess(scenario, record=record, domain_id=domain_id, plant_kind='cia402',
+                            handoff=handoff)
         out['plant'] = 'cia402'
         return out
     if processes:
         return run_processes(scenario, record=record, domain_id=domain_id)
-    return run_inprocess(scenario, record=record, domain_id=domain_id)
+    return run_inprocess(scenario, record=record, domain_id=domain_id, handoff=handoff)

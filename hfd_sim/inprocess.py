@@ -1,9 +1,14 @@
-"""The lock-step node graph in ONE process, on an ``EventsExecutor`` (~25 µs per hop).
+"""The lock-step node graph in ONE process, on an ``EventsExecutor``.
 
 The runner builds one core ``Loop``; each node takes its block from it (``HfdNode(loop=...)``),
 and :func:`hfd_sim.recording.record_loop` wraps the blocks first so that their calls log the
 signals (no extra topics). The run's JSON is then assembled as the offline run's
 (``core.simulation.loop_metrics``), with the plant node's wall time, ``rtf`` and ``backend``.
+
+The nodes (and the recorder) share one
+:class:`~hfd_control.nodes.intra_process.IntraProcessBus` (``handoff='intra'``, the default):
+a sample goes from node to node without a DDS round trip, and to DDS only for readers outside
+the process (docs/realtime_chain.md). ``handoff='dds'`` sends every hop over DDS (~25 µs each).
 """
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ import sys
 import time
 from typing import Any, Callable, Dict, List, Optional, Tuple
 
+from hfd_control.core.choices import Handoff
 from hfd_control.core.simulation import build_loop, loop_metrics
 from hfd_control.nodes.base import spin_for
 from hfd_sim.graph_common import (SimulationError, config_file, graph_metrics, recorder_node,
@@ -23,10 +29,20 @@ from hfd_sim.signals import Interrupted, check_stop, wake_on_stop
 LAST_UPDATE_WAIT_S = 2.0
 
 
+def make_bus(handoff: str = Handoff.INTRA):
+    """The intra-process bus of a graph in one process (``handoff`` intra), or None (dds)."""
+    from hfd_control.nodes.intra_process import IntraProcessBus
+    Handoff.check(handoff, 'handoff')
+    return IntraProcessBus() if handoff == Handoff.INTRA else None
+
+
 def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
-                plant_kind: str = 'sim', auth_key_file: str = '') -> List[Any]:
+                plant_kind: str = 'sim', auth_key_file: str = '',
+                intra_process: Any = None) -> List[Any]:
     """The five nodes on one ``context``, each with its block of ``loop`` (plant_sim last).
     ``auth_key_file``: saturation signs /hfd/force_cmd, the plant verifies (nodes/auth.py).
+    ``intra_process``: the bus the five share (:func:`make_bus`; None: DDS only); the caller
+    spins them on one executor.
 
     ``plant_kind='cia402'`` puts the CANopen driver node with simulated CiA 402 drives (python-can
     ``virtual`` bus, a channel unique to this run) in place of ``plant_sim``."""
@@ -43,25 +59,29 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
     params = [Parameter(k, value=v) for k, v in values.items()]
     extra = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
     nodes = []
+    kw = {'loop': loop, 'context': context, 'intra_process': intra_process}
     for cls in (TrajectoryNode, ControllerNode, AllocatorNode, SaturationNode):
-        nodes.append(cls(loop=loop, context=context, parameter_overrides=params))
+        nodes.append(cls(parameter_overrides=params, **kw))
     if plant_kind == 'cia402':
         from hfd_control.nodes.cia402_driver import Cia402DriverNode
         sim = [Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
                Parameter('channel', value=f'hfd_graph_{os.getpid()}_{time.monotonic_ns()}')]
-        nodes.append(Cia402DriverNode(loop=loop, context=context,
-                                      parameter_overrides=params + sim + extra))
+        nodes.append(Cia402DriverNode(parameter_overrides=params + sim + extra, **kw))
         return nodes
-    nodes.append(PlantSimNode(loop=loop, context=context, parameter_overrides=params + extra))
+    nodes.append(PlantSimNode(parameter_overrides=params + extra, **kw))
     return nodes
 
 
 def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = None,
                   plant_overrides: Optional[Dict[str, Any]] = None,
-                  plant_kind: str = 'sim', auth_key_file: str = '') -> Dict[str, Any]:
-    """All five nodes in one process on an EventsExecutor; returns the metrics + ``rtf``."""
+                  plant_kind: str = 'sim', auth_key_file: str = '',
+                  handoff: str = Handoff.INTRA) -> Dict[str, Any]:
+    """All five nodes in one process on an EventsExecutor; returns the metrics + ``rtf``
+    (+ ``handoff``). ``handoff``: intra (the nodes and the recorder share a bus) or dds."""
     loop = build_loop(sc)
     rec = record_loop(loop)
+    bus = make_bus(handoff)
+    graph: List[Any] = []
 
     def build(ctx, nodes):
         overrides = {'settle_s': 0.05}
@@ -69,15 +89,19 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
             overrides['extra_subscribers'] = 1
         overrides.update(plant_overrides or {})
         nodes += build_nodes(loop, ctx, overrides, plant_kind=plant_kind,
-                             auth_key_file=auth_key_file)
+                             auth_key_file=auth_key_file, intra_process=bus)
         if record:
-            nodes.append(recorder_node(sc, record, ctx))
+            nodes.append(recorder_node(sc, record, ctx, intra_process=bus))
+        graph.extend(nodes)
         return nodes[4], nodes[5] if record else None
 
     wall = spin_graph(build, sc.n_steps, domain_id,
                       settled=lambda: rec.samples('allocator') >= sc.n_steps)
     rec.unwrap()
-    return graph_metrics(sc, loop_metrics(loop, rec.log, wall), 'ros')
+    out = graph_metrics(sc, loop_metrics(loop, rec.log, wall), 'ros')
+    out['handoff'] = str(Handoff.INTRA if bus is not None else Handoff.DDS)
+    out['cpu_s'] = graph[4].cpu_s          # the process's CPU time over the same span
+    return out
 
 
 def spin_graph(build: Callable[[Any, List[Any]], Tuple[Any, Any]], n_steps: int,
@@ -121,6 +145,8 @@ def spin_graph(build: Callable[[Any, List[Any]], Tuple[Any, Any]], n_steps: int,
     finally:
         if isinstance(sys.exc_info()[1], Interrupted) and plant_node is not None:
             executor.remove_node(plant_node)     # the plant stops stepping: the graph idles
+            if plant_node.intra_process is not None:
+                plant_node.intra_process.leave(plant_node)
         if recorder is not None:
             recorder.finish(executor, n_steps)
         executor.shutdown()

@@ -1,6 +1,7 @@
 """Run the reference scenario: ``python -m hfd_sim.run [--scenario FILE]
 [--allocator none|smb|pb|optimal] [--force-limit N] [--seed N] [--json] [--backend offline|ros]
-[--processes] [--record DIR] [--plant sim|cia402] [--rate 1000|2000|10000]
+[--processes] [--handoff intra|dds] [--record DIR] [--plant sim|cia402]
+[--rate 1000|2000|10000]
 [--controller pid|full|ee_direct|ee_indirect]``.
 
 Without ``--allocator`` the four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N),
@@ -19,7 +20,7 @@ from typing import Any, Dict, List, Optional, Tuple
 
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
-from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES, Backend, PlantKind
+from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES, Backend, Handoff, PlantKind
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
 from hfd_sim.signals import Interrupted, stop_on_signals
@@ -112,6 +113,10 @@ def main(argv=None) -> int:
                     help='offline core loop, or the ROS 2 node graph (lock-step)')
     ap.add_argument('--processes', action='store_true',
                     help='with --backend ros: one process per node')
+    ap.add_argument('--handoff', choices=Handoff.values(), default=Handoff.INTRA.value,
+                    help='with --backend ros in one process: intra (the nodes pass samples on '
+                    'an intra-process bus, DDS only for readers elsewhere) or dds (every hop '
+                    'over DDS); docs/realtime_chain.md')
     ap.add_argument('--record', metavar='DIR', help='with --backend ros: record an MCAP bag')
     ap.add_argument('--domain-id', type=int, metavar='N',
                     help='with --backend ros: ROS domain of the graph, 0..101 (default: '
@@ -142,6 +147,8 @@ def main(argv=None) -> int:
     if args.backend == Backend.OFFLINE and (args.processes or args.record
                                             or args.domain_id is not None):
         ap.error('--processes, --record and --domain-id need --backend ros')
+    if args.handoff != Handoff.INTRA and (args.backend != Backend.ROS or args.processes):
+        ap.error('--handoff dds needs --backend ros in one process (--processes is always DDS)')
     if args.seed is not None and args.seed < 0:
         ap.error(f'--seed must be an integer >= 0, got {args.seed}')
     if args.domain_id is not None and not 0 <= args.domain_id <= 101:
@@ -189,7 +196,7 @@ def main(argv=None) -> int:
                             f'{args.record.rstrip("/")}/{allocator}{suffix}'
                         _check_new_bag(record)
                     m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
-                                domain_id=args.domain_id)
+                                domain_id=args.domain_id, handoff=args.handoff)
                 m['backend'] = args.backend
                 results.append(m)
                 record = None

@@ -97,13 +97,16 @@ class RecorderNode(Node):
         output: bag directory (default: parameter ``output``, else :func:`default_output`).
         topics: topic -> type to subscribe at start (default: :data:`CONTRACT_TOPICS`).
         run_data: run description stored in the bag (:func:`hfd_control.bag.run_data.run_data`).
+        intra_process: the :class:`~hfd_control.nodes.intra_process.IntraProcessBus` of the
+            nodes it shares an executor with (``sequence_source='stamp'`` only): their samples
+            come from the bus, and DDS carries none to this recorder (docs/realtime_chain.md).
         node_kwargs: passed to ``rclpy.node.Node`` (``context=...`` in tests).
     """
 
     def __init__(self, *, output: str | None = None, topics: Mapping[str, str] | None = None,
                  run_data: Mapping[str, str] | None = None, node_name: str = 'recorder',
                  sequence_source: str | None = None, rate_hz: float | None = None,
-                 sink: Any = None, **node_kwargs: Any) -> None:
+                 sink: Any = None, intra_process: Any = None, **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
         self.declare_parameter('output', output or '')
         self.declare_parameter('topics', [''])
@@ -124,6 +127,10 @@ class RecorderNode(Node):
             raise ValueError('sequence_source stamp needs rate_hz > 0 [Hz] (parameter or the '
                              'run description)')
         self._dt_ns = round(1e9 / rate) if rate > 0.0 else 0
+        if intra_process is not None and self.sequence_source != 'stamp':
+            raise ValueError('a recorder on the intra-process bus needs sequence_source stamp '
+                             '(the bus passes no rmw message info)')
+        self.intra_process = intra_process
         path = param('output') or default_output()
         extra = [t for t in param('topics') if t]
         wanted = dict(CONTRACT_TOPICS if topics is None else topics)
@@ -165,8 +172,12 @@ class RecorderNode(Node):
             callback = lambda data, t=topic: self._on_sample(t, data)  # noqa: E731
         else:
             callback = lambda data, t=topic: self._on_unnumbered(t, data)  # noqa: E731
-        self.subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, callback, RECORDER_QOS, raw=True)
+        bus = self.intra_process
+        entry = bus.subscription(self, callback) if bus is not None else None
+        self.subscriptions_by_topic[topic] = sub = self.create_subscription(
+            cls, topic, callback if entry is None else entry.on_dds, RECORDER_QOS, raw=True)
+        if entry is not None:
+            bus.register(entry, sub)
 
     def discover(self) -> None:
         """Subscribe to new ``/hfd/*`` topics (and those of parameter ``topics``)."""
@@ -292,6 +303,12 @@ class RecorderNode(Node):
                 last, quiet_since = counts, time.monotonic()
             executor.spin_once(timeout_sec=0.01)
         return self.close()
+
+    def destroy_node(self) -> None:
+        """Leave the intra-process bus (if on one), then ``Node.destroy_node``."""
+        if self.intra_process is not None:
+            self.intra_process.leave(self)
+        super().destroy_node()
 
     def close(self) -> dict[str, Any]:
         """Finish the bag, write metadata.yaml (later messages are ignored); returns its info."""

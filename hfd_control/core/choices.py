@@ -16,7 +16,8 @@ validation, and its message lists the allowed values from the table::
   ``controller.feedback``, ``controller.gains`` (thesis Ch. 2, :mod:`.nominal_ch2`);
   :data:`CONTROLLER_CHOICES` the ``--controller`` / ``controller`` parameter values (the PID or a
   state-feedback gain set);
-* :class:`PlantKind`, :class:`Backend` — ``--plant`` and ``--backend`` of ``hfd_sim.run``.
+* :class:`PlantKind`, :class:`Backend`, :class:`Handoff` — ``--plant``, ``--backend`` and
+  ``--handoff`` of ``hfd_sim.run``.
 """
 from __future__ import annotations
 
@@ -103,3 +104,11 @@ class Backend(Choice):
 
     OFFLINE = 'offline'    # the core loop (core.simulation)
     ROS = 'ros'            # the ROS 2 node graph, lock-step
+
+
+class Handoff(Choice):
+    """How the nodes of one process pass samples (``hfd_sim.run --handoff``,
+    docs/realtime_chain.md)."""
+
+    INTRA = 'intra'        # intra-process bus (nodes.intra_process); DDS for other readers
+    DDS = 'dds'            # every hop over DDS (as between processes)

@@ -41,6 +41,11 @@ class HfdNode(Node):
     ``loop.scenario`` is the scenario and the scenario parameters only document it. Without
     it the node makes the Loop of the scenario its parameters select.
 
+    ``intra_process`` (optional): the :class:`~hfd_control.nodes.intra_process.IntraProcessBus`
+    of the nodes this one shares an executor with; its sampled topics (publishers with
+    ``WRITER_QOS``, raw subscriptions with ``SAMPLED_QOS``) then go from node to node on it, and
+    to DDS only for readers elsewhere (docs/realtime_chain.md).
+
     Parameters: a set request is validated in the on-set callback (ranges, choices,
     read-only; a refused value leaves the old one in effect) and applied in the post-set
     callback (:meth:`apply_parameters`), once rclpy has stored the values.
@@ -48,7 +53,11 @@ class HfdNode(Node):
 
     PARAMS: List[Param] = []
 
-    def __init__(self, name: str, *, loop: Any = None, **kwargs: Any) -> None:
+    def __init__(self, name: str, *, loop: Any = None, intra_process: Any = None,
+                 **kwargs: Any) -> None:
+        #: the :class:`~hfd_control.nodes.intra_process.IntraProcessBus` of the co-located nodes
+        #: (None: every sample over DDS)
+        self.intra_process = intra_process
         super().__init__(name, **kwargs)
         self._params: Dict[str, Param] = {}
         for p in COMMON + self.PARAMS:
@@ -156,11 +165,34 @@ class HfdNode(Node):
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
         """``Node.create_subscription``; a sampled-topic subscription is remembered for the
-        one-writer check of :meth:`receive`."""
+        one-writer check of :meth:`receive`, and (raw, with a bus) joins the intra-process
+        hand-off: ``callback`` then gets each co-located writer's sample from the bus once,
+        and DDS samples of other writers as before."""
+        bus = self.intra_process
+        entry = None
+        if bus is not None and qos_profile is m.SAMPLED_QOS and kwargs.get('raw'):
+            entry = bus.subscription(self, callback)
+            callback = entry.on_dds
         sub = super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        if entry is not None:
+            bus.register(entry, sub)
         if qos_profile is m.SAMPLED_QOS:
             self._inputs[topic] = sub
         return sub
+
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        """``Node.create_publisher``; with a bus, a sampled-topic writer (``WRITER_QOS``) is a
+        :class:`~hfd_control.nodes.intra_process.BusPublisher`."""
+        pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        if self.intra_process is not None and qos_profile is m.WRITER_QOS:
+            return self.intra_process.publisher(self, pub)
+        return pub
+
+    def destroy_node(self) -> None:
+        """Leave the intra-process bus, then ``Node.destroy_node``."""
+        if self.intra_process is not None:
+            self.intra_process.leave(self)
+        super().destroy_node()
 
     def sampled_input(self, topic: str, codec: Any,
                       on_sample: Callable[[int, Tuple[float, ...]], None]) -> Any:

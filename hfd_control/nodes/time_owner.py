@@ -116,6 +116,7 @@ class TimeOwnerNode(HfdNode):
         self.error: Optional[str] = None
         self.finished = Future()
         self.t_start = self.t_end = 0.0
+        self.cpu_start = self.cpu_end = 0.0     # process CPU time at sample 0 / the end [s]
         self._progress = time.monotonic()      # wall time of the last valid command [s]
         self.watchdog_ticks = 0
         self._ready_since: Optional[float] = None
@@ -183,6 +184,7 @@ class TimeOwnerNode(HfdNode):
         self.running = True
         self.counters.state = 'running'
         self.t_start = time.perf_counter()
+        self.cpu_start = time.process_time()
         self._progress = time.monotonic()
 
     def publish_clock(self, t_ns: int) -> None:
@@ -242,6 +244,7 @@ class TimeOwnerNode(HfdNode):
         """End the run: ``finished`` completes with ``error is None``; the error is logged."""
         self.running = False
         self.t_end = time.perf_counter()
+        self.cpu_end = time.process_time()
         self.error = error
         self.counters.state = 'failed: ' + error if error else 'done'
         self._watchdog.cancel()
@@ -262,3 +265,10 @@ class TimeOwnerNode(HfdNode):
         """Wall time from sample 0 to the end [s]."""
         end = self.t_end if not self.running else time.perf_counter()
         return end - self.t_start
+
+    @property
+    def cpu_s(self) -> float:
+        """CPU time of the whole process (every thread) from sample 0 to the end [s]: on a
+        shared machine a steadier measure of the graph's cost than :attr:`wall_s`."""
+        end = self.cpu_end if not self.running else time.process_time()
+        return end - self.cpu_start

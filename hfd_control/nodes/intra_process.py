@@ -1,0 +1,241 @@
+"""Intra-process hand-off of the sampled topics between nodes that share one executor.
+
+In one process, a DDS hop between two rclpy nodes costs ~25 µs on the ``EventsExecutor`` and
+~225 µs on the ``SingleThreadedExecutor`` (SPEC §4): the writer's ``publish``, Fast DDS's
+delivery, the executor's wake-up and ``take``. Three such hops per sample make the critical path
+of the lock-step graph, and the 1 kHz hardware cycle. :class:`IntraProcessBus` is the rclpy
+counterpart of rclcpp's intra-process communication, for serialized (``raw=True``) messages:
+
+* a publisher of a node on the bus (:class:`BusPublisher`) hands each sample (its CDR bytes) to
+  the callback of every co-located subscription of the topic, in publish order, from the
+  executor's thread: one FIFO per bus, drained in one executor callback (a zero-period timer
+  of one member node, :meth:`IntraProcessBus.drain`), up to :attr:`~IntraProcessBus.budget_s`
+  of wall time at a go so that timers and DDS callbacks of the process still run;
+* the DDS copy goes out only when the topic has a reader that is not on the bus (another
+  process, ``ros2 topic echo``, a node of another ``Context``): the writer publishes to DDS when
+  its matched subscriptions outnumber the co-located ones, as rclcpp does
+  (``get_subscription_count() > get_intra_process_subscription_count()``);
+* every co-located subscription keeps its DDS subscription, so discovery, ``matched/<topic>``,
+  ``get_publisher_count()`` (the one-writer check) and a foreign writer's samples are what they
+  are without the bus; when a DDS copy did go out, the co-located subscription drops it: the
+  writer notes each copy in the subscription's :attr:`BusSubscription.copies` and the DDS
+  callback drops a sample whose bytes are one of them (de-duplication: every sample reaches
+  every subscriber exactly once).
+
+The node-level semantics stay: each node's callback decodes and checks what it receives (names,
+lengths, finite values, stamps, the one-writer rule) whether it came from the bus or from DDS.
+Only nodes built with the same bus and spun by one executor (one thread) may share it; the
+in-process runner (:mod:`hfd_sim.inprocess`) builds one per graph. A process with one node per
+process (``--processes``, ``ros2 run``) has no bus and uses DDS as before.
+"""
+from collections import deque
+from time import perf_counter
+from typing import Any, Callable, Deque, Dict, List, Optional, Tuple
+
+#: Wall time one drain may take before it yields to the executor [s].
+DRAIN_BUDGET_S = 0.001
+#: DDS copies noted per co-located subscription (bounded: a subscription whose DDS reader never
+#: receives them, e.g. not matched yet, cannot make the list grow).
+MAX_COPIES = 1000
+
+
+class BusSubscription:
+    """A co-located subscription: its callback (bytes -> None), its DDS subscription, and the
+    DDS copies of bus samples still to be dropped (:attr:`copies`)."""
+
+    __slots__ = ('topic', 'callback', 'node', 'dds', 'copies', 'closed', 'delivered',
+                 'dropped_copies')
+
+    def __init__(self, callback: Callable[[bytes], None], node: Any) -> None:
+        self.topic = ''
+        self.callback = callback
+        self.node = node
+        self.dds: Any = None
+        self.copies: Deque[bytes] = deque(maxlen=MAX_COPIES)
+        self.closed = False
+        self.delivered = 0          # samples handed over on the bus
+        self.dropped_copies = 0     # DDS copies of bus samples dropped
+
+    def deliver(self, data: bytes) -> None:
+        """A sample from the bus."""
+        if not self.closed:
+            self.delivered += 1
+            self.callback(data)
+
+    def on_dds(self, data: bytes) -> None:
+        """A sample from DDS: dropped if it is the copy of one the bus delivered, else passed
+        on (a writer that is not on the bus: another process, or a foreign writer)."""
+        copies = self.copies
+        if copies:
+            try:
+                i = copies.index(data)
+            except ValueError:
+                i = -1
+            if i >= 0:
+                for _ in range(i + 1):     # earlier copies never came (reader not matched)
+                    copies.popleft()
+                self.dropped_copies += 1
+                return
+        if not self.closed:
+            self.callback(data)
+
+
+class BusPublisher:
+    """A publisher of a node on the bus: ``publish(bytes)`` hands the sample to the co-located
+    subscriptions and, if the topic has other readers, to DDS. Every other attribute is the
+    rclpy publisher's (``get_subscription_count()`` counts DDS matches, co-located ones too)."""
+
+    __slots__ = ('dds', 'topic', '_bus', '_local', '_dds_publish', '_dds_count', 'dds_samples')
+
+    def __init__(self, bus: 'IntraProcessBus', dds: Any, topic: str) -> None:
+        self.dds = dds
+        self.topic = topic
+        self._bus = bus
+        self._local: List[BusSubscription] = bus.subscriptions(topic)
+        self._dds_publish = dds.publish
+        self._dds_count = dds.get_subscription_count
+        self.dds_samples = 0        # samples also published to DDS
+
+    def publish(self, data: bytes) -> None:
+        """Send ``data`` (serialized message) to every reader once."""
+        local = self._local
+        if local:
+            self._bus.post(local, data)
+        if self._dds_count() > len(local):
+            for sub in local:
+                sub.copies.append(data)
+            self.dds_samples += 1
+            self._dds_publish(data)
+
+    def get_subscription_count(self) -> int:
+        """Matched DDS subscriptions (co-located ones included, as without the bus)."""
+        return self._dds_count()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.dds, name)
+
+
+class IntraProcessBus:
+    """The hand-off of one process's co-located nodes (see the module).
+
+    ``budget_s``: wall time one drain may take before it yields to the executor [s].
+    """
+
+    def __init__(self, budget_s: float = DRAIN_BUDGET_S) -> None:
+        if not budget_s > 0.0:
+            raise ValueError(f'drain budget must be > 0 s, got {budget_s!r}')
+        self.budget_s = float(budget_s)
+        self._queue: Deque[Tuple[BusSubscription, bytes]] = deque()
+        self._subs: Dict[str, List[BusSubscription]] = {}
+        self._nodes: List[Any] = []
+        self._timer: Any = None
+        self._timer_node: Any = None
+        self._draining = False
+        self.drains = 0             # executor callbacks that drained the queue
+
+    # ---- membership ----
+    def join(self, node: Any) -> None:
+        """Add ``node`` (it must be spun by the same executor as the other members)."""
+        if node not in self._nodes:
+            self._nodes.append(node)
+        if self._timer is None:
+            self._make_timer(node)
+
+    def leave(self, node: Any) -> None:
+        """Remove ``node``: its subscriptions get nothing more from the bus (samples already
+        queued for them are dropped); the drain timer moves to another member."""
+        for subs in self._subs.values():
+            for sub in [s for s in subs if s.node is node]:
+                sub.closed = True
+                subs.remove(sub)
+        if node in self._nodes:
+            self._nodes.remove(node)
+        if self._timer_node is node:
+            timer, self._timer, self._timer_node = self._timer, None, None
+            try:
+                node.destroy_timer(timer)
+            except Exception:  # noqa: BLE001 - the node may be half destroyed already
+                pass
+            if self._nodes:
+                self._make_timer(self._nodes[0])
+                if self._queue:
+                    self._timer.reset()
+
+    def _make_timer(self, node: Any) -> None:
+        # a zero-period timer, cancelled: reset() = "run drain() once, soon" (on the
+        # EventsExecutor ~3.4 µs a round trip; repeated resets before it ran coalesce)
+        self._timer = node.create_timer(0.0, self.drain)
+        self._timer.cancel()
+        self._timer_node = node
+
+    def subscriptions(self, topic: str) -> List[BusSubscription]:
+        """The co-located subscriptions of ``topic`` (the live list the publishers use)."""
+        return self._subs.setdefault(topic, [])
+
+    def subscription(self, node: Any, callback: Callable[[bytes], None]) -> BusSubscription:
+        """A co-located subscription of ``node`` with ``callback`` (bytes -> None): create the
+        DDS subscription with its :meth:`BusSubscription.on_dds` as callback, then
+        :meth:`register` it."""
+        self.join(node)
+        return BusSubscription(callback, node)
+
+    def register(self, sub: BusSubscription, dds: Any) -> BusSubscription:
+        """``sub`` gets the samples of its DDS subscription's topic (resolved, remapped)."""
+        sub.dds = dds
+        sub.topic = dds.topic_name
+        self.subscriptions(sub.topic).append(sub)
+        return sub
+
+    def publisher(self, node: Any, dds: Any) -> BusPublisher:
+        """Wrap ``node``'s rclpy publisher ``dds`` (its resolved topic)."""
+        self.join(node)
+        return BusPublisher(self, dds, dds.topic_name)
+
+    # ---- the hand-off ----
+    def post(self, subs: List[BusSubscription], data: bytes) -> None:
+        """Queue ``data`` for each of ``subs``; wake the drain unless it is running."""
+        queue = self._queue
+        for sub in subs:
+            queue.append((sub, data))
+        if not self._draining and self._timer is not None:
+            self._timer.reset()
+
+    def drain(self) -> None:
+        """Executor callback: deliver the queued samples in order (a callback's own publishes
+        are queued behind), for at most :attr:`budget_s`; re-arm if some are left."""
+        timer = self._timer
+        if timer is not None:
+            timer.cancel()
+        if self._draining:
+            return
+        self._draining = True
+        self.drains += 1
+        queue = self._queue
+        popleft = queue.popleft
+        end = perf_counter() + self.budget_s
+        try:
+            while queue:
+                sub, data = popleft()
+                sub.deliver(data)
+                if perf_counter() > end:
+                    break
+        finally:
+            self._draining = False
+            if queue and self._timer is not None:
+                self._timer.reset()
+
+    def pending(self) -> int:
+        """Samples queued and not yet delivered."""
+        return len(self._queue)
+
+    def stats(self) -> Dict[str, Any]:
+        """Per topic: co-located subscriptions, samples delivered, DDS copies dropped."""
+        return {topic: {'subscriptions': len(subs),
+                        'delivered': sum(s.delivered for s in subs),
+                        'dropped_copies': sum(s.dropped_copies for s in subs)}
+                for topic, subs in self._subs.items() if subs}
+
+
+def bus_of(node: Any) -> Optional[IntraProcessBus]:
+    """The bus ``node`` was built with, or None."""
+    return getattr(node, 'intra_process', None)
