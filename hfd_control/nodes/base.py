@@ -83,6 +83,9 @@ class HfdNode(Node):
                                                m.DIAGNOSTICS_QOS)
         self._sampled_pubs: List[Tuple[str, Any]] = []
         self._inputs: Dict[str, Any] = {}       # sampled topic -> its subscription
+        # sampled topic -> its subscription's matched-writer count (the handle's method: the
+        # rclpy wrapper's ``with handle`` costs 0.8 µs of the 1 µs, on every sample)
+        self._writer_count: Dict[str, Callable[[], int]] = {}
         # fast diagnostics until the first input arrives: plant_sim waits for every node to
         # report its publishers matched (matched/<topic>) before it starts sample 0
         self._diag_fast = self.values['diagnostics_period_s'] > STARTUP_DIAGNOSTICS_PERIOD_S
@@ -178,6 +181,7 @@ class HfdNode(Node):
             bus.register(entry, sub)
         if qos_profile is m.SAMPLED_QOS:
             self._inputs[topic] = sub
+            self._writer_count[topic] = sub.handle.get_publisher_count
         return sub
 
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
@@ -213,8 +217,9 @@ class HfdNode(Node):
         (logged, counted) for its content, its stamp, or because its topic has more than one
         writer (``foreign_writer``: every sampled topic of the contract has exactly one; a
         sample of a second writer is seen while both are matched, 0.7 µs per check)."""
-        sub = self._inputs.get(topic)
-        if sub is not None and sub.get_publisher_count() > 1:
+        writers = self._writer_count.get(topic)
+        if writers is not None and writers() > 1:
+            sub = self._inputs[topic]
             self.reject(topic, 'foreign_writer')
             if not self.counters.state.startswith('refusing'):
                 self.counters.state = (f'refusing {topic}: {sub.get_publisher_count()} writers '

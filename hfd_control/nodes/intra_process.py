@@ -85,19 +85,25 @@ class BusPublisher:
     subscriptions and, if the topic has other readers, to DDS. Every other attribute is the
     rclpy publisher's (``get_subscription_count()`` counts DDS matches, co-located ones too)."""
 
-    __slots__ = ('dds', 'topic', '_bus', '_local', '_dds_publish', '_dds_count', 'dds_samples')
+    __slots__ = ('dds', 'topic', 'closed', '_bus', '_local', '_dds_publish', '_dds_count',
+                 'dds_samples')
 
     def __init__(self, bus: 'IntraProcessBus', dds: Any, topic: str) -> None:
         self.dds = dds
         self.topic = topic
+        self.closed = False         # its node left the bus: plain rclpy publisher from here
         self._bus = bus
         self._local: List[BusSubscription] = bus.subscriptions(topic)
-        self._dds_publish = dds.publish
-        self._dds_count = dds.get_subscription_count
+        # the handle's methods: rclpy's wrappers add ``with handle`` (0.8 µs a call)
+        self._dds_publish = dds.handle.publish_raw
+        self._dds_count = dds.handle.get_subscription_count
         self.dds_samples = 0        # samples also published to DDS
 
     def publish(self, data: bytes) -> None:
         """Send ``data`` (serialized message) to every reader once."""
+        if self.closed:
+            self.dds.publish(data)
+            return
         local = self._local
         if local:
             self._bus.post(local, data)
@@ -109,6 +115,8 @@ class BusPublisher:
 
     def get_subscription_count(self) -> int:
         """Matched DDS subscriptions (co-located ones included, as without the bus)."""
+        if self.closed:
+            return self.dds.get_subscription_count()
         return self._dds_count()
 
     def __getattr__(self, name: str) -> Any:
@@ -127,6 +135,7 @@ class IntraProcessBus:
         self.budget_s = float(budget_s)
         self._queue: Deque[Tuple[BusSubscription, bytes]] = deque()
         self._subs: Dict[str, List[BusSubscription]] = {}
+        self._pubs: List[Tuple[Any, BusPublisher]] = []     # (node, publisher)
         self._nodes: List[Any] = []
         self._timer: Any = None
         self._timer_node: Any = None
@@ -148,6 +157,10 @@ class IntraProcessBus:
             for sub in [s for s in subs if s.node is node]:
                 sub.closed = True
                 subs.remove(sub)
+        for owner, pub in self._pubs:
+            if owner is node:
+                pub.closed = True
+        self._pubs = [(o, p) for o, p in self._pubs if o is not node]
         if node in self._nodes:
             self._nodes.remove(node)
         if self._timer_node is node:
@@ -189,7 +202,9 @@ class IntraProcessBus:
     def publisher(self, node: Any, dds: Any) -> BusPublisher:
         """Wrap ``node``'s rclpy publisher ``dds`` (its resolved topic)."""
         self.join(node)
-        return BusPublisher(self, dds, dds.topic_name)
+        pub = BusPublisher(self, dds, dds.topic_name)
+        self._pubs.append((node, pub))
+        return pub
 
     # ---- the hand-off ----
     def post(self, subs: List[BusSubscription], data: bytes) -> None:

@@ -54,3 +54,35 @@ def test_metadata_yaml_version_9_with_audit(tmp_path):
     assert '&id' not in (tmp_path / 'b' / 'metadata.yaml').read_text()
     with pytest.raises(BagWriteError, match='not an empty directory'):
         BagWriter(tmp_path / 'b')
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'none'])
+def test_chunk_writer_writes_the_stock_writers_bytes(tmp_path, compression):
+    # ChunkWriter.add_message packs the Message record itself (MCAP spec "Message": opcode
+    # 0x05, u64 length = 22 + len(data), u16 channel, u32 sequence, u64 log/publish time,
+    # data); the file must be byte-for-byte the one mcap's own Writer.add_message writes,
+    # across chunk boundaries (chunk_size 300 B: a chunk every ~4 messages) and two channels,
+    # with out-of-order log times (the statistics' and chunk's min/max)
+    import io
+
+    from mcap.writer import CompressionType, Writer
+
+    from hfd_control.bag.writer import ChunkWriter
+    assert ChunkWriter._fast, 'the fast path is off: mcap is not the pinned release'
+
+    def write(cls):
+        out = io.BytesIO()
+        w = cls(out, chunk_size=300, enable_data_crcs=True,
+                compression={'zstd': CompressionType.ZSTD,
+                             'none': CompressionType.NONE}[compression])
+        w.start(profile='ros2', library='test')
+        schema = w.register_schema('s', 'ros2msg', b'float64 x')
+        ch = [w.register_channel(f'/t{i}', 'cdr', schema) for i in range(2)]
+        for k in range(40):
+            log = 1_000 + (k * 7919) % 97          # not monotonic
+            w.add_message(channel_id=ch[k % 2], log_time=log, publish_time=log + 1,
+                          data=bytes([k]) * (5 + k % 11), sequence=k)
+        w.finish()
+        return out.getvalue()
+
+    assert write(ChunkWriter) == write(Writer)
