@@ -133,6 +133,8 @@ def spin_graph(build: Callable[[Any, List[Any]], Tuple[Any, Any]], n_steps: int,
         plant_node, recorder = build(ctx, nodes)
         for node in nodes:
             executor.add_node(node)
+            if getattr(node, 'intra_process', None) is not None:
+                node.intra_process.use_executor(executor)
         _spin_until_finished(executor, plant_node.finished)
         if plant_node.error:
             raise SimulationError(plant_node.error)

@@ -56,15 +56,29 @@ RELIABLE_KEEP_ALL = {
 _MESSAGE_HEAD = struct.Struct('<BQHIQQ')
 _MESSAGE_OPCODE = 0x05
 _MESSAGE_FIXED = 22
+_MESSAGE_INDEX_OPCODE = 0x07
 #: The mcap release whose Writer internals :class:`ChunkWriter` reaches into (pinned in
 #: requirements.txt); with another one the stock ``add_message`` runs.
 FAST_PATH_MCAP = '1.6.0'
 
 
+class PackedMessageIndex(MessageIndex):
+    """``mcap.records.MessageIndex`` written with one ``struct.pack`` (mcap packs 2 values a
+    record in 2 calls): opcode 0x07, u64 length = 6 + 16 n, u16 channel, u32 16 n, then
+    n (u64 log time, u64 offset) (MCAP spec "Message Index")."""
+
+    def write(self, stream: Any) -> None:
+        n = len(self.records)
+        stream.write(struct.pack(f'<BQHI{2 * n}Q', _MESSAGE_INDEX_OPCODE, 6 + 16 * n,
+                                 self.channel_id, 16 * n,
+                                 *[v for record in self.records for v in record]))
+
+
 class ChunkWriter(Writer):
     """``mcap.writer.Writer`` whose :meth:`add_message` writes the Message record into the open
     chunk with one ``struct.pack`` (~1.5 µs instead of ~7 µs through mcap's record builder and
-    a ``Message`` object per call); the file bytes are the same (test/bag/test_bag_writer.py
+    a ``Message`` object per call) and indexes it in a :class:`PackedMessageIndex`; the file
+    bytes are the same (test/bag/test_bag_writer.py
     compares them with the stock writer's). Chunked writing only, as :class:`BagWriter` uses."""
 
     _fast = MCAP_VERSION == FAST_PATH_MCAP
@@ -89,8 +103,8 @@ class ChunkWriter(Writer):
             chunk.message_end_time = log_time
         index = chunk.message_indices.get(channel_id)
         if index is None:
-            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
-                                                                     records=[])
+            index = chunk.message_indices[channel_id] = PackedMessageIndex(
+                channel_id=channel_id, records=[])
         buf = chunk.record_writer._buffer
         index.records.append((log_time, buf.tell()))
         chunk.num_messages += 1

@@ -139,6 +139,8 @@ class IntraProcessBus:
         self._nodes: List[Any] = []
         self._timer: Any = None
         self._timer_node: Any = None
+        self._executor: Any = None
+        self._scheduled = False     # a drain task is queued on the executor
         self._draining = False
         self.drains = 0             # executor callbacks that drained the queue
 
@@ -172,7 +174,14 @@ class IntraProcessBus:
             if self._nodes:
                 self._make_timer(self._nodes[0])
                 if self._queue:
-                    self._timer.reset()
+                    self._wake()
+
+    def use_executor(self, executor: Any) -> None:
+        """Wake the drain with ``executor.create_task`` (the executor that spins the members):
+        from the executor's own thread the drain then runs right after the current callback,
+        with no thread hop (the timer's wake-up goes through the EventsExecutor's timer thread:
+        ~0.2 ms p50 at 1 kHz on a loaded machine). Without it the zero-period timer wakes it."""
+        self._executor = executor
 
     def _make_timer(self, node: Any) -> None:
         # a zero-period timer, cancelled: reset() = "run drain() once, soon" (on the
@@ -212,12 +221,21 @@ class IntraProcessBus:
         queue = self._queue
         for sub in subs:
             queue.append((sub, data))
-        if not self._draining and self._timer is not None:
+        if not self._draining:
+            self._wake()
+
+    def _wake(self) -> None:
+        if self._executor is not None:
+            if not self._scheduled:
+                self._scheduled = True
+                self._executor.create_task(self.drain)
+        elif self._timer is not None:
             self._timer.reset()
 
     def drain(self) -> None:
         """Executor callback: deliver the queued samples in order (a callback's own publishes
         are queued behind), for at most :attr:`budget_s`; re-arm if some are left."""
+        self._scheduled = False
         timer = self._timer
         if timer is not None:
             timer.cancel()
@@ -236,8 +254,8 @@ class IntraProcessBus:
                     break
         finally:
             self._draining = False
-            if queue and self._timer is not None:
-                self._timer.reset()
+            if queue:
+                self._wake()
 
     def pending(self) -> int:
         """Samples queued and not yet delivered."""
