@@ -199,8 +199,11 @@ class RecorderNode(Node):
 
     def _on_sample(self, topic: str, data: bytes) -> None:
         now = time.time_ns()
-        stamp = stamp_from_cdr(data)
-        k, rest = divmod(stamp, self._dt_ns) if stamp is not None else (-1, 1)
+        if len(data) >= 12 and data[1] == 1:            # stamp_from_cdr, inline (per sample)
+            sec, nanosec = _STAMP.unpack_from(data, 4)
+            k, rest = divmod(sec * 1_000_000_000 + nanosec, self._dt_ns)
+        else:
+            k, rest = -1, 1
         self._write(topic, data, now, now, k + 1 if rest == 0 and k >= 0 else 0)
 
     def _on_unnumbered(self, topic: str, data: bytes) -> None:

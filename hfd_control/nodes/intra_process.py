@@ -30,10 +30,10 @@ process (``--processes``, ``ros2 run``) has no bus and uses DDS as before.
 """
 from collections import deque
 from time import perf_counter
-from typing import Any, Callable, Deque, Dict, List, Optional, Tuple
+from typing import Any, Callable, Deque, Dict, List, Tuple
 
 #: Wall time one drain may take before it yields to the executor [s].
-DRAIN_BUDGET_S = 0.001
+DRAIN_BUDGET_S = 0.005
 #: DDS copies noted per co-located subscription (bounded: a subscription whose DDS reader never
 #: receives them, e.g. not matched yet, cannot make the list grow).
 MAX_COPIES = 1000
@@ -43,8 +43,7 @@ class BusSubscription:
     """A co-located subscription: its callback (bytes -> None), its DDS subscription, and the
     DDS copies of bus samples still to be dropped (:attr:`copies`)."""
 
-    __slots__ = ('topic', 'callback', 'node', 'dds', 'copies', 'closed', 'delivered',
-                 'dropped_copies')
+    __slots__ = ('topic', 'callback', 'node', 'dds', 'copies', 'closed', 'dropped_copies')
 
     def __init__(self, callback: Callable[[bytes], None], node: Any) -> None:
         self.topic = ''
@@ -53,14 +52,7 @@ class BusSubscription:
         self.dds: Any = None
         self.copies: Deque[bytes] = deque(maxlen=MAX_COPIES)
         self.closed = False
-        self.delivered = 0          # samples handed over on the bus
         self.dropped_copies = 0     # DDS copies of bus samples dropped
-
-    def deliver(self, data: bytes) -> None:
-        """A sample from the bus."""
-        if not self.closed:
-            self.delivered += 1
-            self.callback(data)
 
     def on_dds(self, data: bytes) -> None:
         """A sample from DDS: dropped if it is the copy of one the bus delivered, else passed
@@ -133,7 +125,7 @@ class IntraProcessBus:
         if not budget_s > 0.0:
             raise ValueError(f'drain budget must be > 0 s, got {budget_s!r}')
         self.budget_s = float(budget_s)
-        self._queue: Deque[Tuple[BusSubscription, bytes]] = deque()
+        self._queue: Deque[Tuple[Callable[[bytes], None], bytes]] = deque()   # (callback, data)
         self._subs: Dict[str, List[BusSubscription]] = {}
         self._pubs: List[Tuple[Any, BusPublisher]] = []     # (node, publisher)
         self._nodes: List[Any] = []
@@ -155,10 +147,16 @@ class IntraProcessBus:
     def leave(self, node: Any) -> None:
         """Remove ``node``: its subscriptions get nothing more from the bus (samples already
         queued for them are dropped); the drain timer moves to another member."""
+        gone = set()
         for subs in self._subs.values():
             for sub in [s for s in subs if s.node is node]:
                 sub.closed = True
                 subs.remove(sub)
+                gone.add(id(sub.callback))
+        if gone:        # what is queued for them is dropped
+            kept = [(cb, data) for cb, data in self._queue if id(cb) not in gone]
+            self._queue.clear()
+            self._queue.extend(kept)
         for owner, pub in self._pubs:
             if owner is node:
                 pub.closed = True
@@ -218,9 +216,9 @@ class IntraProcessBus:
     # ---- the hand-off ----
     def post(self, subs: List[BusSubscription], data: bytes) -> None:
         """Queue ``data`` for each of ``subs``; wake the drain unless it is running."""
-        queue = self._queue
+        append = self._queue.append
         for sub in subs:
-            queue.append((sub, data))
+            append((sub.callback, data))
         if not self._draining:
             self._wake()
 
@@ -248,8 +246,8 @@ class IntraProcessBus:
         end = perf_counter() + self.budget_s
         try:
             while queue:
-                sub, data = popleft()
-                sub.deliver(data)
+                callback, data = popleft()
+                callback(data)
                 if perf_counter() > end:
                     break
         finally:
@@ -262,13 +260,7 @@ class IntraProcessBus:
         return len(self._queue)
 
     def stats(self) -> Dict[str, Any]:
-        """Per topic: co-located subscriptions, samples delivered, DDS copies dropped."""
+        """Per topic: co-located subscriptions and the DDS copies they dropped."""
         return {topic: {'subscriptions': len(subs),
-                        'delivered': sum(s.delivered for s in subs),
                         'dropped_copies': sum(s.dropped_copies for s in subs)}
                 for topic, subs in self._subs.items() if subs}
-
-
-def bus_of(node: Any) -> Optional[IntraProcessBus]:
-    """The bus ``node`` was built with, or None."""
-    return getattr(node, 'intra_process', None)
