@@ -75,9 +75,12 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
 def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = None,
                   plant_overrides: Optional[Dict[str, Any]] = None,
                   plant_kind: str = 'sim', auth_key_file: str = '',
-                  handoff: str = Handoff.INTRA) -> Dict[str, Any]:
-    """All five nodes in one process on an EventsExecutor; returns the metrics + ``rtf``
-    (+ ``handoff``). ``handoff``: intra (the nodes and the recorder share a bus) or dds."""
+                  handoff: str = Handoff.INTRA,
+                  stats: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
+    """All five nodes in one process on an EventsExecutor; returns the metrics + ``rtf``.
+    ``handoff``: intra (the nodes and the recorder share a bus) or dds. ``stats`` (a dict,
+    optional) receives ``handoff``, ``cpu_s`` (the process's CPU time [s] over the plant's
+    ``wall_s``: every thread) and ``bus`` (:meth:`IntraProcessBus.stats`, intra only)."""
     loop = build_loop(sc)
     rec = record_loop(loop)
     bus = make_bus(handoff)
@@ -98,10 +101,10 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
     wall = spin_graph(build, sc.n_steps, domain_id,
                       settled=lambda: rec.samples('allocator') >= sc.n_steps)
     rec.unwrap()
-    out = graph_metrics(sc, loop_metrics(loop, rec.log, wall), 'ros')
-    out['handoff'] = str(Handoff.INTRA if bus is not None else Handoff.DDS)
-    out['cpu_s'] = graph[4].cpu_s          # the process's CPU time over the same span
-    return out
+    if stats is not None:
+        stats.update(handoff=str(Handoff.INTRA if bus is not None else Handoff.DDS),
+                     cpu_s=graph[4].cpu_s, bus=bus.stats() if bus is not None else {})
+    return graph_metrics(sc, loop_metrics(loop, rec.log, wall), 'ros')
 
 
 def spin_graph(build: Callable[[Any, List[Any]], Tuple[Any, Any]], n_steps: int,

@@ -43,9 +43,11 @@ class BusSubscription:
     """A co-located subscription: its callback (bytes -> None), its DDS subscription, and the
     DDS copies of bus samples still to be dropped (:attr:`copies`)."""
 
-    __slots__ = ('topic', 'callback', 'node', 'dds', 'copies', 'closed', 'dropped_copies')
+    __slots__ = ('topic', 'callback', 'node', 'dds', 'copies', 'closed', 'dropped_copies',
+                 '_tally')
 
-    def __init__(self, callback: Callable[[bytes], None], node: Any) -> None:
+    def __init__(self, callback: Callable[[bytes], None], node: Any,
+                 tally: Dict[str, int]) -> None:
         self.topic = ''
         self.callback = callback
         self.node = node
@@ -53,6 +55,7 @@ class BusSubscription:
         self.copies: Deque[bytes] = deque(maxlen=MAX_COPIES)
         self.closed = False
         self.dropped_copies = 0     # DDS copies of bus samples dropped
+        self._tally = tally         # the bus's per-topic count of them
 
     def on_dds(self, data: bytes) -> None:
         """A sample from DDS: dropped if it is the copy of one the bus delivered, else passed
@@ -67,6 +70,7 @@ class BusSubscription:
                 for _ in range(i + 1):     # earlier copies never came (reader not matched)
                     copies.popleft()
                 self.dropped_copies += 1
+                self._tally[self.topic] = self._tally.get(self.topic, 0) + 1
                 return
         if not self.closed:
             self.callback(data)
@@ -103,6 +107,8 @@ class BusPublisher:
             for sub in local:
                 sub.copies.append(data)
             self.dds_samples += 1
+            tally = self._bus.dds_published
+            tally[self.topic] = tally.get(self.topic, 0) + 1
             self._dds_publish(data)
 
     def get_subscription_count(self) -> int:
@@ -135,6 +141,8 @@ class IntraProcessBus:
         self._scheduled = False     # a drain task is queued on the executor
         self._draining = False
         self.drains = 0             # executor callbacks that drained the queue
+        self.dds_published: Dict[str, int] = {}    # topic -> samples also sent to DDS
+        self.copies_dropped: Dict[str, int] = {}   # topic -> their copies dropped here
 
     # ---- membership ----
     def join(self, node: Any) -> None:
@@ -197,7 +205,7 @@ class IntraProcessBus:
         DDS subscription with its :meth:`BusSubscription.on_dds` as callback, then
         :meth:`register` it."""
         self.join(node)
-        return BusSubscription(callback, node)
+        return BusSubscription(callback, node, self.copies_dropped)
 
     def register(self, sub: BusSubscription, dds: Any) -> BusSubscription:
         """``sub`` gets the samples of its DDS subscription's topic (resolved, remapped)."""
@@ -260,7 +268,7 @@ class IntraProcessBus:
         return len(self._queue)
 
     def stats(self) -> Dict[str, Any]:
-        """Per topic: co-located subscriptions and the DDS copies they dropped."""
-        return {topic: {'subscriptions': len(subs),
-                        'dropped_copies': sum(s.dropped_copies for s in subs)}
-                for topic, subs in self._subs.items() if subs}
+        """Drains so far; per topic the samples also sent to DDS and the copies of them that
+        co-located subscriptions dropped (both 0 without a reader elsewhere)."""
+        return {'drains': self.drains, 'dds_published': dict(self.dds_published),
+                'copies_dropped': dict(self.copies_dropped)}

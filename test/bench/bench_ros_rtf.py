@@ -70,9 +70,11 @@ def graph_vs_offline(allocator: str, duration=None, dds: bool = True, domain: in
     results = {}
     for handoff, record in modes:
         tmp = tempfile.mkdtemp(prefix='hfd_bench_') if record else None
+        stats = {}
         try:
             out = run_inprocess(sc, domain_id=domain, handoff=handoff,
-                                record=f'{tmp}/bag' if tmp else None)
+                                record=f'{tmp}/bag' if tmp else None, stats=stats)
+            out['cpu_s'] = stats['cpu_s']
         finally:
             if tmp:
                 shutil.rmtree(tmp, ignore_errors=True)
