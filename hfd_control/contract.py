@@ -16,7 +16,6 @@ value is finite; a check gives ``None`` for a good message or a short reason (on
 Import rule: this module imports the standard library only; ``hfd_control.bag``,
 ``hfd_control.analyze`` and the nodes import it, never the other way round.
 """
-import operator
 import struct
 from math import isfinite
 from typing import Any, Dict, NamedTuple, Optional, Sequence, Tuple
@@ -229,26 +228,18 @@ class JointStateCodec:
         self._doubles = {n: struct.Struct(f'<{n}d') for n in set(self.counts) | {len(names)}}
         # one walk over the layout: the template of the exact CDR size with zero padding
         # (rclpy's own buffer carries uninitialised padding bytes and 4 bytes past the end,
-        # which rosbags' reader rejects), the encoder's write offsets and the decoder's format
+        # which rosbags' reader rejects) and the offsets of the used fields' doubles
         o = _align(16 + 1, 4)
         self._write = []                   # (offset, Struct) of each used field, in order
         counts, p = [], o + self._names_len
-        self._fast_off = p
-        fmt, idx, count_idx, value_idx = '<', 0, [], []
         for n in self.counts:
             pad = _align(p, 4) - p
             counts.append((p + pad, n))
-            fmt += 'x' * pad + 'I'
             p += pad + 4
-            count_idx.append(idx)
-            idx += 1
             if n:
                 pad = _align(p, 8) - p
                 self._write.append((p + pad, self._doubles[n]))
-                fmt += 'x' * pad + 'd' * n
                 p += pad + 8 * n
-                value_idx += range(idx, idx + n)
-                idx += n
         buf = bytearray(p)
         buf[0:4] = _CDR_LE + b'\x00\x00'  # encapsulation
         buf[12:17] = _ONE + b'\x00'        # frame_id: '' (length 1, NUL)
@@ -256,14 +247,30 @@ class JointStateCodec:
             buf[o + off:o + off + len(seg)] = seg
         for at, n in counts:
             _U32.pack_into(buf, at, n)
-        self._buf = buf
-        # fast path: the exact layout our publishers write (empty frame_id, used lengths)
-        self._fast_len = len(self._buf)
-        self._fast_names = tuple((o + off, o + off + len(seg), seg) for off, seg in segs)
-        self._fast = struct.Struct(fmt)
-        self._fast_counts = operator.itemgetter(*count_idx)
-        self._fast_values = (operator.itemgetter(*value_idx) if len(value_idx) > 1
-                             else lambda t, i=value_idx[0]: (t[i],))
+        # the message as the template's constant segments between the used fields' doubles:
+        # the encoder packs it in one call, the decoder's fast path compares each constant
+        # segment at once and unpacks only the doubles (both without a copy of the template)
+        tpl = bytes(buf)
+        consts, start = [], 12
+        fmt_pack, fmt_vals = '<4siI', '<'
+        for off, st in self._write:
+            consts.append((start, off, tpl[start:off]))
+            fmt_pack += f'{off - start}s{st.size // 8}d'
+            fmt_vals += f'{off - start}x{st.size // 8}d'
+            start = off + st.size
+        self._tail = tpl[start:]
+        if self._tail:
+            fmt_pack += f'{len(self._tail)}s'
+            consts.append((start, len(tpl), self._tail))
+        self._hdr = tpl[:4]
+        self._consts = tuple(consts)
+        self._groups = tuple(st.size // 8 for _, st in self._write)
+        self._pack = struct.Struct(fmt_pack).pack
+        self._values = struct.Struct(fmt_vals).unpack_from
+        self._one = None                 # the one group's constant prefix (no tail) or None
+        if len(self._write) == 1 and not self._tail:
+            self._one = consts[0][2]
+        self._fast_len = len(tpl)
 
     @classmethod
     def of(cls, topic: Topic) -> 'JointStateCodec':
@@ -273,27 +280,32 @@ class JointStateCodec:
     def encode(self, t_ns: int, *values: float) -> bytes:
         """Serialized message stamped ``t_ns`` [ns] with ``values`` (position, velocity, effort
         entries in order)."""
-        buf = self._buf
-        _STAMP.pack_into(buf, 4, *divmod(t_ns, NS_PER_S))
+        sec, nsec = divmod(t_ns, NS_PER_S)
+        if self._one is not None:
+            return self._pack(self._hdr, sec, nsec, self._one, *values)
+        args = [self._hdr, sec, nsec]
         i = 0
-        for off, st in self._write:
-            j = i + st.size // 8
-            st.pack_into(buf, off, *values[i:j])
-            i = j
-        return bytes(buf)
+        for (_, _, const), n in zip(self._consts, self._groups):
+            args.append(const)
+            args.extend(values[i:i + n])
+            i += n
+        if self._tail:
+            args.append(self._tail)
+        return self._pack(*args)
 
     def decode(self, buf: bytes) -> Tuple[Optional[str], int, Tuple[float, ...]]:
         """``(reason, t_ns, values)`` of a serialized message; ``reason`` is ``None`` when the
         message is good, else one of :data:`REASONS` (``values`` is then empty)."""
-        if len(buf) == self._fast_len and buf[12:16] == _ONE and buf[:2] == _CDR_LE:
-            sec, nsec = _STAMP.unpack_from(buf, 4)
-            t_ns = sec * NS_PER_S + nsec
-            for a, b, seg in self._fast_names:
-                if buf[a:b] != seg:
-                    return 'wrong_names', t_ns, ()
-            t = self._fast.unpack_from(buf, self._fast_off)
-            if self._fast_counts(t) == self.counts:
-                values = self._fast_values(t)
+        if len(buf) == self._fast_len and buf[:2] == _CDR_LE:
+            # fast path: the exact layout our publishers write (empty frame_id, our names,
+            # the used lengths, zero padding); anything else takes the general path below
+            for a, b, const in self._consts:
+                if buf[a:b] != const:
+                    break
+            else:
+                sec, nsec = _STAMP.unpack_from(buf, 4)
+                t_ns = sec * NS_PER_S + nsec
+                values = self._values(buf, 12)
                 for v in values:
                     if not isfinite(v):
                         return 'non_finite', t_ns, ()

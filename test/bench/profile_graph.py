@@ -71,8 +71,8 @@ def main() -> int:
     if argv[:1] == ['--summarise']:          # an existing raw file: --summarise FILE [TOP]
         print(summarise(argv[1], int(argv[2]) if len(argv) > 2 else 25))
         return 0
-    run_args = argv[argv.index('--') + 1:] if '--' in argv else ['--allocator', 'pb',
-                                                                   '--duration', '3']
+    default_run = ['--allocator', 'pb', '--duration', '3']
+    run_args = argv[argv.index('--') + 1:] if '--' in argv else default_run
     own = argv[:argv.index('--')] if '--' in argv else argv
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--delay', type=float, default=5.0, help='wait before attaching [s]')
