@@ -13,6 +13,7 @@ The executable spins a ``SingleThreadedExecutor`` (message info needs it, see be
 from __future__ import annotations
 
 import datetime
+import functools
 import signal
 import struct
 import sys
@@ -131,6 +132,10 @@ class RecorderNode(Node):
             raise ValueError('a recorder on the intra-process bus needs sequence_source stamp '
                              '(the bus passes no rmw message info)')
         self.intra_process = intra_process
+        # samples from the bus wait here (topic, CDR, receive time [ns]) and are written
+        # flush_every at a time, so the chunk goes out at the same count as without the batch
+        self._batch: list[tuple[str, bytes, int]] = []
+        self._batch_size = int(param('flush_every'))
         path = param('output') or default_output()
         extra = [t for t in param('topics') if t]
         wanted = dict(CONTRACT_TOPICS if topics is None else topics)
@@ -173,6 +178,9 @@ class RecorderNode(Node):
         else:
             callback = lambda data, t=topic: self._on_unnumbered(t, data)  # noqa: E731
         bus = self.intra_process
+        if bus is not None and topic in SAMPLED_TOPICS:
+            # from the bus: batched (see _batch), written in one go with the lock taken once
+            callback = functools.partial(self._on_bus_sample, topic)
         entry = bus.subscription(self, callback) if bus is not None else None
         self.subscriptions_by_topic[topic] = sub = self.create_subscription(
             cls, topic, callback if entry is None else entry.on_dds, RECORDER_QOS, raw=True)
@@ -206,6 +214,41 @@ class RecorderNode(Node):
             k, rest = -1, 1
         self._write(topic, data, now, now, k + 1 if rest == 0 and k >= 0 else 0)
 
+    def _on_bus_sample(self, topic: str, data: bytes) -> None:
+        batch = self._batch
+        batch.append((topic, data, time.time_ns()))
+        if len(batch) >= self._batch_size:
+            self.write_batch()
+
+    def write_batch(self) -> None:
+        """Write the samples waiting from the bus (in arrival order)."""
+        batch = self._batch
+        if not batch:
+            return
+        entries = batch[:]
+        batch.clear()
+        dt_ns = self._dt_ns
+        with self._lock:
+            w = self.writer
+            if w.closed:
+                return
+            topics = w.topics
+            for topic, data, now in entries:
+                if topic not in topics:
+                    w.add_topic(topic, self._types[topic], self._offered_qos(topic))
+                if len(data) >= 12 and data[1] == 1:
+                    sec, nanosec = _STAMP.unpack_from(data, 4)
+                    k, rest = divmod(sec * 1_000_000_000 + nanosec, dt_ns)
+                else:
+                    k, rest = -1, 1
+                w.write(topic, data, now, now, k + 1 if rest == 0 and k >= 0 else 0)
+            failed = w.failed and not self._error_reported
+            if failed:
+                self._error_reported = True
+        if failed:
+            self.get_logger().error(self.writer.error_line())
+            self.publish_diagnostics()
+
     def _on_unnumbered(self, topic: str, data: bytes) -> None:
         now = time.time_ns()
         self._write(topic, data, now, now, 0)
@@ -230,6 +273,7 @@ class RecorderNode(Node):
         return profiles or [dict(bw.RELIABLE_KEEP_ALL)]
 
     def _flush_due(self) -> None:
+        self.write_batch()
         with self._lock:
             self.writer.flush_if_due()
             failed = self.writer.failed and not self._error_reported
@@ -241,6 +285,7 @@ class RecorderNode(Node):
 
     def diagnostic_status(self) -> DiagnosticStatus:
         """``hfd/recorder``: OK while writing, ERROR after a failed write (with the reason)."""
+        self.write_batch()
         with self._lock:
             w = self.writer
             written = sum(w.counts().values())
@@ -279,11 +324,13 @@ class RecorderNode(Node):
 
     def counts(self) -> dict[str, int]:
         """Messages written per topic so far."""
+        self.write_batch()
         with self._lock:
             return self.writer.counts()
 
     def audit(self) -> dict[str, TopicAudit]:
         """Published/written per topic so far."""
+        self.write_batch()
         with self._lock:
             return self.writer.audit()
 
@@ -315,6 +362,7 @@ class RecorderNode(Node):
 
     def close(self) -> dict[str, Any]:
         """Finish the bag, write metadata.yaml (later messages are ignored); returns its info."""
+        self.write_batch()
         with self._lock:
             if self.writer.closed:
                 return {}
