@@ -348,12 +348,13 @@ class JointStateCodec:
 class ClockCodec:
     """Serialized ``rosgraph_msgs/Clock`` (CDR: stamp only)."""
 
-    _buf = bytearray(_CDR_LE + b'\x00\x00' + bytes(8))
+    _pack = struct.Struct('<4siI').pack      # encapsulation, sec, nanosec
+    _hdr = _CDR_LE + b'\x00\x00'
 
     def encode(self, t_ns: int) -> bytes:
         """Serialized clock message at ``t_ns`` [ns]."""
-        _STAMP.pack_into(self._buf, 4, *divmod(t_ns, NS_PER_S))
-        return bytes(self._buf)
+        sec, nsec = divmod(t_ns, NS_PER_S)
+        return self._pack(self._hdr, sec, nsec)
 
     @staticmethod
     def decode(buf: bytes) -> Tuple[Optional[str], int]:

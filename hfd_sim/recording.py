@@ -10,6 +10,7 @@ probe (:mod:`hfd_sim.probe`) fills the same log from the topics.
 """
 from __future__ import annotations
 
+import inspect
 from typing import Any, Callable, Dict, NamedTuple, Tuple
 
 import numpy as np
@@ -77,7 +78,10 @@ class Recorded:
         return call
 
     def __getattr__(self, name: str) -> Any:
-        return getattr(self._block, name)
+        value = getattr(self._block, name)
+        if inspect.ismethod(value):
+            setattr(self, name, value)      # a bound method of the block: found directly next
+        return value
 
 
 class LoopRecording:

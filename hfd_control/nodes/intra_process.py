@@ -101,8 +101,13 @@ class BusPublisher:
             self.dds.publish(data)
             return
         local = self._local
-        if local:
-            self._bus.post(local, data)
+        if local:                                   # IntraProcessBus.post, inline
+            bus = self._bus
+            append = bus._queue.append
+            for sub in local:
+                append((sub.callback, data))
+            if not bus._draining:
+                bus._wake()
         if self._dds_count() > len(local):
             for sub in local:
                 sub.copies.append(data)
