@@ -1,4 +1,4 @@
-"""The topic contract of hfd_control, in one table, with no ROS import (SPEC §4).
+"""The topic contract of hfd_control, in one table, with no ROS import (docs/design_basis.md §4).
 
 Every node, the recorder and player, the offline bag writer and ``analyze`` read the facts of the
 graph from here: topic and service names, message types (as ``pkg/msg/Type`` strings), the

@@ -24,7 +24,8 @@ def config_file() -> str:
 
 
 def ros_env(domain_id: Optional[int] = None) -> Dict[str, str]:
-    """Environment for the graph: localhost discovery (SPEC §4), optional domain id."""
+    """Environment for the graph: localhost discovery (docs/design_basis.md §4), optional domain
+    id."""
     env = dict(os.environ)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_LOCALHOST_ONLY', None)    # deprecated in Jazzy; it overrides the range

@@ -2,10 +2,10 @@
 
 For sample k it publishes ``/clock`` = k*dt, ``/hfd/joint_states`` (z[k]) and ``/hfd/disturbance``
 (d[k]), then waits for ``/hfd/force_cmd`` stamped k; only then does it integrate to k+1 (ZOH) and
-publish sample k+1 (the PX4 lockstep pattern, SPEC §4). A command with any other stamp is dropped
-and counted. Nothing drives the simulation but the arrival of the command; the two wall-clock
-timers only wait for the graph at start-up and stop the run with a clear error if the command
-does not come within ``step_timeout_s`` (a node died) instead of hanging. The start-up
+publish sample k+1 (the PX4 lockstep pattern, docs/design_basis.md §4). A command with any other
+stamp is dropped and counted. Nothing drives the simulation but the arrival of the command; the
+two wall-clock timers only wait for the graph at start-up and stop the run with a clear error if
+the command does not come within ``step_timeout_s`` (a node died) instead of hanging. The start-up
 handshake, the command path and its stamp gate, the watchdog and the end of the run are those
 of every time owner (:class:`hfd_control.nodes.time_owner.TimeOwnerNode`, shared with
 ``cia402_driver``); this node adds the ZOH model, the disturbance and the graph it waits for.

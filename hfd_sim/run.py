@@ -72,9 +72,9 @@ def format_table(results) -> str:
         backend += ' (rtf ' + ', '.join(f'{m["rtf"]:.2f}' for m in results) + ')'
     foot = (f'\nbackend {backend}; rate {first["rate_hz"]:g} Hz, seed {first["seed"]}, duration '
             f'{first["duration_s"]:.3f} s, {first["steps"]} samples\nP_opt = non-causal energy '
-            f'floor of the same table motion; P_caus = causal limit (README "Limits"); LP |u| = '
-            f'largest 16 Hz low-passed force; raw|u1| = largest screw-drive force; raw≤L: the '
-            f'raw limit of u1 in N (rows without it: thesis conditions)')
+            f'floor of the same table motion; P_caus = causal limit (docs/optimal_allocator.md); '
+            f'LP |u| = largest 16 Hz low-passed force; raw|u1| = largest screw-drive force; '
+            f'raw≤L: the raw limit of u1 in N (rows without it: thesis conditions)')
     return head + '\n'.join(lines) + foot
 
 

@@ -1,6 +1,7 @@
-"""The import rule of the package (README "Layout"): core <- contract <- bag, analyze <- nodes <-
-hfd_sim. Checked on the source (every ``import``, also those inside functions), not by
-importing it: a lazy import up a layer is as much a dependency as one at the top."""
+"""The import rule of the package (docs/architecture.md, "Layout"): core <- contract <- bag,
+analyze <- nodes <- hfd_sim. Checked on the source (every ``import``, also those inside
+functions), not by importing it: a lazy import up a layer is as much a dependency as one at the
+top."""
 import ast
 import pathlib
 

@@ -1,7 +1,7 @@
 # Reference scenario at a CANopen cycle rate (1 kHz). Everything not given here comes from
 # thesis_table_3_2.yaml (base:). Only the rate, the nominal PID and H0's cutoff differ.
 #
-# PID: the Table 3.1 PID is unstable sampled at 1 kHz (SPEC §3). Retuned with
+# PID: the Table 3.1 PID is unstable sampled at 1 kHz (docs/design_basis.md §3). Retuned with
 #   python -m hfd_control.cia402.pid_design (ZOH plant, Tustin PID): high crossover 84 Hz,
 #   PM 61.7 deg, upper GM 13.6 dB, min|1+L| 0.32; with one extra sample of delay (a real drive)
 #   PM 31.3 deg, GM 5.1 dB.

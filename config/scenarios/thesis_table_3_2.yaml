@@ -4,7 +4,7 @@
 description: Thesis Table 3.2 simulation, 50 mm stroke, 10 kHz, seed 0
 
 rate_hz: 10000.0        # simulation and control rate. The Table 3.1 PID needs ~10 kHz
-                        # (unstable at 1 kHz; SPEC §3). Range 10 .. 1e6.
+                        # (unstable at 1 kHz; docs/design_basis.md §3). Range 10 .. 1e6.
 seed: 0                 # seed of the disturbance noise generator (integer >= 0)
 duration_s: null        # run length; null = end of the move (5.62 s for these limits)
 
@@ -22,7 +22,7 @@ motors:                 # motor constants, thesis §2.3.2 (> 0); R = diag(Km1^-2
 
 trajectory:             # rest-to-rest snap-limited move (Table 3.1). The window lengths
                         # D/v, v/a, a/j, j/s must decrease.
-  stroke_mm: 50.0       # Table 3.1 prints 5 mm, which cannot cruise from 1 s to 4.5 s (SPEC §3)
+  stroke_mm: 50.0       # Table 3.1 prints 5 mm, which cannot cruise from 1 s to 4.5 s (docs/design_basis.md §3)
   velocity_mm_s: 10.0
   acceleration_mm_s2: 20.0
   jerk_mm_s3: 200.0

@@ -3,7 +3,7 @@
 The Table 3.1 PID (K_p 7.46e6 N/m, K_i 4.07e6 N/(m s), K_d 1.01e5 N s/m, T_f 1.39e-4 s) acts on
 ``u2`` only and crosses over three times: at 10 Hz, back up at 13 Hz (the anti-resonance of G2
 at √(k/m1) = 11.4 Hz) and at ≈ 340 Hz, where ``|L| ≈ K_d/(m2 ω)`` on the table-mass line. That last
-crossover needs a fast sample: at 1 kHz the closed loop is unstable (SPEC §3).
+crossover needs a fast sample: at 1 kHz the closed loop is unstable (docs/design_basis.md §3).
 
 Presets keep the PID structure and place the high crossover where the sampling allows. With
 ``ω_c = 2π f_c``: ``K_d = m2 ω_c`` (``|L| ≈ 1`` at ω_c on the ``1/(m2 s²)`` asymptote above the
@@ -16,9 +16,9 @@ They were picked from a grid (f_c in 10 Hz steps, r, K_i/K_p, T_f) by the smalle
 error of the reference scenario (no allocator, offline core), among designs with phase margin
 ≥ 45° and upper gain margin ≥ 6 dB, that keep ≥ 30° and ≥ 3 dB with one extra sample of delay
 (a real CiA 402 drive applies a synchronous target at the next SYNC). Analysis: G2 = z2/u2 from
-the physical state space (SPEC §1, eq. 3.28) discretised with ZOH, the PID with Tustin (as the
-core does), ``L = C G2`` as a state space evaluated on a dense frequency grid (a
-transfer-function product loses precision, SPEC §7).
+the physical state space (docs/design_basis.md §1, eq. 3.28) discretised with ZOH, the PID with
+Tustin (as the core does), ``L = C G2`` as a state space evaluated on a dense frequency grid (a
+transfer-function product loses precision, docs/design_basis.md §7).
 
 ``python -m hfd_control.cia402.pid_design`` prints the margins of the presets and of Table 3.1.
 """

@@ -38,7 +38,7 @@ class PbDesign:
     k_al: Optional[float] = None      # FB gain; None: K_crit / gain_margin
     gain_margin: float = 2.0          # K_crit / K_AL when k_al is None (2 = 6 dB)
     h0_order: int = 6                 # H0 order
-    h0_cutoff_hz: float = 100.0       # [Hz] H0 cutoff (not given in the thesis; see README)
+    h0_cutoff_hz: float = 100.0       # [Hz] H0 cutoff (not in the thesis; docs/architecture.md)
     use_ff: bool = True
     use_fb: bool = True
     anti_windup: bool = True

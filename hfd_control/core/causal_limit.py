@@ -1,4 +1,5 @@
-"""The causal limit ``P_causal``: the least Joule heat any causal allocator can reach (SPEC §6).
+"""The causal limit ``P_causal``: the least Joule heat any causal allocator can reach
+(docs/design_basis.md §6).
 
 Computed **after** a run from its logged ``u0`` [N] (n×2) and table disturbance ``d`` [N] (n).
 Through the exact null space ``u = u0 + N(z) v``

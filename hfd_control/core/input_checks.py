@@ -227,7 +227,7 @@ def spectral_radius(A: np.ndarray) -> float:
 #: An allocator loop is refused when its spectral radius exceeds 1 by more than this (round-off
 #: of the eigenvalues of the ~30-state matrix). Measured radii: PB 0.99993 at 10 kHz, 0.99893
 #: at 1 kHz (presets); the smallest instability of interest, the θ root at +0.48 rad/s of
-#: K_AL = 270 (SPEC §3), is exp(0.48 dt) - 1 = 4.8e-5 above 1 at 10 kHz.
+#: K_AL = 270 (docs/design_basis.md §3), is exp(0.48 dt) - 1 = 4.8e-5 above 1 at 10 kHz.
 RADIUS_TOL = 1e-8
 
 
@@ -296,7 +296,7 @@ BYTES_OFFLINE = 1600
 BYTES_BUILD = 180
 BYTES_METRICS = 580
 BYTES_SIGNALS = 110
-#: Wall time per sample [s] for the time estimate: offline PB ~10-25 µs (README Benchmarks),
+#: Wall time per sample [s] for the time estimate: offline PB ~10-25 µs (docs/benchmarks.md),
 #: in-process graph ~100 µs at rtf ~1 at 10 kHz, five processes ~1.3 ms (rtf 0.07-0.08).
 SECONDS_PER_SAMPLE = {'offline': 25e-6, 'ros': 150e-6, 'ros-processes': 1.4e-3}
 #: Fraction of the available memory a run may plan to use.

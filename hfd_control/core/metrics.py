@@ -1,4 +1,5 @@
-"""Run metrics: tracking error, Joule-heat power per motor, and the energy floor (SPEC §3).
+"""Run metrics: tracking error, Joule-heat power per motor, and the energy floor
+(docs/design_basis.md §3).
 
 * ``max_err_um``, ``rms_err_um`` — of ``e = y_d − z2`` over the run [µm].
 * ``P1_W``, ``P2_W``, ``P_total_W`` — ``dt Σ (u_i/K_mi)² / duration`` [W] (eq. 3.31).

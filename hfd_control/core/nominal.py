@@ -3,7 +3,7 @@
 ``u_ff0 = [m1 s² + b1 s; m2 s² + b2 s] y_d`` (eq. 3.37), evaluated from the analytic velocity and
 acceleration of the trajectory, and ``u_fb0 = [0; K_p + K_i/s + K_d s/(T_f s + 1)] (y_d − z2)``
 (eq. 3.38), discretised with the Tustin rule. Gains of Table 3.1 are tuned for 10 kHz: sampled at
-1 kHz this loop is unstable (SPEC §3).
+1 kHz this loop is unstable (docs/design_basis.md §3).
 """
 from __future__ import annotations
 

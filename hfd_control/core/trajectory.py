@@ -23,7 +23,8 @@ from .errors import ConfigError
 
 @dataclass(frozen=True)
 class TrajectoryLimits:
-    """Kinematic limits; the defaults are thesis Table 3.1 with the 50 mm stroke (SPEC §3)."""
+    """Kinematic limits; the defaults are thesis Table 3.1 with the 50 mm stroke
+    (docs/design_basis.md §3)."""
 
     stroke: float = 0.050       # [m] (Table 3.1 prints 5 mm, which cannot cruise 1 s-4.5 s)
     velocity: float = 0.010     # [m/s]

@@ -15,9 +15,9 @@ Reset token (``std_msgs/String`` on :data:`TOPIC_RESET_AUTH`): ``reset <wall_ns>
 tag over ``b'hfd-reset:' + wall_ns``; accepted once, if ``wall_ns`` is newer than the last
 accepted token and within :data:`RESET_WINDOW_S` of the receiver's wall clock.
 
-Not covered (README threat model): replay of a command recorded in an earlier run with the
-same key (the stamps repeat from 0 each run: write a fresh key per run), reading the topics,
-flooding, and anyone who can read the key file.
+Not covered (docs/faults_and_security.md, "Threat model"): replay of a command recorded in an
+earlier run with the same key (the stamps repeat from 0 each run: write a fresh key per run),
+reading the topics, flooding, and anyone who can read the key file.
 """
 import hashlib
 import hmac

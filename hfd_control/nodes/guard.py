@@ -3,7 +3,7 @@
 The topic contract has exactly one writer of ``/hfd/force_cmd`` (the saturation node) and one
 owner of time (plant_sim or a hardware driver) per ROS domain. Any other node on the domain can
 publish on the same topic, and DDS without security does not say who wrote a sample. What these
-checks can and cannot see (threat model in the README, "Faults and bad input"):
+checks can and cannot see (docs/faults_and_security.md, "Threat model"):
 
 * **a second writer** of ``/hfd/force_cmd``: every received command is taken only while the
   subscription has exactly one matched publisher (``get_publisher_count()``, 0.7 µs); DDS

@@ -18,8 +18,8 @@ from hfd_control.contract import (  # noqa: F401 - re-exported for the nodes
     TOPIC_REFERENCE, TOPIC_RESET_AUTH, ClockCodec, JointStateCodec, NodeTime, StampGate,
     dt_to_ns, topic_docs)
 
-#: QoS of every sampled topic: lock-step must lose nothing (SPEC §4). KEEP_ALL ignores the
-#: depth, but rmw_fastrtps clips the number of "new message" events it reports to the
+#: QoS of every sampled topic: lock-step must lose nothing (docs/design_basis.md §4). KEEP_ALL
+#: ignores the depth, but rmw_fastrtps clips the number of "new message" events it reports to the
 #: EventsExecutor to the depth: with depth 1, two samples arriving together raised one event and
 #: the second stayed untaken (the lock-step graph stalled). Hence a large depth.
 SAMPLED_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,

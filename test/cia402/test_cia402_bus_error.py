@@ -42,7 +42,8 @@ def test_bus_exception_latches_bus_error_torque_zero_same_call(rig):
 
 def test_bus_dead_for_good_stays_latched(rig):
     """Every exchange raises (adapter unplugged): each cycle is counted, nothing escapes, the
-    fault stays latched (the drives' own SYNC-loss reaction is the backstop, README)."""
+    fault stays latched (the drives' own SYNC-loss reaction is the backstop,
+    docs/cia402_drives.md)."""
     moving(rig)
     fail_next_exchange(rig, times=50)
     for _ in range(10):

@@ -1,7 +1,8 @@
 """Nominal PID presets for CANopen rates: stability and margins (python-control, ZOH plant).
 
-Reference: SPEC §3 (the Table 3.1 PID crosses over at 10 Hz and ~340 Hz and is unstable at
-1 kHz); the preset figures are those printed by ``python -m hfd_control.cia402.pid_design``.
+Reference: docs/design_basis.md §3 (the Table 3.1 PID crosses over at 10 Hz and ~340 Hz and is
+unstable at 1 kHz); the preset figures are those printed by
+``python -m hfd_control.cia402.pid_design``.
 """
 import os
 
@@ -18,9 +19,9 @@ def test_table_3_1_pid_crossovers_and_instability_at_1khz():
     m10 = margins(TABLE_3_1, 10000.0)
     freqs = [f for f, _ in m10.crossovers]
     assert m10.stable
-    assert freqs[0] == pytest.approx(10.0, abs=0.2)          # SPEC §3: 10 Hz
-    assert freqs[-1] == pytest.approx(340.0, abs=5.0)        # SPEC §3: about 340 Hz
-    assert not margins(TABLE_3_1, 1000.0).stable              # SPEC §3: unstable at 1 kHz
+    assert freqs[0] == pytest.approx(10.0, abs=0.2)          # design_basis.md §3: 10 Hz
+    assert freqs[-1] == pytest.approx(340.0, abs=5.0)        # design_basis.md §3: about 340 Hz
+    assert not margins(TABLE_3_1, 1000.0).stable              # design_basis.md §3: unstable
     assert not margins(TABLE_3_1, 2000.0, extra_delay=1).stable   # no margin for a drive
 
 

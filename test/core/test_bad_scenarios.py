@@ -56,10 +56,10 @@ def scenario(tmp_path, text, name='s.yaml'):
     ('allocator: {pb: {h0_cutoff_hz: 6000.0}}\n',
      ['allocator.pb.h0_cutoff_hz = 6000 Hz', 'Nyquist frequency 5000 Hz', '< 5000 Hz']),
     ('disturbance: {noise_cutoff_hz: 5000.0}\n', ['disturbance.noise_cutoff_hz', '5000']),
-    # Table 3.1 PID at 1 kHz: unstable (SPEC §3)
+    # Table 3.1 PID at 1 kHz: unstable (docs/design_basis.md §3)
     ('rate_hz: 1000.0\nallocator: {pb: {h0_cutoff_hz: 60.0}}\n',
      ['controller:', 'unstable at rate_hz 1000 Hz', 'spectral radius', 'allowed < 1']),
-    # K_AL = 270 (thesis) puts a root of θ at +0.48 ± 55j (SPEC §3)
+    # K_AL = 270 (thesis) puts a root of θ at +0.48 ± 55j (docs/design_basis.md §3)
     ('allocator: {pb: {k_al: 270.0}}\n', ['K_AL = 270', 'θ(s) unstable', 'allocator.pb.k_al <']),
     ('allocator: {kind: smb, smb: {kz: 1.0e+8}}\n',
      ['allocator.smb', 'unstable', 'lower allocator.smb.kz']),
@@ -150,7 +150,8 @@ def test_memory_estimate_matches_a_measured_run():
 
 def test_loop_radius_agrees_with_python_control():
     """The controller check against an independent computation: python-control's closed loop
-    of the same ZOH plant and Tustin PID (hfd_control.cia402.pid_design, SPEC §3)."""
+    of the same ZOH plant and Tustin PID (hfd_control.cia402.pid_design,
+    docs/design_basis.md §3)."""
     import control as ct
     from hfd_control.cia402.pid_design import PRESETS, loop
     for rate, gains in ((1000.0, PRESETS[10000.0]), (2000.0, PRESETS[10000.0]),

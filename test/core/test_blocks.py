@@ -12,7 +12,7 @@ from hfd_control.core.trajectory import TrajectoryLimits, profile
 
 def test_trajectory_limits_and_timing():
     lim = TrajectoryLimits()
-    # SPEC §3: with 50 mm the move lasts 5.62 s and cruises from 0.62 s to 5.0 s
+    # docs/design_basis.md §3: with 50 mm the move lasts 5.62 s and cruises from 0.62 s to 5.0 s
     assert lim.duration == pytest.approx(5.62, abs=1e-12)
     t = np.arange(0, 6, 1e-4)
     p, v, a = profile(lim, t)

@@ -1,5 +1,6 @@
-"""Causal limit P_causal (hfd_control/core/causal_limit.py, SPEC §6): the least heat of a causal
-allocator through the exact null space, computed from a run's logged u0 and d."""
+"""Causal limit P_causal (hfd_control/core/causal_limit.py, docs/design_basis.md §6): the least
+heat of a causal allocator through the exact null space, computed from a run's logged u0 and
+d."""
 import dataclasses
 
 import numpy as np
@@ -26,13 +27,15 @@ def _run(sc):
 
 @pytest.fixture(scope='module')
 def reference():
-    """The reference run (SPEC §3: 10 kHz, seed 0, 50 mm), no allocator (u = u0)."""
+    """The reference run (docs/design_basis.md §3: 10 kHz, seed 0, 50 mm), no allocator
+    (u = u0)."""
     return _run(load_scenario())
 
 
 def test_oracle_reaches_the_non_causal_floor(reference):
     # With the true future of d (Δ = 0) the LQ preview is the non-causal optimum, which the
-    # frequency-domain projection energy_floor (SPEC §3) computes independently. 1 %: the LQ
+    # frequency-domain projection energy_floor (docs/design_basis.md §3) computes independently.
+    # 1 %: the LQ
     # starts from rest at k = 0 and its heat is counted inside the run, the floor's FFT
     # horizon also holds what the projection spreads outside it (measured: < 0.01 %).
     sc, log, plant = reference
@@ -43,11 +46,13 @@ def test_oracle_reaches_the_non_causal_floor(reference):
 
 
 def test_reference_run_near_the_independent_computation(reference):
-    # SPEC §6: an independent computation, seed 0, disturbance structure known: 0.114 W.
+    # docs/design_basis.md §6: an independent computation, seed 0, disturbance structure known:
+    # 0.114 W.
     # Information monotone: the loop's delay (info_lag 2: v[k+1] chosen at k from d up to k-1)
     # costs more than a one-sample-better informed policy (lag 1, lag 0), all above the floor.
     # lag 0 (v[m] knowing d up to m, i.e. a null space with feedthrough informed one sample
-    # late, the spectral-factor formulation of SPEC §6) is the independent's convention: 2 %
+    # late, the spectral-factor formulation of docs/design_basis.md §6) is the independent's
+    # convention: 2 %
     # covers the independent's rounding (3 digits) and its own horizon/penalty choices.
     sc, log, plant = reference
     p = {lag: causal_limit(sc, log.u0, log.d, plant, info_lag=lag) for lag in (0, 1, 2)}
@@ -57,7 +62,8 @@ def test_reference_run_near_the_independent_computation(reference):
     # the loop's own delay is the issue's definition: "near 0.114-0.116 W" (issue 9); each
     # sample of delay adds ~1.2 % here, so 5 % above 0.114 bounds two samples
     assert 0.114 * 0.98 < p[2]['P_causal_W'] < 0.116 * 1.05
-    # SPEC §6: the noise share of the DARE/LQ and FIR computations is 0.033-0.035 W (lag 0)
+    # docs/design_basis.md §6: the noise share of the DARE/LQ and FIR computations is
+    # 0.033-0.035 W (lag 0)
     assert 0.033 * 0.95 < p[0]['P_noise_share_W'] < 0.035 * 1.05
     assert p[2]['P_noise_share_W'] == pytest.approx(p[2]['P_causal_W'] - floor, abs=1e-15)
     assert p[2]['P1_causal_W'] + p[2]['P2_causal_W'] == pytest.approx(p[2]['P_causal_W'],

@@ -1,7 +1,7 @@
 """The choice tables (core.choices): spellings, the one check, and who reads them.
 
-The spellings are those of the scenario files (config/scenarios/*.yaml, README "Scenario
-files") and of the command lines, which must not change.
+The spellings are those of the scenario files (config/scenarios/*.yaml,
+docs/scenario_files.md) and of the command lines, which must not change.
 """
 import dataclasses
 

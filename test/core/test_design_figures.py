@@ -14,7 +14,7 @@ P, M = PlantParams(), MotorParams()
 
 
 def test_beta_magnitudes():
-    # thesis §2.3.4 / SPEC §3: |β(0)| = 50.3 dB, |β(j120π)| = 23.5 dB
+    # thesis §2.3.4 / docs/design_basis.md §3: |β(0)| = 50.3 dB, |β(j120π)| = 23.5 dB
     b = beta_causal(P, M, np.array([0.0, 120 * np.pi]))
     assert 20 * np.log10(abs(b[0])) == pytest.approx(50.3, rel=0.01)
     assert 20 * np.log10(abs(b[1])) == pytest.approx(23.5, rel=0.01)
@@ -79,7 +79,8 @@ def test_proxy_energy_identity_in_frequency_domain():
 
 
 def test_mode_and_rbeta_differences_from_thesis_are_stable():
-    # SPEC §3: model mode 43.0 Hz (thesis quotes the *measured* 41 Hz); worst R_β = 0.66 near
+    # docs/design_basis.md §3: model mode 43.0 Hz (thesis quotes the *measured* 41 Hz); worst
+    # R_β = 0.66 near
     # 66 Hz (thesis: 0.85 at 89 Hz) — reproduced by an independent check, not fitted.
     assert P.mode_hz() == pytest.approx(43.0, abs=0.05)
     w = 2 * np.pi * np.logspace(-1, 3, 40001)
@@ -90,7 +91,7 @@ def test_mode_and_rbeta_differences_from_thesis_are_stable():
 
 
 def test_kal_from_theta_roots():
-    # SPEC §3: with D_d(0) = k, K_AL = 270 puts a root of θ at +0.48 ± 55j
+    # docs/design_basis.md §3: with D_d(0) = k, K_AL = 270 puts a root of θ at +0.48 ± 55j
     d = design_pb(P, M, PbDesign())
     r270 = np.roots(theta_polynomial(d.d_d, d.w_d_den, 20 * np.pi, d.psi, 270.0))
     top = r270[np.argmax(r270.real)]

@@ -1,7 +1,7 @@
 """The optimal allocator (issue 9): causal LQ preview through the exact null space.
 
 Figures asserted are the issue's "What it must show" where met; where a figure is missed the
-test holds the measured value as a regression bound and says so (README "Optimal allocator").
+test holds the measured value as a regression bound and says so (docs/optimal_allocator.md).
 """
 import dataclasses
 
@@ -34,7 +34,7 @@ def test_reference_run_meets_the_issue(reference):
     assert abs(opt['max_err_um'] - none['max_err_um']) <= 1e-6 * none['max_err_um']
     assert abs(opt['rms_err_um'] - none['rms_err_um']) <= 1e-6 * none['rms_err_um']
     assert opt['u0_model_mismatches'] == 0                   # its model of the nominal loop holds
-    # no allocator with the loop's information beats the causal limit (SPEC §6)
+    # no allocator with the loop's information beats the causal limit (docs/design_basis.md §6)
     assert opt['P_total_W'] >= opt['P_causal_W'] >= 0.99 * opt['P_opt_W']
 
 
@@ -65,7 +65,8 @@ def test_lowpass_limit_is_held():
     m = run_offline(load_scenario(allocator='optimal', force_limit=100.0)).metrics
     assert m['max_lowpass_force_N'] <= 102.0                 # issue 9: <= 102 N
     assert m['max_raw_force_N'][0] <= RAW_U1
-    # issue 9 asks <= 0.8 W; measured 0.957 W (README): a regression bound, not the target
+    # issue 9 asks <= 0.8 W; measured 0.957 W (docs/optimal_allocator.md): a regression bound,
+    # not the target
     assert m['P_total_W'] <= 1.0
 
 

@@ -71,7 +71,8 @@ def test_pb_constrained_lowpass_bound(rows):
 
 def test_energy_objective_holds_the_bound_below_the_bound_objective(rows):
     # saturation.objective 'energy' also re-assigns the predictable low-frequency force PB
-    # leaves on the linear motor (README "Constraint handler": 1.263 W against 1.996 W, seed 0)
+    # leaves on the linear motor (docs/architecture.md "Constraint handler": 1.263 W against
+    # 1.996 W, seed 0)
     sc = load_scenario(allocator='pb', force_limit=100.0).with_raw_limit(None)
     sc = sc.replace(saturation=dataclasses.replace(sc.saturation, objective='energy'))
     m = run_offline(sc).metrics

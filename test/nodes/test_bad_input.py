@@ -1,4 +1,5 @@
-"""Bad messages never reach a core block: they are dropped, logged and counted (SPEC §5).
+"""Bad messages never reach a core block: they are dropped, logged and counted
+(docs/design_basis.md §5).
 
 Each test runs one node on a private Context and domain with a test publisher, no launch.
 The plant simulator is started by hand (``autostart:=false``) so that it waits for

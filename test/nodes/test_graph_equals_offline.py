@@ -58,7 +58,7 @@ def test_processes_equal_offline(ros, allocator):
     off = run_offline(sc).metrics
     out = run_processes(sc, domain_id=ros.domain_id, timeout_s=180.0)
     assert_same(out, off)
-    # every node process ended: by its own SIGINT shutdown, or (known gap, README "ROS 2 graph":
+    # every node process ended: by its own SIGINT shutdown, or (known gap, docs/ros_graph.md:
     # about one run in 30 under pytest a node's shutdown does not finish within the 8 s bounded
     # wait) by the runner's SIGKILL after it, which the JSON reports as unclean_exit; the run's
     # data were complete before the stop, so the figures above are unaffected

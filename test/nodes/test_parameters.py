@@ -1,6 +1,6 @@
 """Parameters: descriptors with ranges, and a set-parameters callback refusing bad values.
 
-A refused value keeps the old one and the result carries the reason (SPEC §5).
+A refused value keeps the old one and the result carries the reason (docs/design_basis.md §5).
 """
 import math
 

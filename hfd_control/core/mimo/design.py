@@ -35,7 +35,7 @@ class MimoPbDesign:
     epsilon: float = 1e-5             # [rad/s] W_d quasi-integrator
     wv_low_hz: float = 50.0           # [Hz] ω1 of W_v, eq. (4.38)
     wv_high_hz: float = 500.0         # [Hz] ω2 of W_v
-    wv_gain: float = 1.0              # κ scaling W_v (1 = eq. 4.38 as printed; see README)
+    wv_gain: float = 1.0              # κ scaling W_v (1 = eq. 4.38 as printed; docs/thesis_ch4_5)
     measurement_weight: float = 1e-3  # ρ of the regularising noise channel (not in the thesis)
     gamma_margin: float = 1.05        # controller for γ = margin × the optimum found
 
