@@ -306,12 +306,6 @@ class BagWriter:
         """Messages written per topic so far."""
         return {name: a.written for name, a in self._audits.items()}
 
-    def set_custom_data(self, key: str, value: str) -> None:
-        """Set a ``custom_data`` entry of ``metadata.yaml`` (strings only, as rosbag2)."""
-        if not isinstance(key, str) or not isinstance(value, str):
-            raise BagWriteError(f'custom_data key and value must be str, got {key!r}: {value!r}')
-        self._custom_data[key] = value
-
     def close(self) -> dict[str, Any]:
         """Finish the ``.mcap`` (indexes, summary) and write ``metadata.yaml``.
 

@@ -27,6 +27,7 @@ class NoAllocator:
     """``u = u0``: the nominal controller alone."""
 
     kind = AllocatorKind.NONE
+    needs_state = False
 
     def __init__(self):
         self.proxy = (0.0, 0.0)
@@ -49,6 +50,7 @@ class SmbAllocator:
     """
 
     kind = AllocatorKind.SMB
+    needs_state = False
 
     def __init__(self, R: np.ndarray, kz: float, dt: float):
         b = np.array([1.0, -1.0]) / np.sqrt(2.0)
@@ -87,6 +89,7 @@ class ProxyAllocator:
     """
 
     kind = AllocatorKind.PB
+    needs_state = False
 
     def __init__(self, beta: DiscreteStateSpace, hff: DiscreteStateSpace,
                  hfb: DiscreteStateSpace, null: DiscreteStateSpace, anti_windup: bool = True):

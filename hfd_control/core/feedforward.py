@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import combinations
-from typing import Dict, Optional
+from typing import Dict
 
 import numpy as np
 from scipy.linalg import expm, matrix_balance, solve_continuous_lyapunov
@@ -349,11 +349,3 @@ def table_2_2_limits() -> TrajectoryLimits:
 def fig_2_10_limits() -> TrajectoryLimits:
     """Less aggressive reference of Fig. 2.10: 15 mm, 100 mm/s, 1e3, 5e4, 1e7 (mm/s^n)."""
     return TrajectoryLimits(stroke=0.015, velocity=0.1, acceleration=1.0, jerk=50.0, snap=1e4)
-
-
-def run_feedforward(plant: PlantParams, motors: MotorParams, kind: str, k_ff: float,
-                    limits: TrajectoryLimits, dt: float = 1e-4,
-                    settle_s: Optional[float] = None) -> FeedforwardRun:
-    """Convenience: design and :func:`evaluate` one FF (``settle_s`` default 0.1 s)."""
-    design = FeedforwardDesign(plant, motors, FeedforwardConfig(kind, k_ff))
-    return evaluate(design, limits, dt, 0.1 if settle_s is None else settle_s)

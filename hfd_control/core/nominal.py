@@ -8,6 +8,7 @@ acceleration of the trajectory, and ``u_fb0 = [0; K_p + K_i/s + K_d s/(T_f s + 1
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Tuple
 
 import numpy as np
 
@@ -42,6 +43,9 @@ class PidGains:
 class NominalController:
     """``step(y_d, v_d, a_d, z2) -> (u0_1, u0_2)`` [N] at one sample."""
 
+    full_state = False         # output feedback on z2 only: the loop calls step
+    null_motion = None         # no model of the motion the allocation adds
+
     def __init__(self, plant: PlantParams, gains: PidGains, dt: float):
         self.plant = plant
         self.gains = gains
@@ -54,6 +58,10 @@ class NominalController:
         u_fb = float(self.pid.step((y_d - z2,))[0])
         return (self._m1 * a_d + self._b1 * v_d,
                 self._m2 * a_d + self._b2 * v_d + u_fb)
+
+    def step_z(self, y_d: float, v_d: float, a_d: float, z) -> Tuple[float, float]:
+        """:meth:`step` with the whole plant state ``z = (z1, z2, ż1, ż2)`` (it reads ``z2``)."""
+        return self.step(y_d, v_d, a_d, z[1])
 
     def feedforward(self, reference: np.ndarray) -> np.ndarray:
         """The rigid-body feedforward (eq. 3.37) of a planned ``(y_d, v_d, a_d)`` sequence

@@ -35,19 +35,29 @@ class Trajectory(Protocol):
 
 @runtime_checkable
 class Controller(Block, Protocol):
-    """The nominal controller: ``step(y_d, v_d, a_d, z2) -> (u0_1, u0_2)`` (Table 3.1), or,
-    where ``full_state`` is True, ``step_z(y_d, v_d, a_d, z)`` with the whole ``z[k]`` (a Ch. 2
-    state feedback; with ``null_motion`` it also takes the applied ``u[k]`` in ``applied``)."""
+    """The nominal controller: ``step_z(y_d, v_d, a_d, z) -> (u0_1, u0_2)`` [N] with the whole
+    ``z[k]``. Capabilities: ``full_state`` False means it reads only ``z2`` and also offers
+    ``step(y_d, v_d, a_d, z2)`` (Table 3.1, the loop's per-sample call); True is a Ch. 2 state
+    feedback, called through ``step_z``. ``null_motion`` (not None) tracks the motion the
+    allocation adds and takes the applied ``u[k]`` in ``applied`` after each sample."""
+
+    full_state: bool
+    null_motion: Optional[Plant]
+
+    def step_z(self, y_d: float, v_d: float, a_d: float,
+               z: Sequence[float]) -> Tuple[float, float]: ...
 
 
 @runtime_checkable
 class Allocator(Block, Protocol):
     """``output(z)`` = ``v[k]`` from the state after sample k−1 (and, where ``needs_state``,
     the plant state ``z[k]``); ``update(...)`` advances with sample k; ``proxy`` = the last
-    ``(u_D0, u_D)`` [√W]; ``kind`` one of the scenario's allocator names."""
+    ``(u_D0, u_D)`` [√W]; ``kind`` one of the scenario's allocator names. ``needs_state``: the
+    caller passes ``z[k]`` to ``output`` (and the plant waits for its ``/hfd/joint_states``)."""
 
     kind: str
     proxy: Tuple[float, float]
+    needs_state: bool
 
     def output(self, z: Optional[Sequence[float]] = None) -> float: ...
 

@@ -27,9 +27,9 @@ class ControllerNode(HfdNode):
         # z = (z1, z2 [m], ż1, ż2 [m/s]) (the PID uses z2; a Ch. 2 state feedback all of it),
         # ref = (y_d [m], v_d [m/s], a_d [m/s^2]); z is consumed by the step, ref is kept
         self._in = SampleInputs({'z': (0.0, 0.0, 0.0, 0.0), 'ref': (0.0, 0.0, 0.0)})
-        self._full_state = getattr(self.controller, 'full_state', False)
+        self._full_state = self.controller.full_state      # protocols.Controller
         # Ch. 2 state feedback under an allocator: u[k-1] must be in before sample k is stepped
-        self._track = getattr(self.controller, 'null_motion', None) is not None
+        self._track = self.controller.null_motion is not None
         self._stepped_ns: Optional[int] = None    # stamp of the last stepped sample
         self._applied_ns: Optional[int] = None    # stamp of the last u fed to the controller
         if self._track:

@@ -120,12 +120,6 @@ class CommandPathGuard:
         return None
 
     # ---- reset ----
-    def reset_clients(self) -> List[str]:
-        """Nodes holding a client of the reset service (its DDS request writers)."""
-        topic = 'rq' + self.reset_service + 'Request'
-        return sorted(full_name(i) for i in self.node.get_publishers_info_by_topic(
-            topic, no_mangle=True))
-
     def reset_problem(self) -> Optional[str]:
         """Why a reset must be refused now, or None."""
         topic = 'rq' + self.reset_service + 'Request'

@@ -11,7 +11,7 @@ from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import run_offline
 
 
-def test_causal_limit_wall():
+def bench_causal_limit_wall():
     sc = load_scenario(allocator='none')
     log = run_offline(sc).log
     plant = TwoMassPlant(sc.plant, sc.dt)
@@ -26,4 +26,4 @@ def test_causal_limit_wall():
 
 
 if __name__ == '__main__':
-    test_causal_limit_wall()
+    bench_causal_limit_wall()

@@ -13,7 +13,7 @@ from hfd_control.core.mimo.simulation import ALLOCATORS, build_system, simulate
 STEP = Path(__file__).resolve().parents[2] / 'config' / 'scenarios' / 'thesis_4_4_step.yaml'
 
 
-def test_mimo_wall():
+def bench_mimo_wall():
     sc = load_scenario(STEP)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -31,4 +31,4 @@ def test_mimo_wall():
 
 
 if __name__ == '__main__':
-    test_mimo_wall()
+    bench_mimo_wall()

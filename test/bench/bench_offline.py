@@ -15,7 +15,7 @@ def _report(label, sc, goal=''):
           f'{1e6 * walls[0] / sc.n_steps:.1f} µs/sample')
 
 
-def test_offline_pb_wall_ratio():
+def bench_offline_pb_wall_ratio():
     _report('PB', load_scenario(allocator='pb'), ' (goal < 0.25)')
     # the constrained run: one receding-horizon solve per ms; the ~1 s forecast calibration
     # happens when the loop is built and is not in the loop's wall time
@@ -23,4 +23,4 @@ def test_offline_pb_wall_ratio():
 
 
 if __name__ == '__main__':
-    test_offline_pb_wall_ratio()
+    bench_offline_pb_wall_ratio()

@@ -23,6 +23,53 @@ def test_every_block_has_its_interface(allocator):
     assert set(BLOCKS) <= set(vars(loop))
 
 
+class _OnlyReset:
+    def reset(self):
+        pass
+
+
+def test_an_object_with_only_reset_has_no_block_interface():
+    # each Protocol declares its per-sample methods and capabilities, so a bare Block is none
+    # of them (before issue 20 protocols.Controller declared nothing and this passed)
+    for proto in (protocols.Plant, protocols.Controller, protocols.Allocator,
+                  protocols.Saturation):
+        assert not isinstance(_OnlyReset(), proto), proto.__name__
+    assert isinstance(_OnlyReset(), protocols.Block)
+
+
+# (controller.feedforward, controller.feedback, full_state, tracks the null motion): the
+# Table 3.1 loop (RB FF + PID) reads z2 only; a Ch. 2 controller takes z through step_z and,
+# as a state feedback under PB, tracks the motion the allocation adds. A given K (eq. 2.32)
+# instead of the H∞ design keeps this fast; its values do not matter here.
+@pytest.mark.parametrize('ff, fb, full_state, tracks', [
+    ('rb', 'pid', False, False), ('neo', 'pid', True, False), ('rb', 'state', True, True)])
+def test_controller_capabilities_are_declared(ff, fb, full_state, tracks):
+    import dataclasses
+
+    from hfd_control.core.nominal_ch2 import NominalSpec
+    spec = NominalSpec(feedforward=ff, feedback=fb, K=((0.0,) * 5,) * 2)
+    sc = dataclasses.replace(load_scenario(allocator='pb', duration_s=0.02), nominal=spec)
+    ctrl = Loop(sc).controller
+    assert isinstance(ctrl, protocols.Controller)
+    assert ctrl.full_state is full_state
+    assert (ctrl.null_motion is not None) is tracks
+
+
+def test_output_feedback_step_z_is_step_on_z2():
+    # NominalController.step_z(z) = step(z2): the same PID state, so the same forces exactly
+    a = Loop(load_scenario(allocator='none', duration_s=0.02)).controller
+    b = Loop(load_scenario(allocator='none', duration_s=0.02)).controller
+    for k in range(5):
+        z = (1e-6 * k, 2e-6 * k, 0.0, 1e-5)
+        assert a.step_z(1e-5 * k, 1e-4, 1e-3, z) == b.step(1e-5 * k, 1e-4, 1e-3, z[1])
+
+
+def test_allocator_needs_state_is_declared():
+    for kind, needs in (('none', False), ('smb', False), ('pb', False), ('optimal', True)):
+        alloc = Loop(load_scenario(allocator=kind, duration_s=0.02)).allocator
+        assert alloc.needs_state is needs, kind
+
+
 def test_a_loop_builds_a_block_only_when_asked():
     loop = Loop(load_scenario(allocator='pb', duration_s=0.02))
     loop.trajectory

@@ -18,8 +18,19 @@ CUTS = sorted(glob.glob(os.path.join(os.path.dirname(__file__), '..', '..', 'con
                                      'scenarios', 'cut_*.yaml')))
 
 
-def test_there_are_held_out_cuts():
-    assert len(CUTS) >= 4
+def test_the_held_out_cuts_differ_from_the_reference():
+    # the four files of issue 9 (docs/optimal_allocator.md, "Rates and held-out cuts"),
+    # each changing the cut or the plant against the reference scenario it was not tuned on
+    names = {os.path.splitext(os.path.basename(p))[0] for p in CUTS}
+    assert names == {'cut_heavy_screw_plant', 'cut_light_table_plant', 'cut_spindle_harmonics',
+                     'cut_tooth_pass'}
+    ref = load_scenario()
+    for path in CUTS:
+        sc = load_scenario(path)
+        assert sc.plant != ref.plant or sc.disturbance != ref.disturbance, path
+    plants = {os.path.basename(p): load_scenario(p).plant != ref.plant for p in CUTS}
+    assert plants == {'cut_heavy_screw_plant.yaml': True, 'cut_light_table_plant.yaml': True,
+                      'cut_spindle_harmonics.yaml': False, 'cut_tooth_pass.yaml': False}
 
 
 @pytest.mark.parametrize('path', CUTS, ids=[os.path.basename(p) for p in CUTS])

@@ -40,8 +40,10 @@ def test_reference_run_meets_the_issue(reference):
 
 def test_the_identified_harmonic_is_the_cuts(reference):
     # the 10 Hz harmonic of eq. (3.35) is found from the measured force, not read from the file
+    # eq. (3.35) has one harmonic: exactly one is identified, at 10 Hz (measured 10.0 Hz,
+    # bags/baseline_40540da.json; 0.3 Hz the tolerance this test always had)
     found = reference['optimal']['harmonics_hz']
-    assert any(abs(f - 10.0) <= 0.3 for f in found), found
+    assert found == [pytest.approx(10.0, abs=0.3)], found
 
 
 @pytest.mark.parametrize('seed', [1, 2])
