@@ -11,9 +11,9 @@ from pathlib import Path
 from typing import Any, Dict
 
 import numpy as np
-import yaml
 
 from ..errors import ConfigError
+from ..input_checks import read_yaml_file
 from .design import MimoPbDesign
 from .nominal import LqgDesign
 
@@ -210,21 +210,19 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> LtiScena
 
 
 def load_scenario(path) -> LtiScenario:
-    """Read and validate a scenario file."""
+    """Read and validate a scenario file, through the same hardened YAML entry as the feed-drive
+    scenarios (:func:`~hfd_control.core.input_checks.read_yaml_file`: a key given twice, a
+    directory, a binary or non-UTF-8 file, a file over its size limit are refused)."""
     p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text())
-    except OSError as exc:
-        raise ConfigError(f'cannot read scenario {p}: {exc}') from exc
-    return scenario_from_dict(data, str(p))
+    return scenario_from_dict(read_yaml_file(p), str(p))
 
 
 def is_lti_file(path) -> bool:
     """Whether ``path`` is a scenario file with ``plant.kind: lti`` (False if it cannot be read:
-    the loader of the other kind reports that)."""
+    the loader of the other kind reports that, with the same reader's message)."""
     try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        data = read_yaml_file(Path(path))
+    except ConfigError:
         return False
     return isinstance(data, dict) and isinstance(data.get('plant'), dict) and \
         data['plant'].get('kind') == 'lti'
