@@ -193,10 +193,11 @@ def run_metrics(run: BagRun) -> dict[str, Any]:
     """The run's JSON metrics from its bag (same keys as ``hfd_sim.run``'s JSON, assembled by
     the same :func:`hfd_control.core.simulation.run_metrics`; no allocator counters)."""
     from hfd_control.core.allocator_design import design_pb
+    from hfd_control.core.choices import AllocatorKind
     from hfd_control.core.simulation import run_metrics as assemble
 
     sc = run.scenario
-    k_al = design_pb(sc.plant, sc.motors, sc.pb).k_al if sc.allocator == 'pb' else None
+    k_al = design_pb(sc.plant, sc.motors, sc.pb).k_al if sc.allocator == AllocatorKind.PB else None
     return assemble(sc, run.log, run.wall_s, run.counters, k_al=k_al)
 
 

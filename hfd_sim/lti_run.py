@@ -13,6 +13,7 @@ import sys
 import warnings
 from typing import Any, Dict, Optional, Sequence
 
+from hfd_control.core.choices import AllocatorKind, Backend, PlantKind
 from hfd_control.core.mimo.loop import build_mimo_loop, loop_metrics, run_per_sample
 from hfd_control.core.mimo.scenario import load_scenario
 from hfd_control.core.mimo.simulation import ALLOCATORS, build_system
@@ -42,8 +43,9 @@ def run_lti(path: str, allocators: Sequence[str] = ALLOCATORS, backend: str = 'o
                            **design_json(system)}
     for kind in allocators:
         extra: Dict[str, Any] = {}
-        if backend == 'offline':
-            run = ref if kind == 'none' else run_per_sample(build_mimo_loop(system, kind))
+        if backend == Backend.OFFLINE:
+            run = (ref if kind == AllocatorKind.NONE
+                   else run_per_sample(build_mimo_loop(system, kind)))
         else:
             from hfd_sim.lti_graph import run_lti_inprocess
             bag = None
@@ -64,7 +66,7 @@ def main_lti(args, ap) -> int:
     from hfd_sim.run import _check_new_bag
     from hfd_sim.signals import Interrupted, deferred, stop_on_signals
     given = [flag for name, flag in HFD_ONLY if getattr(args, name)]
-    if args.plant != 'sim':
+    if args.plant != PlantKind.SIM:
         given.append('--plant')
     if given:
         ap.error(f'{", ".join(given)}: options of the two-mass feed drive, not for an lti plant '
@@ -73,7 +75,7 @@ def main_lti(args, ap) -> int:
     if args.allocator not in (None,) + ALLOCATORS:
         ap.error(f'--allocator must be one of {", ".join(ALLOCATORS)} for an lti plant, got '
                  f'{args.allocator!r}')
-    if args.backend == 'offline' and (args.record or args.domain_id is not None):
+    if args.backend == Backend.OFFLINE and (args.record or args.domain_id is not None):
         ap.error('--record and --domain-id need --backend ros')
     if args.duration is not None and not args.duration > 0:
         ap.error(f'--duration must be > 0 s, got {args.duration}')

@@ -28,6 +28,7 @@ from typing import Any, Dict, Optional, Tuple
 import numpy as np
 import yaml
 
+from .choices import AllocatorKind, Backend
 from .errors import ConfigError
 
 #: Largest scenario file read [byte]: the shipped ones are < 5 KiB.
@@ -119,7 +120,7 @@ def check_shapes(data: Any, source: str = '<dict>') -> None:
             raise ConfigError(f'{name} must be a mapping of its fields, got {_kind(value)} '
                               f'{value!r:.60}{hint}')
     alloc = data.get('allocator') or {}
-    for sub in ('smb', 'pb', 'optimal'):
+    for sub in (AllocatorKind.SMB, AllocatorKind.PB, AllocatorKind.OPTIMAL):
         value = alloc.get(sub)
         if value is not None and not isinstance(value, dict):
             raise ConfigError(f'allocator.{sub} must be a mapping of its fields, got '
@@ -195,9 +196,9 @@ def _frequencies(sc) -> Dict[str, float]:
     out = {'disturbance.noise_cutoff_hz': sc.disturbance.noise_cutoff}
     for i, h in enumerate(sc.disturbance.harmonics):
         out[f'disturbance.harmonics[{i}].frequency_hz'] = h.frequency
-    if sc.allocator == 'optimal':      # its null-space map is PB's (hv_order, hv_cutoff_hz)
+    if sc.allocator == AllocatorKind.OPTIMAL:   # its null-space map is PB's (hv_cutoff_hz)
         out['allocator.pb.hv_cutoff_hz'] = sc.pb.hv_cutoff_hz
-    if sc.allocator == 'pb':
+    if sc.allocator == AllocatorKind.PB:
         out.update({'allocator.pb.hv_cutoff_hz': sc.pb.hv_cutoff_hz,
                     'allocator.pb.omega0_hz': sc.pb.omega0_hz,
                     'allocator.pb.h0_cutoff_hz': sc.pb.h0_cutoff_hz})
@@ -248,13 +249,13 @@ def allocator_loop_radius(sc) -> float:
     """Spectral radius of the allocator closed with its null-space map (``u = u0 + N v``, the
     proxy of ``u`` fed back, eq. 3.20 in discrete time); 0 for ``none`` and for kinds this
     check does not know (their own design code must check them)."""
-    if sc.allocator not in ('smb', 'pb'):
+    if sc.allocator not in (AllocatorKind.SMB, AllocatorKind.PB):
         return 0.0
     from .factory import build_allocator, build_null_map, build_plant
     model = build_plant(sc)
     null = build_null_map(sc, model)
     alloc, _ = build_allocator(sc, model, null)
-    if sc.allocator == 'smb':
+    if sc.allocator == AllocatorKind.SMB:
         # w[k+1] = w - (g1, g2) . B_perp w, B_perp = [1, -1]/sqrt(2) (static null space)
         return abs(1.0 - (alloc._g1 - alloc._g2) / math.sqrt(2.0))
     n = alloc._n
@@ -280,7 +281,7 @@ def check_design(sc) -> None:
         raise ConfigError(
             f'allocator.{sc.allocator}: the allocator loop is unstable at rate_hz '
             f'{sc.rate_hz:g} Hz (closed-loop spectral radius {r:.9f}, allowed <= 1); '
-            + ('lower allocator.smb.kz' if sc.allocator == 'smb'
+            + ('lower allocator.smb.kz' if sc.allocator == AllocatorKind.SMB
                else 'lower allocator.pb.k_al (null = automatic) or raise rate_hz'))
 
 
@@ -318,9 +319,9 @@ def available_memory() -> Optional[int]:
 def estimate(sc, backend: str = 'offline') -> Tuple[int, float]:
     """``(bytes, seconds)`` a run of ``sc`` needs on ``backend`` (offline, ros, ros-processes)."""
     n = sc.n_steps
-    if backend == 'offline':
+    if backend == Backend.OFFLINE:
         per = BYTES_OFFLINE
-    elif backend == 'ros':
+    elif backend == Backend.ROS:
         per = BYTES_BUILD + BYTES_SIGNALS + BYTES_METRICS
     else:   # runner + five node processes, each with its own blocks
         per = 6 * BYTES_BUILD + BYTES_SIGNALS + BYTES_METRICS

@@ -25,7 +25,8 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from .choices import CONTROLLER_CHOICES, FeedbackKind, FeedforwardKind, GainSet
+from .choices import (CONTROLLER_CHOICES, AllocatorKind, FeedbackKind, FeedforwardKind,
+                      GainSet)
 from .errors import ConfigError
 from .feedback import cached_designs
 from .feedforward import FeedforwardBlock, FeedforwardConfig, FeedforwardDesign
@@ -148,7 +149,7 @@ def build_nominal(sc):
     if spec.is_thesis_ch3:
         return NominalController(sc.plant, sc.controller, sc.dt)
     return Ch2Controller(sc.plant, sc.motors, sc.controller, spec, sc.dt,
-                         track_allocation=sc.allocator != 'none')
+                         track_allocation=sc.allocator != AllocatorKind.NONE)
 
 
 def controller_choice(sc) -> str:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..choices import AllocatorKind
 from ..lti import DiscreteStateSpace
 from .simulation import Block, MimoSystem
 
@@ -84,10 +85,10 @@ class MimoProxyAllocator:
 def make_allocator(system: MimoSystem, kind: str):
     """The per-sample allocator ``kind`` ('none', 'smb', 'pb') of a designed system."""
     dt = system.scenario.dt
-    if kind == 'none':
+    if kind == AllocatorKind.NONE:
         return MimoNoAllocator(system.scenario.plant.n_u)
-    if kind == 'smb':
+    if kind == AllocatorKind.SMB:
         return MimoSmbAllocator(system.smb, dt)
-    if kind == 'pb':
+    if kind == AllocatorKind.PB:
         return MimoProxyAllocator(system.beta, system.h_fb, system.null_map, dt)
     raise ValueError(f"allocator must be 'none', 'smb' or 'pb', got {kind!r}")

@@ -135,12 +135,14 @@ def closed_loop(sys: MimoSystem, kind: str):
     def part(z, i):
         return z[offs[i]:offs[i + 1]]
 
+    pb, smb = kind == AllocatorKind.PB, kind == AllocatorKind.SMB
+
     def sample(z, d):
         xp, xc, xb = part(z, 0), part(z, 1), part(z, 2)
         u0 = K.C @ xc
-        if kind == 'pb':
+        if pb:
             du = sys.null_map.C @ part(z, 3)
-        elif kind == 'smb':
+        elif smb:
             du = sys.smb.C @ part(z, 3)
         else:
             du = np.zeros(nu)
@@ -149,12 +151,12 @@ def closed_loop(sys: MimoSystem, kind: str):
         ud_in = np.concatenate([u, [d]])
         y = P.C @ xp + P.D @ ud_in
         nxt = [P.A @ xp + P.B @ ud_in, K.A @ xc + K.B @ y, Bt.A @ xb + Bt.B @ u]
-        if kind == 'pb':
+        if pb:
             xh = part(z, 4)
             v = sys.h_fb.C @ xh + sys.h_fb.D @ ud
             nxt += [sys.null_map.A @ part(z, 3) + sys.null_map.B @ v,
                     sys.h_fb.A @ xh + sys.h_fb.B @ ud]
-        elif kind == 'smb':
+        elif smb:
             nxt += [sys.smb.A @ part(z, 3) + sys.smb.B @ u]
         return np.concatenate(nxt), np.concatenate([y, u, u0, ud])
 
