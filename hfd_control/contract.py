@@ -19,7 +19,7 @@ Import rule: this module imports the standard library only; ``hfd_control.bag``,
 import operator
 import struct
 from math import isfinite
-from typing import Any, Dict, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 # ---- topic and service names (absolute; /clock is global by ROS convention) ----
 TOPIC_CLOCK = '/clock'
@@ -80,7 +80,9 @@ class Topic(NamedTuple):
 
     def counts(self) -> Tuple[int, int, int]:
         """Values per JointState field (position, velocity, effort); 0 = unused."""
-        return tuple(len(self.names) if f in self.fields else 0 for f in FIELDS)
+        n = len(self.names)
+        p, v, e = (n if f in self.fields else 0 for f in FIELDS)
+        return p, v, e
 
     def doc(self) -> str:
         """One line for the nodes' ``--help``: type, channels, fields and units."""
@@ -234,7 +236,9 @@ class JointStateCodec:
         self._write = []                   # (offset, Struct) of each used field, in order
         counts, p = [], o + self._names_len
         self._fast_off = p
-        fmt, idx, count_idx, value_idx = '<', 0, [], []
+        fmt, idx = '<', 0
+        count_idx: List[int] = []
+        value_idx: List[int] = []
         for n in self.counts:
             pad = _align(p, 4) - p
             counts.append((p + pad, n))
@@ -293,11 +297,11 @@ class JointStateCodec:
                     return 'wrong_names', t_ns, ()
             t = self._fast.unpack_from(buf, self._fast_off)
             if self._fast_counts(t) == self.counts:
-                values = self._fast_values(t)
-                for v in values:
+                fast = self._fast_values(t)
+                for v in fast:
                     if not isfinite(v):
                         return 'non_finite', t_ns, ()
-                return None, t_ns, values
+                return None, t_ns, fast
         try:
             if buf[:2] != _CDR_LE:
                 return 'malformed', 0, ()

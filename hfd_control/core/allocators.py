@@ -16,6 +16,8 @@ handler turns it into the applied ``v̂[k]`` and the forces ``u[k]``, then
 """
 from __future__ import annotations
 
+from typing import Tuple
+
 import numpy as np
 
 from .choices import AllocatorKind
@@ -144,6 +146,7 @@ def proxy_allocator_system(beta: DiscreteStateSpace, hff: DiscreteStateSpace,
     one = DiscreteStateSpace.static([[1.0]], dt)
     # u0 -> [u_D0, H_ff u_D0]; states [b0, f]
     ff = beta.series(one.stack_outputs(hff))
+    composed: Tuple[Tuple[str, DiscreteStateSpace], ...]
     if anti_windup:
         # [u, du] -> [u_D, H_fb (u_D + β du)]; states [b, ba, h]
         hfb_of_sum = DiscreteStateSpace.static([[1.0, 1.0]], dt).series(hfb)

@@ -57,7 +57,7 @@ class FeedforwardConfig:
 def neo_polynomial(plant: PlantParams, motors: MotorParams, k_ff: float) -> np.ndarray:
     """``P(s) = K_ff G1n G2n + γ G1n² + G2n²`` (eq. 2.28): its roots are the zeros of G_ff-neo."""
     g1n, g2n = plant.g1n, plant.g2n
-    p = k_ff * np.polymul(g2n, g1n)
+    p: np.ndarray = k_ff * np.polymul(g2n, g1n)
     p = np.polyadd(p, motors.gamma * np.polymul(g1n, g1n))
     return np.polyadd(p, np.polymul(g2n, g2n))
 

@@ -20,7 +20,7 @@ re-plans every millisecond, so the first milliseconds are what count.
 """
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -62,7 +62,8 @@ class PipelineForecaster:
         self._coef = None                               # (2J, n_features) once fitted
         self._hist = np.zeros((int(self.lags.max()) + 1 if self.lags.size else 1, 3))
         self._pos = 0
-        self.fit_rms = None                             # training residual per channel [N]
+        # training residual per channel [N]
+        self.fit_rms: Optional[Tuple[float, float]] = None
 
     @property
     def fitted(self) -> bool:

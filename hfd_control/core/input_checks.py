@@ -254,7 +254,8 @@ def allocator_loop_radius(sc) -> float:
     from .factory import build_allocator, build_null_map, build_plant
     model = build_plant(sc)
     null = build_null_map(sc, model)
-    alloc, _ = build_allocator(sc, model, null)
+    # the concrete SmbAllocator / ProxyAllocator's matrices, not the per-sample Protocol
+    alloc: Any = build_allocator(sc, model, null)[0]
     if sc.allocator == AllocatorKind.SMB:
         # w[k+1] = w - (g1, g2) . B_perp w, B_perp = [1, -1]/sqrt(2) (static null space)
         return abs(1.0 - (alloc._g1 - alloc._g2) / math.sqrt(2.0))

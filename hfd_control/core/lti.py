@@ -27,6 +27,7 @@ from __future__ import annotations
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
+import numpy.typing as npt
 from scipy import signal
 from scipy.linalg import matrix_balance
 
@@ -63,7 +64,7 @@ class DiscreteStateSpace:
         return cls(Ad, Bd, Cd, Dd, dt)
 
     @classmethod
-    def from_tf(cls, num: Sequence[float], den: Sequence[float], dt: float,
+    def from_tf(cls, num: npt.ArrayLike, den: npt.ArrayLike, dt: float,
                 method: str = 'zoh') -> 'DiscreteStateSpace':
         """Discretise a continuous SISO transfer function ``num(s)/den(s)`` (balanced first)."""
         A, B, C, D = tf_to_ss(num, den)
@@ -161,13 +162,13 @@ class DiscreteStateSpace:
                                   np.hstack([self.C, other.C]), np.hstack([self.D, other.D]),
                                   self.dt)
 
-    def reorder_states(self, order: Sequence[int]) -> 'DiscreteStateSpace':
+    def reorder_states(self, order: npt.ArrayLike) -> 'DiscreteStateSpace':
         """The same block with the states ``x_new = x[order]`` (a permutation; exact)."""
-        order = np.asarray(order, dtype=int)
-        if sorted(order.tolist()) != list(range(self.n_states)):
+        idx = np.asarray(order, dtype=int)
+        if sorted(idx.tolist()) != list(range(self.n_states)):
             raise ConfigError(f'reorder_states: order must be a permutation of 0..'
-                              f'{self.n_states - 1}, got {order.tolist()}')
-        return DiscreteStateSpace(self.A[np.ix_(order, order)], self.B[order], self.C[:, order],
+                              f'{self.n_states - 1}, got {idx.tolist()}')
+        return DiscreteStateSpace(self.A[np.ix_(idx, idx)], self.B[idx], self.C[:, idx],
                                   self.D, self.dt)
 
     # -- per-sample interface -------------------------------------------------------------
@@ -203,18 +204,18 @@ class DiscreteStateSpace:
             Ak_B = self.A @ Ak_B
         return np.array(out)
 
-    def free_response(self, offsets: Sequence[int]) -> np.ndarray:
+    def free_response(self, offsets: npt.ArrayLike) -> np.ndarray:
         """Rows ``C A^j`` for each ``j`` in ``offsets`` (≥ 0), stacked per output:
         ``(ny · len(offsets), nx)``, so ``free_response(js) @ x`` is the output ``j`` samples
         after state ``x`` with zero input, output 0 at every offset first."""
-        offsets = np.asarray(offsets, dtype=int)
-        rows = np.empty((len(offsets), self.n_outputs, self.n_states))
+        js = np.asarray(offsets, dtype=int)
+        rows = np.empty((len(js), self.n_outputs, self.n_states))
         Ak, k = np.eye(self.n_states), 0
-        for i in np.argsort(offsets, kind='stable'):
-            while k < offsets[i]:
+        for i in np.argsort(js, kind='stable'):
+            while k < js[i]:
                 Ak, k = self.A @ Ak, k + 1
             rows[i] = self.C @ Ak
-        return rows.transpose(1, 0, 2).reshape(self.n_outputs * len(offsets), self.n_states)
+        return rows.transpose(1, 0, 2).reshape(self.n_outputs * len(js), self.n_states)
 
     def freqresp(self, w: np.ndarray) -> np.ndarray:
         """Frequency response at ``w`` [rad/s], shape (len(w), ny, nu)."""
@@ -256,11 +257,11 @@ def _block_diagonal(M1: np.ndarray, M2: np.ndarray) -> np.ndarray:
     return out
 
 
-def tf_to_ss(num: Sequence[float], den: Sequence[float]):
+def tf_to_ss(num_in: npt.ArrayLike, den_in: npt.ArrayLike):
     """Realise a proper SISO ``num/den`` and balance it (scipy's companion form is badly scaled
     for the coefficients of this machine, which span 1e-5 to 1e13)."""
-    num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), 'f')
-    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), 'f')
+    num = np.trim_zeros(np.atleast_1d(np.asarray(num_in, dtype=float)), 'f')
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den_in, dtype=float)), 'f')
     if len(num) > len(den):
         raise DesignError(f'transfer function is improper: numerator degree {len(num) - 1} > '
                           f'denominator degree {len(den) - 1}')

@@ -21,7 +21,7 @@ as with the PID on ``z2``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -35,8 +35,8 @@ from .nominal import NominalController, PidGains
 from .plant import MotorParams, PlantParams, TwoMassPlant
 
 #: the key of each gain set in :func:`.feedback.cached_designs`
-_DESIGN_KEYS = {GainSet.FULL: 'full_state', GainSet.EE_DIRECT: 'ee_direct',
-                GainSet.EE_INDIRECT: 'ee_indirect'}
+_DESIGN_KEYS: Dict[str, str] = {GainSet.FULL: 'full_state', GainSet.EE_DIRECT: 'ee_direct',
+                                GainSet.EE_INDIRECT: 'ee_indirect'}
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ class Ch2Controller:
             self._neo = FeedforwardBlock(design, dt)
         self._m = (plant.m1, plant.b1, plant.m2, plant.b2)
         self.pid = None
-        self.K = None
+        self.K: Any = None        # the 2×5 state-feedback gain; None with a PID feedback
         if spec.feedback == FeedbackKind.PID:
             num, den = pid.transfer_function()
             self.pid = DiscreteStateSpace.from_tf(num, den, dt, method='tustin')

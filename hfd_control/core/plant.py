@@ -105,7 +105,8 @@ class TwoMassPlant:
     def __init__(self, params: PlantParams, dt: float):
         self.params = params
         self.dt = float(dt)
-        self.model = DiscreteStateSpace.from_continuous(*params.state_space(), dt, method='zoh')
+        A, B, C, D = params.state_space()
+        self.model = DiscreteStateSpace.from_continuous(A, B, C, D, dt, method='zoh')
         self._M = np.hstack([self.model.A, self.model.B])   # x[k+1] = [A B] [x; u]
         self._xu = np.zeros(7)
         self.x = np.zeros(4)

@@ -41,8 +41,11 @@ class Controller(Block, Protocol):
     feedback, called through ``step_z``. ``null_motion`` (not None) tracks the motion the
     allocation adds and takes the applied ``u[k]`` in ``applied`` after each sample."""
 
-    full_state: bool
-    null_motion: Optional[Plant]
+    @property
+    def full_state(self) -> bool: ...
+
+    @property
+    def null_motion(self) -> Optional[Plant]: ...
 
     def step_z(self, y_d: float, v_d: float, a_d: float,
                z: Sequence[float]) -> Tuple[float, float]: ...
@@ -55,9 +58,14 @@ class Allocator(Block, Protocol):
     ``(u_D0, u_D)`` [√W]; ``kind`` one of the scenario's allocator names. ``needs_state``: the
     caller passes ``z[k]`` to ``output`` (and the plant waits for its ``/hfd/joint_states``)."""
 
-    kind: str
-    proxy: Tuple[float, float]
-    needs_state: bool
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def proxy(self) -> Tuple[float, float]: ...
+
+    @property
+    def needs_state(self) -> bool: ...
 
     def output(self, z: Optional[Sequence[float]] = None) -> float: ...
 

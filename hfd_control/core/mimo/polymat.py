@@ -7,6 +7,8 @@ eq. 4.11) is ``P(−s)ᵀ``.
 """
 from __future__ import annotations
 
+from typing import Any, List
+
 import numpy as np
 
 
@@ -123,7 +125,7 @@ def adjugate(P) -> np.ndarray:
     n = P.shape[0]
     if n == 1:
         return np.ones((1, 1, 1))
-    entries = [[None] * n for _ in range(n)]
+    entries: List[List[Any]] = [[None] * n for _ in range(n)]
     for i in range(n):
         for j in range(n):
             minor = np.delete(np.delete(P, i, axis=0), j, axis=1)
