@@ -15,6 +15,7 @@ import numpy as np
 
 from hfd_control.core.allocator_design import design_pb
 from hfd_control.core.errors import HfdError
+from hfd_control.core.input_checks import check_design
 from hfd_control.core.ratio import (beta_causal, efficiency_ratio, feedforward_zeros, kff_min,
                                     proxy_factors)
 from hfd_control.core.scenario import load_scenario
@@ -52,7 +53,9 @@ def main(argv=None) -> int:
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     args = ap.parse_args(argv)
     try:
-        fig = design_figures(load_scenario(args.scenario))
+        sc = load_scenario(args.scenario)
+        check_design(sc)
+        fig = design_figures(sc)
     except HfdError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -67,6 +67,7 @@ def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> d
 
 def main(argv: list[str] | None = None) -> int:
     """Command line (see module doc)."""
+    from hfd_control.core.input_checks import check_design
     from hfd_control.core.scenario import load_scenario
 
     parser = argparse.ArgumentParser(prog='python -m hfd_control.bag.offline',
@@ -78,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--duration', type=float, help='simulated duration [s]')
     args = parser.parse_args(argv)
     sc = load_scenario(args.scenario, allocator=args.allocator, force_limit=args.force_limit)
+    check_design(sc)
     if args.duration:
         sc = sc.replace(duration_s=args.duration)
     metrics = write_offline_bag(sc, args.out)

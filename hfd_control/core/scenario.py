@@ -16,8 +16,8 @@ from .allocator_design import PbDesign
 from .choices import NULL_SPACE_ALLOCATORS, AllocatorKind, SaturationObjective
 from .disturbance import DisturbanceConfig, Harmonic
 from .errors import ConfigError
-from .input_checks import (check_design, check_finite_fields, check_finite_tree, check_sampling,
-                           check_shapes, read_yaml_file)
+from .input_checks import (check_finite_fields, check_finite_tree, check_sampling, check_shapes,
+                           read_yaml_file)
 from .nominal import PidGains
 from .nominal_ch2 import NominalSpec
 from .optimal import OptimalDesign
@@ -388,7 +388,10 @@ def load_scenario(path=None, allocator: Optional[str] = None,
     """Load a scenario file (default ``config/scenarios/thesis_table_3_2.yaml``).
 
     ``allocator`` and ``force_limit`` [N] override the file; other keyword arguments replace
-    top-level fields (``rate_hz``, ``seed``, ``duration_s``).
+    top-level fields (``rate_hz``, ``seed``, ``duration_s``). Data only: the file's shapes,
+    values and sampling are checked, but no block is designed; the design checks (stability of
+    the nominal and the allocator loop) are :func:`~.input_checks.check_design`, the explicit
+    step every entry point runs before it builds a run.
     """
     p = Path(path) if path is not None else _find_default()
     sc = scenario_from_dict(_read_with_base(p, ()), str(p))
@@ -398,5 +401,4 @@ def load_scenario(path=None, allocator: Optional[str] = None,
         sc = sc.with_force_limit(force_limit)
     if overrides:
         sc = sc.replace(**overrides)
-    check_design(sc)
     return sc

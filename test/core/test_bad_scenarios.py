@@ -10,8 +10,9 @@ import tracemalloc
 import pytest
 
 from hfd_control.core import input_checks as ic
-from hfd_control.core.errors import ConfigError
+from hfd_control.core.errors import ConfigError, DesignError
 from hfd_control.core.scenario import load_scenario
+from hfd_sim import resources as res
 from hfd_sim import run
 
 BASE = str(load_scenario().source)
@@ -72,6 +73,21 @@ def test_bad_scenario_is_one_line_rc_2(tmp_path, capsys, text, fragments):
         assert f in line, line
 
 
+def test_loading_is_data_only_and_the_design_check_is_its_own_step(tmp_path):
+    # K_AL = 270 (thesis) puts a root of θ at +0.48 ± 55j (docs/design_basis.md §3): the file
+    # loads (no design is built while loading, issue 20); check_design, the step every entry
+    # point runs before it builds (hfd_sim.run, the nodes' scenario_from_params), refuses it
+    sc = load_scenario(scenario(tmp_path, 'allocator: {pb: {k_al: 270.0}}\n'), allocator='pb')
+    assert sc.pb.k_al == 270.0
+    with pytest.raises(DesignError, match='θ\\(s\\) unstable'):
+        ic.check_design(sc)
+    from hfd_control.nodes.params import scenario_from_params
+    values = {'scenario_file': str(sc.source), 'allocator': 'pb', 'force_limit_N': 0.0,
+              'duration_s': 0.0}
+    with pytest.raises(DesignError, match='θ\\(s\\) unstable'):
+        scenario_from_params(values)
+
+
 def test_binary_file_and_directory(tmp_path, capsys):
     blob = tmp_path / 'blob.yaml'
     blob.write_bytes(bytes(range(256)) * 4)
@@ -115,16 +131,16 @@ def test_memory_estimate_refuses_with_the_number():
     gib = 1 << 30
     sc = load_scenario(allocator='none', duration_s=3600.0)
     with pytest.raises(ConfigError) as exc:
-        ic.check_resources(sc, 'offline', available=8 * gib)
+        res.check_resources(sc, 'offline', available=8 * gib)
     msg = str(exc.value)
     assert '36,000,000 samples' in msg and '8.0 GiB available' in msg
-    need = 36_000_000 * ic.BYTES_OFFLINE
+    need = 36_000_000 * res.BYTES_OFFLINE
     assert f'{need / gib:.1f} GiB' in msg
     far = load_scenario(allocator='none').replace(
         trajectory=load_scenario().trajectory.__class__(start=1e9))
     with pytest.raises(ConfigError, match=r'10,000,000,056,200 samples .* PiB'):
-        ic.check_resources(far, 'ros', available=8 * gib)
-    line = ic.check_resources(load_scenario(), 'offline', available=8 * gib)
+        res.check_resources(far, 'ros', available=8 * gib)
+    line = res.check_resources(load_scenario(), 'offline', available=8 * gib)
     assert line.startswith('56,200 samples') and 'MiB' in line
 
 
@@ -144,8 +160,8 @@ def test_memory_estimate_matches_a_measured_run():
         peaks[dur] = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
     measured = (peaks[2.0] - peaks[1.0]) / 10_000
-    print(f'\nmeasured {measured:.0f} B/sample, estimate {ic.BYTES_OFFLINE} B/sample')
-    assert 0.95 * measured <= ic.BYTES_OFFLINE <= 1.25 * measured
+    print(f'\nmeasured {measured:.0f} B/sample, estimate {res.BYTES_OFFLINE} B/sample')
+    assert 0.95 * measured <= res.BYTES_OFFLINE <= 1.25 * measured
 
 
 def test_loop_radius_agrees_with_python_control():
