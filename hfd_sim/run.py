@@ -18,11 +18,11 @@ import time
 from typing import Any, Dict, List, Optional, Tuple
 
 from hfd_control.core.errors import HfdError
-from hfd_control.core.input_checks import check_design, check_graph_rate
+from hfd_control.core.input_checks import check_graph_rate, check_resources
 from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES, Backend, PlantKind
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
-from hfd_sim.resources import check_resources
+from hfd_control.core.input_checks import check_design
 from hfd_sim.signals import Interrupted, stop_on_signals
 
 # thesis Table 3.2 (simulation): max err, RMS err [µm], P1, P2, P_total [W]

@@ -187,8 +187,7 @@ def main(argv=None) -> int:
     ap.add_argument('--duration', type=float, default=600.0, metavar='S',
                     help='wall time of the soak after the drives are enabled [s] (default 600)')
     ap.add_argument('--allocator', choices=['none', 'smb'], default='none',
-                    help='allocator (PB is refused by the driver: raw peaks > 444 N, '
-                    'docs/known_gaps.md)')
+                    help='allocator (PB is refused by the driver: raw peaks > 444 N, README)')
     args = ap.parse_args(argv)
     if not args.duration > 0:
         ap.error(f'--duration must be > 0 s, got {args.duration}')

@@ -12,7 +12,6 @@ import pytest
 from hfd_control.core import input_checks as ic
 from hfd_control.core.errors import ConfigError, DesignError
 from hfd_control.core.scenario import load_scenario
-from hfd_sim import resources as res
 from hfd_sim import run
 
 BASE = str(load_scenario().source)
@@ -131,16 +130,16 @@ def test_memory_estimate_refuses_with_the_number():
     gib = 1 << 30
     sc = load_scenario(allocator='none', duration_s=3600.0)
     with pytest.raises(ConfigError) as exc:
-        res.check_resources(sc, 'offline', available=8 * gib)
+        ic.check_resources(sc, 'offline', available=8 * gib)
     msg = str(exc.value)
     assert '36,000,000 samples' in msg and '8.0 GiB available' in msg
-    need = 36_000_000 * res.BYTES_OFFLINE
+    need = 36_000_000 * ic.BYTES_OFFLINE
     assert f'{need / gib:.1f} GiB' in msg
     far = load_scenario(allocator='none').replace(
         trajectory=load_scenario().trajectory.__class__(start=1e9))
     with pytest.raises(ConfigError, match=r'10,000,000,056,200 samples .* PiB'):
-        res.check_resources(far, 'ros', available=8 * gib)
-    line = res.check_resources(load_scenario(), 'offline', available=8 * gib)
+        ic.check_resources(far, 'ros', available=8 * gib)
+    line = ic.check_resources(load_scenario(), 'offline', available=8 * gib)
     assert line.startswith('56,200 samples') and 'MiB' in line
 
 
@@ -160,8 +159,8 @@ def test_memory_estimate_matches_a_measured_run():
         peaks[dur] = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
     measured = (peaks[2.0] - peaks[1.0]) / 10_000
-    print(f'\nmeasured {measured:.0f} B/sample, estimate {res.BYTES_OFFLINE} B/sample')
-    assert 0.95 * measured <= res.BYTES_OFFLINE <= 1.25 * measured
+    print(f'\nmeasured {measured:.0f} B/sample, estimate {ic.BYTES_OFFLINE} B/sample')
+    assert 0.95 * measured <= ic.BYTES_OFFLINE <= 1.25 * measured
 
 
 def test_loop_radius_agrees_with_python_control():
