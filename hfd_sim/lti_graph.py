@@ -18,7 +18,7 @@ from typing import Any, Dict, Optional
 import numpy as np
 
 from hfd_control.core.mimo.loop import build_mimo_loop
-from hfd_sim.inprocess import spin_graph
+from hfd_sim.inprocess import make_bus, spin_graph
 from hfd_sim.recording import Recorded, Tap
 
 
@@ -75,16 +75,19 @@ def run_lti_inprocess(system, kind: str, record: Optional[str] = None,
                  **(plant_overrides or {})}
     plant_params = params + [Parameter(k, value=v) for k, v in overrides.items()]
     recorders = []
+    bus = make_bus()        # the intra-process hand-off of the three nodes and the recorder
 
     def build(ctx, nodes):
-        nodes += [LtiControllerNode(loop=loop, context=ctx, parameter_overrides=params),
-                  LtiAllocatorNode(loop=loop, context=ctx, parameter_overrides=params),
-                  LtiPlantSimNode(loop=loop, context=ctx, parameter_overrides=plant_params)]
+        kw = {'loop': loop, 'context': ctx, 'intra_process': bus}
+        nodes += [LtiControllerNode(parameter_overrides=params, **kw),
+                  LtiAllocatorNode(parameter_overrides=params, **kw),
+                  LtiPlantSimNode(parameter_overrides=plant_params, **kw)]
         if record:
             from hfd_control.bag.recorder import RecorderNode
             from hfd_control.bag.run_data import lti_run_data
             recorders.append(RecorderNode(output=record, run_data=lti_run_data(sc, kind, source),
-                                          context=ctx, sequence_source='stamp'))
+                                          context=ctx, sequence_source='stamp',
+                                          intra_process=bus))
             nodes.append(recorders[0])
         return nodes[2], recorders[0] if record else None
 
