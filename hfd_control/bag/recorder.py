@@ -228,20 +228,22 @@ class RecorderNode(Node):
         entries = batch[:]
         batch.clear()
         dt_ns = self._dt_ns
+        records = []
+        for topic, data, now in entries:
+            if len(data) >= 12 and data[1] == 1:
+                sec, nanosec = _STAMP.unpack_from(data, 4)
+                k, rest = divmod(sec * 1_000_000_000 + nanosec, dt_ns)
+            else:
+                k, rest = -1, 1
+            records.append((topic, data, now, now, k + 1 if rest == 0 and k >= 0 else 0))
         with self._lock:
             w = self.writer
             if w.closed:
                 return
-            topics = w.topics
-            for topic, data, now in entries:
-                if topic not in topics:
-                    w.add_topic(topic, self._types[topic], self._offered_qos(topic))
-                if len(data) >= 12 and data[1] == 1:
-                    sec, nanosec = _STAMP.unpack_from(data, 4)
-                    k, rest = divmod(sec * 1_000_000_000 + nanosec, dt_ns)
-                else:
-                    k, rest = -1, 1
-                w.write(topic, data, now, now, k + 1 if rest == 0 and k >= 0 else 0)
+            for record in records:              # a new topic's channel in first-seen order
+                if record[0] not in w.topics:
+                    w.add_topic(record[0], self._types[record[0]], self._offered_qos(record[0]))
+            w.write_many(records)
             failed = w.failed and not self._error_reported
             if failed:
                 self._error_reported = True

@@ -344,6 +344,43 @@ class BagWriter:
         elif self._pending and self._clock() - self._last_flush >= self._flush_period_s:
             self.flush()
 
+    def write_many(self, entries: Sequence[tuple[str, bytes, int, int, int]]) -> None:
+        """:meth:`write` of each ``(topic, data, log_time, publish_time, sequence)``, in order:
+        the same records, audit, flushes and failure handling, with the lookups done once (the
+        recorder's batch from the intra-process bus)."""
+        self._check_open()
+        topics, audits = self.topics, self._audits
+        add = self._writer.add_message
+        stream = self._stream
+        flush_every, period, clock = self._flush_every, self._flush_period_s, self._clock
+        for topic, data, log_time, publish_time, sequence in entries:
+            info = topics.get(topic)
+            if info is None:
+                raise BagWriteError(f'topic {topic} was not added; added: {sorted(topics)}')
+            if self.error is not None:
+                self.dropped += 1
+                continue
+            try:
+                add(info.channel_id, log_time, data, publish_time, sequence & 0xFFFFFFFF)
+            except OSError as exc:     # a full chunk went out and failed
+                audits[topic].observe(sequence)
+                self._pending += 1
+                self._fail(exc)
+                continue
+            audits[topic].observe(sequence)
+            if self._t_min is None or log_time < self._t_min:
+                self._t_min = log_time
+            if self._t_max is None or log_time > self._t_max:
+                self._t_max = log_time
+            end = stream.tell()
+            if end != self._good_end:
+                self._good_end = end       # mcap wrote out a chunk that reached chunk_size
+                self._pending = 0
+                continue
+            self._pending += 1
+            if self._pending >= flush_every or clock() - self._last_flush >= period:
+                self.flush()
+
     def flush_if_due(self) -> None:
         """Flush if messages have waited ``flush_period_s`` or longer (call from a timer)."""
         if not self.closed and not self.failed and self._pending and \

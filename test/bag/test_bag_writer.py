@@ -86,3 +86,29 @@ def test_chunk_writer_writes_the_stock_writers_bytes(tmp_path, compression):
         return out.getvalue()
 
     assert write(ChunkWriter) == write(Writer)
+
+
+def test_write_many_writes_what_write_writes(tmp_path):
+    # BagWriter.write_many (the recorder's batch from the intra-process bus) must give the same
+    # file as write() per message: same records, chunk flushes every flush_every (7 here) and
+    # audit; the clock is fixed so that flush_period_s never decides; the same bag name (it is
+    # in the file's rosbag2 metadata record)
+    def bag(where, batched):
+        name = 'bag'
+        w = BagWriter(tmp_path / where / name, flush_every=7, chunk_size=500,
+                      clock=lambda: 0.0)
+        for t in ('/a', '/b'):
+            w.add_topic(t, 'sensor_msgs/msg/JointState', [])
+        entries = [('/a' if k % 3 else '/b', bytes([k % 256]) * (8 + k % 5), 10 * k, 10 * k + 1,
+                    k + 1) for k in range(60)]
+        if batched:
+            w.write_many(entries[:25])
+            w.write_many(entries[25:])
+        else:
+            for e in entries:
+                w.write(*e)
+        audit = {t: (a.published, a.written, a.lost) for t, a in w.audit().items()}
+        w.close()
+        return (tmp_path / where / name / f'{name}_0.mcap').read_bytes(), audit
+
+    assert bag('one', False) == bag('many', True)
