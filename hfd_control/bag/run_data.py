@@ -39,6 +39,10 @@ def run_data(scenario: Any, **extra: str) -> dict[str, str]:
         'scenario_repr': repr(scenario),
         'controller': controller_choice(scenario),      # a --controller override (thesis Ch. 2)
     }
+    machine = getattr(scenario, 'machine', None)
+    if machine is not None:          # the simulated machine differs from the model (core.machine)
+        data['plant_model'] = repr(scenario.plant)
+        data['machine'] = repr(machine)
     data.update(extra)
     return {PREFIX + k: v for k, v in data.items()}
 

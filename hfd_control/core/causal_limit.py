@@ -59,6 +59,7 @@ from scipy import signal
 
 from .disturbance import disturbance_sequence
 from .errors import ConfigError
+from .machine import scenario_machine_plant
 from .metrics import energy_floor
 from .nominal import NominalController
 from .nullspace import dynamic_null_space
@@ -123,7 +124,8 @@ def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
         raise ConfigError(f'causal_limit: info_lag must be an integer in 0..1000 samples, '
                           f'got {info_lag!r}')
     design = design or OptimalDesign(epsilon=LIMIT_EPSILON)
-    plant = plant or TwoMassPlant(sc.plant, dt)
+    if plant is None:                  # the machine the run was made on (core.machine)
+        plant = scenario_machine_plant(sc)
     R = sc.motors.R
     null = dynamic_null_space(plant)
     K, Ac, g = null_space_lq(null, R, design.epsilon)

@@ -3,7 +3,9 @@
 Each factory takes the scenario (and what it needs of the others' designs) and returns a fresh
 block at its state before sample 0:
 
-* :func:`build_plant` — the ZOH two-mass plant (also the model the allocator designs use),
+* :func:`build_plant` — the ZOH two-mass model (the plant the allocator designs use),
+  :func:`build_machine` — the plant the simulator runs (:mod:`.machine`; the model when the
+  scenario has no ``machine:``),
 * :func:`build_trajectory`, :func:`build_controller` (the nominal controller),
   :func:`build_disturbance` (the cut force of every sample),
 * :func:`build_null_map` and :func:`build_allocator` — the allocator and its null-space map come
@@ -32,7 +34,9 @@ from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
 from .disturbance import disturbance_sequence
 from .errors import ConfigError
 from .filters import lowpass_block
+from .excitation import ExcitedController, excitation_sequence
 from .lti import DiscreteStateSpace
+from .machine import scenario_machine_plant
 from .nominal import NominalController
 from .nominal_ch2 import build_nominal
 from .nullspace import dynamic_null_space, static_null_space, zero_map
@@ -54,6 +58,11 @@ def build_plant(sc) -> TwoMassPlant:
     return TwoMassPlant(sc.plant, sc.dt)
 
 
+def build_machine(sc) -> TwoMassPlant:
+    """The plant the simulator runs (``sc.machine``, else the model), at rest."""
+    return scenario_machine_plant(sc)
+
+
 def build_trajectory(sc) -> TrajectoryGenerator:
     """The planned move of ``sc``, sampled."""
     return TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps)
@@ -61,8 +70,12 @@ def build_trajectory(sc) -> TrajectoryGenerator:
 
 def build_controller(sc) -> Controller:
     """The nominal controller: :class:`~.nominal.NominalController` (Table 3.1) or a Ch. 2
-    :class:`~.nominal_ch2.Ch2Controller` (a state feedback is designed here, ~30 s)."""
-    return build_nominal(sc)
+    :class:`~.nominal_ch2.Ch2Controller` (a state feedback is designed here, ~30 s); with an
+    ``excitation:`` its known signal is added to ``u0`` (:mod:`.excitation`)."""
+    ctrl = build_nominal(sc)
+    if getattr(sc, 'excitation', None) is None:
+        return ctrl
+    return ExcitedController(ctrl, excitation_sequence(sc.excitation, sc.dt, sc.n_steps))
 
 
 def build_disturbance(sc) -> np.ndarray:
@@ -191,7 +204,7 @@ class Loop:
 
     @functools.cached_property
     def plant(self) -> TwoMassPlant:
-        return build_plant(self.scenario)
+        return build_machine(self.scenario)
 
     @functools.cached_property
     def trajectory(self) -> TrajectoryGenerator:

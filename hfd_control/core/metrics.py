@@ -20,6 +20,7 @@ from typing import Dict, Optional
 import numpy as np
 
 from .filters import lowpass_apply
+from .machine import scenario_machine_plant
 from .plant import MotorParams, TwoMassPlant
 
 
@@ -55,7 +56,8 @@ def compute_metrics(scenario, t: np.ndarray, y_d: np.ndarray, z2: np.ndarray, u:
     m = scenario.motors
     e1 = dt * float(np.sum((u[:, 0] / m.Km1) ** 2))
     e2 = dt * float(np.sum((u[:, 1] / m.Km2) ** 2))
-    plant = plant or TwoMassPlant(scenario.plant, dt)
+    if plant is None:                  # the machine the run was made on (core.machine)
+        plant = scenario_machine_plant(scenario)
     u_opt = floor_forces(u, plant, m)
     lp = lowpass_apply(u, scenario.saturation.lowpass_hz, dt)
     out = {

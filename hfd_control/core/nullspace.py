@@ -36,7 +36,10 @@ def dynamic_null_space(plant: TwoMassPlant, order: int = 3, cutoff_hz: float = 1
     """Discrete ``[−H_v G2; H_v G1]``: one input ``v`` [N], outputs ``[Δu1, Δu2]`` [N]."""
     n1, n2, _ = plant.discrete_numerators()
     poles_z = np.exp(butterworth_poles(order, cutoff_hz) * plant.dt)
-    den = np.real(np.poly(np.concatenate([poles_z, [0.0]])))      # z · D_d(z)
+    # z · D_d(z); a plant of higher order than the two-mass model (a simulated machine,
+    # core.machine) gets further poles at z = 0 (pure delays) so that the map stays proper
+    delays = max(1, len(n1) - 1 - order)
+    den = np.real(np.poly(np.concatenate([poles_z, np.zeros(delays)])))
     gain = np.polyval(den, 1.0) / np.polyval(n1, 1.0)             # H_v G1 -> 1 at DC
     n = len(den) - 1
     A = np.zeros((n, n))                                          # controllable companion form

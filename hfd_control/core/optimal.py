@@ -111,21 +111,22 @@ class NominalLoop:
         p = controller.plant
         nc = pid.n_states
         Ac, Bc, Cc, Dc = pid.A, pid.B[:, 0], pid.C[0], float(pid.D[0, 0])
-        n = 4 + nc
+        npl = A_p.shape[0]           # 4; more for a simulated machine (core.machine), z2 second
+        n = npl + nc
         C = np.zeros((2, n))
         C[1, 1] = -Dc
-        C[1, 4:] = Cc
+        C[1, npl:] = Cc
         D_r = np.array([[0.0, p.b1, p.m1], [Dc, p.b2, p.m2]])
         A = np.zeros((n, n))
-        A[:4, :4] = A_p
-        A[:4, :] += B_u @ C
-        A[4:, 4:] = Ac
-        A[4:, 1] = -Bc
+        A[:npl, :npl] = A_p
+        A[:npl, :] += B_u @ C
+        A[npl:, npl:] = Ac
+        A[npl:, 1] = -Bc
         B_r = np.zeros((n, 3))
-        B_r[:4] = B_u @ D_r
-        B_r[4:, 0] = Bc
+        B_r[:npl] = B_u @ D_r
+        B_r[npl:, 0] = Bc
         B_d = np.zeros(n)
-        B_d[:4] = b_d
+        B_d[:npl] = b_d
         return cls(A, B_r, B_d, C, D_r, A_p, B_u, b_d)
 
     @property

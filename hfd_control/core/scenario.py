@@ -16,11 +16,13 @@ from .allocator_design import PbDesign
 from .choices import NULL_SPACE_ALLOCATORS, AllocatorKind, SaturationObjective
 from .disturbance import DisturbanceConfig, Harmonic
 from .errors import ConfigError
+from .excitation import ExcitationConfig
 from .input_checks import (check_design, check_finite_fields, check_finite_tree, check_sampling,
                            check_shapes, read_yaml_file)
 from .nominal import PidGains
 from .nominal_ch2 import NominalSpec
 from .optimal import OptimalDesign
+from .machine import MachineParams, Mode
 from .plant import MotorParams, PlantParams
 from .trajectory import TrajectoryLimits
 
@@ -122,6 +124,9 @@ class Scenario:
     optimal: OptimalDesign = field(default_factory=OptimalDesign)
     saturation: SaturationConfig = field(default_factory=SaturationConfig)
     nominal: NominalSpec = field(default_factory=NominalSpec)   # Ch. 2 FF/FB choice
+    # the plant the simulator runs (core.machine); None: the model ``plant`` itself
+    machine: Optional[MachineParams] = None
+    excitation: Optional[ExcitationConfig] = None   # added to u0 (core.excitation); None: none
     source: str = '<defaults>'
 
     def __post_init__(self):
@@ -147,7 +152,8 @@ class Scenario:
 
     #: fields added after bags were recorded: shown in the repr only when not at their default,
     #: so the scenario_repr of older bags still matches (bag.run_data compares it)
-    LATER_FIELDS = {'nominal': NominalSpec(), 'optimal': OptimalDesign()}
+    LATER_FIELDS = {'nominal': NominalSpec(), 'optimal': OptimalDesign(), 'machine': None,
+                    'excitation': None}
 
     def __repr__(self) -> str:
         shown = [f.name for f in dataclasses.fields(self)
@@ -215,6 +221,56 @@ _OPT = {'epsilon': ('epsilon', 1.0), 'window_s': ('window_s', 1.0),
         'peak_ratio': ('peak_ratio', 1.0), 'max_frequency_hz': ('max_frequency_hz', 1.0),
         'dc_drift': ('dc_drift', 1.0), 'harmonic_drift_hz': ('harmonic_drift_hz', 1.0),
         'u0_tolerance_N': ('u0_tolerance_N', 1.0), 'min_force_N': ('min_force_N', 1.0)}
+
+
+_MODE = {'frequency_hz': ('frequency_hz', 1.0), 'damping_ratio': ('damping_ratio', 1.0),
+         'mass_kg': ('mass_kg', 1.0)}
+_EXCITATION = {'amplitude_N': ('amplitude', 'pair'), 'clock_samples': ('clock_samples', None),
+               't_on_s': ('t_on', 1.0), 't_off_s': ('t_off', 1.0), 'seed': ('seed', None)}
+#: machine: any of plant's keys (missing = the model's value) plus these
+_MACHINE_EXTRA = ('modes', 'coulomb_N', 'current_loop_hz')
+
+
+def _machine(data: Any, model: PlantParams) -> Optional[MachineParams]:
+    """``machine:`` (core.machine): the model's parameters where it gives none."""
+    if data is None:
+        return None
+    if not isinstance(data, dict):
+        raise ConfigError(f'machine must be a mapping of plant keys and {", ".join(_MACHINE_EXTRA)}'
+                          f', got {type(data).__name__}')
+    allowed = sorted(set(_PLANT) | set(_MACHINE_EXTRA))
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise ConfigError(f'machine: unknown key(s) {", ".join(unknown)}; allowed: '
+                          f'{", ".join(allowed)}')
+    given = {key: data[key] for key in _PLANT if key in data}
+    parts = _section(given, 'machine', _PLANT, dict)
+    for key, (name, scale) in _PLANT.items():
+        if name in parts and not parts[name] > 0:
+            raise ConfigError(f'machine.{key} must be > 0, got {parts[name] / scale!r}')
+    plant = dataclasses.replace(model, **parts) if parts else model
+    modes = data.get('modes')
+    if modes is None:
+        modes = []
+    if not isinstance(modes, list):
+        raise ConfigError('machine.modes must be a list of {frequency_hz, damping_ratio, '
+                          f'mass_kg}}, got {modes!r:.60}')
+    for i, mode in enumerate(modes):
+        missing = [k for k in ('frequency_hz', 'damping_ratio')
+                   if not isinstance(mode, dict) or k not in mode]
+        if missing:
+            raise ConfigError(f'machine.modes[{i}] needs {", ".join(missing)} (mass_kg is '
+                              f'optional), got {mode!r:.60}')
+    kw: Dict[str, Any] = {'plant': plant,
+                          'modes': tuple(_section(m, f'machine.modes[{i}]', _MODE, Mode)
+                                         for i, m in enumerate(modes))}
+    for key, name in (('coulomb_N', 'coulomb'), ('current_loop_hz', 'current_loop_hz')):
+        if data.get(key) is not None:
+            value = _number(data[key])
+            if value is None:
+                raise ConfigError(f'machine.{key} must be a number, got {data[key]!r}')
+            kw[name] = value
+    return MachineParams(**kw)
 
 
 _NOMINAL = ('feedforward', 'k_ff', 'feedback', 'gains', 'K')
@@ -308,7 +364,8 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
     check_shapes(data, source)
     check_finite_tree(data)
     top = {'rate_hz', 'seed', 'duration_s', 'plant', 'motors', 'trajectory', 'disturbance',
-           'controller', 'allocator', 'saturation', 'description', 'base'}
+           'controller', 'allocator', 'saturation', 'description', 'base', 'machine',
+           'excitation'}
     unknown = sorted(set(data) - top)
     if unknown:
         raise ConfigError(f'{source}: unknown key(s) {", ".join(unknown)}; allowed: '
@@ -330,9 +387,13 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> Scenario
                           'allowed: kind, optimal, pb, smb')
     ctrl = dict(data.get('controller') or {})
     nominal = _nominal_spec({key: ctrl.pop(key) for key in _NOMINAL if key in ctrl})
+    model = _section(data.get('plant'), 'plant', _PLANT, PlantParams)
     kw: Dict[str, Any] = dict(
         nominal=nominal,
-        plant=_section(data.get('plant'), 'plant', _PLANT, PlantParams),
+        plant=model,
+        machine=_machine(data.get('machine'), model),
+        excitation=None if data.get('excitation') is None else _section(
+            data['excitation'], 'excitation', _EXCITATION, ExcitationConfig),
         motors=_section(data.get('motors'), 'motors', _MOTORS, MotorParams),
         trajectory=_section(data.get('trajectory'), 'trajectory', _TRAJ, TrajectoryLimits),
         disturbance=dcfg,
