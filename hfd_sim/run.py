@@ -151,6 +151,9 @@ def main(argv=None) -> int:
         ap.error('--raw-limit needs two numbers > 0 N and excludes --no-raw-limit, got '
                  f'{args.raw_limit}')
     rows = ROWS if args.allocator is None else [(args.allocator, args.force_limit, True)]
+    if args.allocator is None and args.scenario and _has_excitation(args.scenario):
+        # an identification run (core.excitation): its own allocator only, not the table rows
+        rows = [(load_scenario(args.scenario).allocator, args.force_limit, True)]
     results = []
     record = None
     label = ''
@@ -208,6 +211,14 @@ def main(argv=None) -> int:
     else:
         print(format_table(results))
     return 0
+
+
+def _has_excitation(path: str) -> bool:
+    """The scenario file holds an ``excitation:`` (an identification run)."""
+    try:
+        return load_scenario(path).excitation is not None
+    except HfdError:
+        return False                 # the run itself reports what is wrong with the file
 
 
 def run_offline_timed(sc) -> Dict[str, Any]:
