@@ -292,9 +292,10 @@ def identify_log(sc, log, nperseg: int = 1 << 14, band_hz: Tuple[float, float] =
     start = PlantParams(**{p: balance[p] if balance[p] > 0 else getattr(sc.plant, p)
                            for p in PARAMS})
     ident = fit_two_mass(frf, band_hz, check_hz, start=start, free=FRF_FREE)
-    ident.fit['method'] = ('FRF: joint input-output S_zr S_ur^-1 with the excitation as '
-                           'instrument, nonlinear LS on ln G (m1, m2, c, k); b1, b2: force '
-                           'balances at the move (rotary LS, table IV with the planned move)')
+    ident.fit['method'] = ('m1, b1, c, k: rotary force balance (least squares, free of the cut); '
+                           'b2: table force balance (instrumental variables: the planned move); '
+                           'm2: FRF fit (joint input-output S_zr S_ur^-1, the excitation as '
+                           'instrument, nonlinear least squares on ln G, 5-100 Hz)')
     ident.fit['force_balance'] = balance
     return ident
 

@@ -23,9 +23,11 @@ from typing import Callable, Dict, Mapping, Optional
 import numpy as np
 
 from .causal_limit import causal_limit
+from .choices import NULL_SPACE_ALLOCATORS
 from .factory import Loop, build_loop  # noqa: F401 - the loop's blocks (re-exported)
 from .metrics import compute_metrics
 from .plant import TwoMassPlant
+from .robust import leak_metrics
 from .saturation import SaturationHandler
 
 
@@ -103,6 +105,8 @@ def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> 
     raw = sc.saturation.raw_limit
     head['raw_limit_N'] = None if raw is None else [float(x) for x in raw]
     head['P_causal_W'] = run_causal_limit(sc, log, plant)
+    if sc.allocator in NULL_SPACE_ALLOCATORS and np.all(np.isfinite(log.u0)):
+        head.update(leak_metrics(sc, log.z, log.u, log.u0, log.y_d))   # core.robust
     return head
 
 
