@@ -10,16 +10,18 @@ description) is independent of ``d``, so with Welch cross-spectra
 
 (``z = [z1, z2]``, ``u = [u1, u2]`` the applied forces, ``r`` the two excitations; a 2×2
 solve per frequency) converges to the plant whatever the controller and the noise are (SPEC §7;
-Ljung, *System Identification*, §13.5: the joint input-output approach). ``r`` must excite both
-motors independently (two independent PRBS), else ``S_ur`` is singular.
+Ljung, *System Identification*, §13.5). ``r`` must excite both motors independently (two
+independent PRBS), else ``S_ur`` is singular. Below ~5 Hz the PID cancels the excitation's
+total force and the estimate falls apart (:data:`FIT_BAND_HZ`).
 
-**Fit.** ``Ĝ`` is first inverted into the dynamic stiffness ``Ĥ = Ĝ⁻¹``, which is linear in
-the parameters (eq. 2.9): ``H11 + H12 = −m1 ω² + jω b1``, ``H22 + H21 = −m2 ω² + jω b2``,
-``−H12 = k + jω c`` — a linear least-squares start (with the ZOH's half-sample delay taken
-out). It is then refined by nonlinear least squares (``scipy.optimize.least_squares``) on the
-complex logarithm of the four FRFs against the exact ZOH-sampled model (magnitude error in
-neper and phase error in rad weigh alike), over ``band_hz`` (:data:`FIT_BAND_HZ`, 5-100 Hz: up to where the
-two-mass model is meant to hold, thesis Fig. 2.3).
+**Parameters.** Above 1 Hz the viscous terms are < 0.1 % of the dynamic stiffness
+(``b1/(m1 ω)`` = 1.2e-2 at 1 Hz), so no FRF can give ``b1, b2`` to 25 %; they carry force at the
+move's speed instead. :func:`force_balance` solves the two rows of eq. (2.9) in the time domain:
+the rotary row holds no cut force and gives ``m1, b1, c, k`` (and the Coulomb friction) by least
+squares; the table row holds the unknown cut and gives ``b2`` by instrumental variables with the
+planned move. The FRF fit (:func:`fit_two_mass`, nonlinear least squares on ``ln Ĝ`` against
+the exact ZOH-sampled model over 5-100 Hz) gives ``m2``: its mass line is what the FRF sees
+best, the table balance's IV estimate of it is 8 % off here.
 
 **Fit quality.** Per FRF the RMS of ``|ln(Ĝ / G_fit)|`` in the fit band and above it (100 Hz
 to ``check_hz``): a residual above 100 Hz larger than :data:`UNMODELLED_RESIDUAL` says the

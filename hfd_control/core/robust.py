@@ -2,8 +2,8 @@
 
 The allocators move force along the null space of the *model* (``[−N2; N1] H_v``, core.nullspace):
 on the model the table does not move differently whatever ``v`` is (thesis eq. 3.15); on a
-machine that differs it does, and the nominal loop sees that leak as a disturbance (thesis §3.4.3.2:
-PB's RMS error 1.20 vs 1.04 µm in the experiments; §6.2.1).
+machine that differs it does, and the nominal loop sees that leak as a disturbance (thesis
+§3.4.3.2: PB's RMS error 1.20 vs 1.04 µm in the experiments; §6.2.1).
 
 **Measured leak** (:func:`null_space_leak`). The rotating mass carries no cut force, so its force
 balance closes exactly on the model whatever the cut does (eq. 2.9, first row):

@@ -236,8 +236,8 @@ def _machine(data: Any, model: PlantParams) -> Optional[MachineParams]:
     if data is None:
         return None
     if not isinstance(data, dict):
-        raise ConfigError(f'machine must be a mapping of plant keys and {", ".join(_MACHINE_EXTRA)}'
-                          f', got {type(data).__name__}')
+        raise ConfigError('machine must be a mapping of plant keys and '
+                          f'{", ".join(_MACHINE_EXTRA)}, got {type(data).__name__}')
     allowed = sorted(set(_PLANT) | set(_MACHINE_EXTRA))
     unknown = sorted(set(data) - set(allowed))
     if unknown:

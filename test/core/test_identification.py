@@ -1,0 +1,76 @@
+"""Identification of the two-mass model from a short closed-loop record (core.identification)."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hfd_control.core.identification import (IdentificationError, estimate_frf, identify_log,
+                                             plant_yaml)
+from hfd_control.core.scenario import _read_with_base, load_scenario, scenario_from_dict
+from hfd_control.core.simulation import run_offline
+
+SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
+#: a machine that is not the model: the fit must find the machine's figures, not Table 2.1's
+MACHINE = {'m1_kg': 520.0, 'm2_kg': 58.0, 'b1_kg_per_s': 70.0, 'c_kg_per_s': 4500.0,
+           'k_N_per_um': 2.6}
+NPERSEG = 8192          # 0.82 s segments: 7 s of excitation give 16 of them
+
+
+def _short(machine, seconds=10.0):
+    data = _read_with_base(SCENARIOS / 'identify_excitation.yaml', ())
+    data.update(duration_s=seconds, machine=machine)
+    data['disturbance'] = dict(data['disturbance'], t_off_s=seconds)
+    data['excitation'] = dict(data['excitation'], t_off_s=seconds)
+    return scenario_from_dict(data, 'short identification run')
+
+
+@pytest.fixture(scope='module')
+def identified():
+    # the shipped scenario as is (22 s, ~4 s offline): shorter records leave m2 4-6 % off
+    sc = _short(MACHINE, seconds=22.0)
+    res = run_offline(sc)
+    return sc, res, identify_log(sc, res.log)
+
+
+def test_identifies_the_machine_with_the_cut_running_and_raw_limits_held(identified):
+    sc, res, ident = identified
+    assert res.metrics['raw_clamped_samples'] == 0          # raw limits 444 / 1000 N held
+    assert res.metrics['max_raw_force_N'][0] <= 444.0
+    truth, got = sc.machine.plant, ident.plant
+    # issue 18: m1, m2, k within 3 %, b1, b2, c within 25 %. Measured over seeds 0-3: m1, c,
+    # k, b1 < 0.01 % (the cut-free rotary balance), m2 -2.1 ... +1.3 % (FRF), b2 -20 ... +9 %
+    # (table balance: the cut's noise against b2 v; seed 0: -8.5 %)
+    for name, tol in (('m1', 0.03), ('m2', 0.03), ('k', 0.03), ('b1', 0.25), ('b2', 0.25),
+                      ('c', 0.25)):
+        assert getattr(got, name) == pytest.approx(getattr(truth, name), rel=tol), name
+    assert ident.fit['unmodelled_dynamics_above_band'] is False
+    assert abs(ident.fit['force_balance']['coulomb_N']) < 0.1           # it has none [N]
+
+
+def test_a_further_mode_shows_as_residual_above_100_hz():
+    sc = _short(dict(MACHINE, modes=[{'frequency_hz': 487.0, 'damping_ratio': 0.02}]))
+    ident = identify_log(sc, run_offline(sc).log, nperseg=NPERSEG)
+    assert ident.fit['unmodelled_dynamics_above_band'] is True
+    # the direct FRFs around the 487 Hz mode leave > 0.2 (1.7 dB / 11 deg) unexplained
+    assert ident.fit['max_rms_log_error_above'] > 0.2
+
+
+def test_written_plant_section_loads_as_a_scenario(identified, tmp_path):
+    _, _, ident = identified
+    path = tmp_path / 'identified.yaml'
+    path.write_text(plant_yaml(ident.plant, 'test'))
+    sc = load_scenario(path)
+    assert sc.plant.k == pytest.approx(ident.plant.k, rel=1e-5)       # 6 significant digits
+
+
+def test_no_excitation_and_too_short_records_are_refused():
+    sc = load_scenario(SCENARIOS / 'thesis_table_3_2.yaml').replace(duration_s=0.01)
+    log = run_offline(sc).log
+    with pytest.raises(IdentificationError, match='no excitation'):
+        identify_log(sc, log)
+    u = np.zeros((1000, 2))
+    with pytest.raises(IdentificationError, match='too short'):
+        estimate_frf(u, u, u + 1.0, 1e-4, nperseg=4096)
+    with pytest.raises(IdentificationError, match='no excitation on u2'):
+        estimate_frf(u, u, np.column_stack([np.arange(1000.0), np.zeros(1000)]), 1e-4,
+                     nperseg=64)

@@ -1,0 +1,41 @@
+"""The measured null-space leak and its counter (core.robust)."""
+import pytest
+
+from hfd_control.core.robust import LEAK_TOL_M
+from hfd_control.core.scenario import load_scenario
+from hfd_control.core.simulation import run_offline
+
+#: 2.5 s: the cut (1 s on) and its 10 Hz harmonic are running for 1.5 s
+SHORT = 2.5
+
+
+def _run(allocator, machine=None):
+    sc = load_scenario(allocator=allocator, duration_s=SHORT)
+    if machine is not None:
+        import dataclasses
+        from hfd_control.core.machine import MachineParams
+        sc = sc.replace(machine=MachineParams(plant=dataclasses.replace(sc.plant, **machine)))
+    return run_offline(sc).metrics
+
+
+def test_no_leak_on_the_model():
+    m = _run('optimal')
+    # the rotary balance closes on the ZOH model to the trapezoid rule (< 3e-3 N, measured)
+    assert m['null_space_leak_max_um'] < 1e-3 and m['null_space_leak_samples'] == 0
+    assert m['accuracy_promise_kept'] is True
+
+
+def test_leak_counted_where_the_model_is_wrong_and_not_without_allocator():
+    m = _run('optimal', {'m1': 0.7 * 616.2})
+    # issue 18's yardstick: optimal's RMS on m1 -30 % is 1.36x the nominal loop's on 5.62 s
+    assert m['null_space_leak_samples'] > 0 and m['null_space_leak_max_um'] > LEAK_TOL_M * 1e6
+    assert m['accuracy_promise_kept'] is False
+    assert 'null_space_leak_samples' not in _run('none', {'m1': 0.7 * 616.2})
+
+
+def test_table_side_errors_do_not_leak():
+    # the allocation does not move the model's table, so m2 enters only at second order:
+    # measured RMS 8.894 um with and without optimal on m2 +30 % (5.62 s run)
+    m = _run('optimal', {'m2': 1.3 * 46.3})
+    assert m['null_space_leak_samples'] == 0 and m['accuracy_promise_kept'] is True
+    assert m['null_space_leak_max_um'] == pytest.approx(0.0, abs=1e-3)
