@@ -133,23 +133,28 @@ def _machine_with(sc, name: str, scale: float):
     return sc.replace(machine=dataclasses.replace(m, plant=plant))
 
 
-def diverges(sc, growth: float = 10.0) -> bool:
-    """The closed loop of ``sc`` diverges: a non-finite error, or the RMS error of the run's
-    last fifth more than ``growth`` times that of its second fifth."""
-    from .simulation import run_loop
+#: [m] a run whose tracking error exceeds this diverged (10x the reference run's 23 µm)
+DIVERGED_M = 0.25e-3
+#: [N] a run whose force exceeds this diverged (the raw limits are lifted for the check)
+DIVERGED_N = 1e5
+
+
+def diverges(sc) -> bool:
+    """The closed loop of ``sc`` diverges: a non-finite tracking error, one above
+    :data:`DIVERGED_M` or a force above :data:`DIVERGED_N` within the run. The raw limits
+    are lifted for the check: a clamped unstable loop settles into a bounded limit cycle
+    (measured: m2 -95 % rings at 1000 N with < 1 µm of error) that no error bound sees."""
     from .factory import build_loop
+    from .simulation import run_loop
     with np.errstate(all='ignore'):
         try:
-            log = run_loop(build_loop(sc))
-        except (FloatingPointError, OverflowError, ValueError):
+            log = run_loop(build_loop(sc.with_raw_limit(None)))
+        except (FloatingPointError, OverflowError, ValueError, np.linalg.LinAlgError):
             return True
         e = log.y_d - log.z[:, 1]
-        if not np.all(np.isfinite(e)) or np.max(np.abs(e)) > 1e-2:
+        if not (np.all(np.isfinite(e)) and np.all(np.isfinite(log.u))):
             return True
-        n = len(e)
-        early = np.sqrt(np.mean(e[n // 5:2 * n // 5] ** 2))
-        late = np.sqrt(np.mean(e[4 * n // 5:] ** 2))
-        return bool(late > growth * max(early, 1e-12))
+        return bool(np.max(np.abs(e)) > DIVERGED_M or np.max(np.abs(log.u)) > DIVERGED_N)
 
 
 def stability_margin(sc, names: Sequence[str] = MARGIN_PARAMS, lo: float = 0.02,
