@@ -74,3 +74,15 @@ def test_no_excitation_and_too_short_records_are_refused():
     with pytest.raises(IdentificationError, match='no excitation on u2'):
         estimate_frf(u, u, np.column_stack([np.arange(1000.0), np.zeros(1000)]), 1e-4,
                      nperseg=64)
+
+
+def test_cli_names_what_a_bag_lacks(tmp_path, capsys):
+    from hfd_control.bag.offline import write_offline_bag
+    from hfd_control.identify import main
+    bag = tmp_path / 'plain'
+    write_offline_bag(load_scenario(allocator='none', duration_s=0.02), bag)
+    assert main([str(bag)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'no excitation' in err[0] and 'excitation' in err[0]
+    assert main([str(tmp_path / 'absent')]) == 1
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
