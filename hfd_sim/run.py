@@ -22,6 +22,7 @@ from hfd_control.core.input_checks import check_graph_rate, check_resources
 from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES, Backend, PlantKind
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
+from hfd_control.core.input_checks import check_design
 from hfd_sim.signals import Interrupted, stop_on_signals
 
 # thesis Table 3.2 (simulation): max err, RMS err [µm], P1, P2, P_total [W]
@@ -72,9 +73,9 @@ def format_table(results) -> str:
         backend += ' (rtf ' + ', '.join(f'{m["rtf"]:.2f}' for m in results) + ')'
     foot = (f'\nbackend {backend}; rate {first["rate_hz"]:g} Hz, seed {first["seed"]}, duration '
             f'{first["duration_s"]:.3f} s, {first["steps"]} samples\nP_opt = non-causal energy '
-            f'floor of the same table motion; P_caus = causal limit (README "Limits"); LP |u| = '
-            f'largest 16 Hz low-passed force; raw|u1| = largest screw-drive force; raw≤L: the '
-            f'raw limit of u1 in N (rows without it: thesis conditions)')
+            f'floor of the same table motion; P_caus = causal limit (docs/optimal_allocator.md); '
+            f'LP |u| = largest 16 Hz low-passed force; raw|u1| = largest screw-drive force; '
+            f'raw≤L: the raw limit of u1 in N (rows without it: thesis conditions)')
     return head + '\n'.join(lines) + foot
 
 
@@ -166,6 +167,7 @@ def main(argv=None) -> int:
                 if args.seed is not None:
                     kw['seed'] = args.seed
                 sc = load_scenario(args.scenario, allocator=allocator, **kw)
+                check_design(sc)
                 sc = sc.with_force_limit(limit)
                 if args.controller:
                     from hfd_control.core.nominal_ch2 import with_controller

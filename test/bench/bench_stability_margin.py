@@ -5,7 +5,8 @@ Per allocator (none = the nominal loop itself, pb, optimal; designed on the mode
 Table 2.1) and per plant parameter: the smallest relative decrease and increase of the
 *machine's* parameter that makes the loop diverge (core.robust.stability_margin: bisection on
 the log of the scale, 5 steps, runs of the reference scenario cut to 2.5 s, cut on, raw limits
-off (a clamped unstable loop only rings); divergence: |e| > 0.25 mm or |u| > 1e5 N). ``>`` marks a margin beyond the range searched (-98 % / x50).
+off (a clamped unstable loop only rings); divergence: |e| > 0.25 mm or |u| > 1e5 N). ``>``
+marks a margin beyond the range searched (-98 % / x50).
 
 Run: ``.venv/bin/python test/bench/bench_stability_margin.py [ALLOCATOR ...]`` (~2-4 min each).
 """
