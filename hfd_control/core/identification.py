@@ -98,13 +98,13 @@ def estimate_frf(u: np.ndarray, z: np.ndarray, r: np.ndarray, dt: float,
                                                  if not np.std(r[:, i]) > 0)
                                   + ' (scenario key excitation.amplitude_N)')
     kw = dict(fs=1.0 / dt, nperseg=nperseg, noverlap=nperseg // 2, detrend='linear')
-    f = None
+    f = np.fft.rfftfreq(nperseg, dt)            # the frequencies csd returns [Hz]
     Szr = np.empty((nperseg // 2 + 1, 2, 2), complex)
     Sur = np.empty_like(Szr)
     for j in range(2):
         for i in range(2):
-            f, Szr[:, i, j] = signal.csd(r[:, j], z[:, i], **kw)     # E[Z conj(R)]
-            _, Sur[:, i, j] = signal.csd(r[:, j], u[:, i], **kw)
+            Szr[:, i, j] = signal.csd(r[:, j], z[:, i], **kw)[1]     # E[Z conj(R)]
+            Sur[:, i, j] = signal.csd(r[:, j], u[:, i], **kw)[1]
     keep = f > 0
     G = np.linalg.solve(np.swapaxes(Sur[keep], 1, 2), np.swapaxes(Szr[keep], 1, 2))
     segments = 1 + (n - nperseg) // (nperseg - nperseg // 2)
