@@ -13,6 +13,7 @@ The executable spins a ``SingleThreadedExecutor`` (message info needs it, see be
 from __future__ import annotations
 
 import datetime
+import functools
 import signal
 import struct
 import sys
@@ -97,13 +98,16 @@ class RecorderNode(Node):
         output: bag directory (default: parameter ``output``, else :func:`default_output`).
         topics: topic -> type to subscribe at start (default: :data:`CONTRACT_TOPICS`).
         run_data: run description stored in the bag (:func:`hfd_control.bag.run_data.run_data`).
+        intra_process: the :class:`~hfd_control.nodes.intra_process.IntraProcessBus` of the
+            nodes it shares an executor with (``sequence_source='stamp'`` only): their samples
+            come from the bus, and DDS carries none to this recorder (docs/realtime_chain.md).
         node_kwargs: passed to ``rclpy.node.Node`` (``context=...`` in tests).
     """
 
     def __init__(self, *, output: str | None = None, topics: Mapping[str, str] | None = None,
                  run_data: Mapping[str, str] | None = None, node_name: str = 'recorder',
                  sequence_source: str | None = None, rate_hz: float | None = None,
-                 sink: Any = None, **node_kwargs: Any) -> None:
+                 sink: Any = None, intra_process: Any = None, **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
         self.declare_parameter('output', output or '')
         self.declare_parameter('topics', [''])
@@ -124,6 +128,14 @@ class RecorderNode(Node):
             raise ValueError('sequence_source stamp needs rate_hz > 0 [Hz] (parameter or the '
                              'run description)')
         self._dt_ns = round(1e9 / rate) if rate > 0.0 else 0
+        if intra_process is not None and self.sequence_source != 'stamp':
+            raise ValueError('a recorder on the intra-process bus needs sequence_source stamp '
+                             '(the bus passes no rmw message info)')
+        self.intra_process = intra_process
+        # samples from the bus wait here (topic, CDR, receive time [ns]) and are written
+        # flush_every at a time, so the chunk goes out at the same count as without the batch
+        self._batch: list[tuple[str, bytes, int]] = []
+        self._batch_size = int(param('flush_every'))
         path = param('output') or default_output()
         extra = [t for t in param('topics') if t]
         wanted = dict(CONTRACT_TOPICS if topics is None else topics)
@@ -165,8 +177,15 @@ class RecorderNode(Node):
             callback = lambda data, t=topic: self._on_sample(t, data)  # noqa: E731
         else:
             callback = lambda data, t=topic: self._on_unnumbered(t, data)  # noqa: E731
-        self.subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, callback, RECORDER_QOS, raw=True)
+        bus = self.intra_process
+        if bus is not None and topic in SAMPLED_TOPICS:
+            # from the bus: batched (see _batch), written in one go with the lock taken once
+            callback = functools.partial(self._on_bus_sample, topic)
+        entry = bus.subscription(self, callback) if bus is not None else None
+        self.subscriptions_by_topic[topic] = sub = self.create_subscription(
+            cls, topic, callback if entry is None else entry.on_dds, RECORDER_QOS, raw=True)
+        if entry is not None:
+            bus.register(entry, sub)
 
     def discover(self) -> None:
         """Subscribe to new ``/hfd/*`` topics (and those of parameter ``topics``)."""
@@ -188,9 +207,49 @@ class RecorderNode(Node):
 
     def _on_sample(self, topic: str, data: bytes) -> None:
         now = time.time_ns()
-        stamp = stamp_from_cdr(data)
-        k, rest = divmod(stamp, self._dt_ns) if stamp is not None else (-1, 1)
+        if len(data) >= 12 and data[1] == 1:            # stamp_from_cdr, inline (per sample)
+            sec, nanosec = _STAMP.unpack_from(data, 4)
+            k, rest = divmod(sec * 1_000_000_000 + nanosec, self._dt_ns)
+        else:
+            k, rest = -1, 1
         self._write(topic, data, now, now, k + 1 if rest == 0 and k >= 0 else 0)
+
+    def _on_bus_sample(self, topic: str, data: bytes) -> None:
+        batch = self._batch
+        batch.append((topic, data, time.time_ns()))
+        if len(batch) >= self._batch_size:
+            self.write_batch()
+
+    def write_batch(self) -> None:
+        """Write the samples waiting from the bus (in arrival order)."""
+        batch = self._batch
+        if not batch:
+            return
+        entries = batch[:]
+        batch.clear()
+        dt_ns = self._dt_ns
+        records = []
+        for topic, data, now in entries:
+            if len(data) >= 12 and data[1] == 1:
+                sec, nanosec = _STAMP.unpack_from(data, 4)
+                k, rest = divmod(sec * 1_000_000_000 + nanosec, dt_ns)
+            else:
+                k, rest = -1, 1
+            records.append((topic, data, now, now, k + 1 if rest == 0 and k >= 0 else 0))
+        with self._lock:
+            w = self.writer
+            if w.closed:
+                return
+            for record in records:              # a new topic's channel in first-seen order
+                if record[0] not in w.topics:
+                    w.add_topic(record[0], self._types[record[0]], self._offered_qos(record[0]))
+            w.write_many(records)
+            failed = w.failed and not self._error_reported
+            if failed:
+                self._error_reported = True
+        if failed:
+            self.get_logger().error(self.writer.error_line())
+            self.publish_diagnostics()
 
     def _on_unnumbered(self, topic: str, data: bytes) -> None:
         now = time.time_ns()
@@ -216,6 +275,7 @@ class RecorderNode(Node):
         return profiles or [dict(bw.RELIABLE_KEEP_ALL)]
 
     def _flush_due(self) -> None:
+        self.write_batch()
         with self._lock:
             self.writer.flush_if_due()
             failed = self.writer.failed and not self._error_reported
@@ -227,6 +287,7 @@ class RecorderNode(Node):
 
     def diagnostic_status(self) -> DiagnosticStatus:
         """``hfd/recorder``: OK while writing, ERROR after a failed write (with the reason)."""
+        self.write_batch()
         with self._lock:
             w = self.writer
             written = sum(w.counts().values())
@@ -265,11 +326,13 @@ class RecorderNode(Node):
 
     def counts(self) -> dict[str, int]:
         """Messages written per topic so far."""
+        self.write_batch()
         with self._lock:
             return self.writer.counts()
 
     def audit(self) -> dict[str, TopicAudit]:
         """Published/written per topic so far."""
+        self.write_batch()
         with self._lock:
             return self.writer.audit()
 
@@ -293,8 +356,15 @@ class RecorderNode(Node):
             executor.spin_once(timeout_sec=0.01)
         return self.close()
 
+    def destroy_node(self) -> None:
+        """Leave the intra-process bus (if on one), then ``Node.destroy_node``."""
+        if self.intra_process is not None:
+            self.intra_process.leave(self)
+        super().destroy_node()
+
     def close(self) -> dict[str, Any]:
         """Finish the bag, write metadata.yaml (later messages are ignored); returns its info."""
+        self.write_batch()
         with self._lock:
             if self.writer.closed:
                 return {}

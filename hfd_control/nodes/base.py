@@ -41,6 +41,11 @@ class HfdNode(Node):
     ``loop.scenario`` is the scenario and the scenario parameters only document it. Without
     it the node makes the Loop of the scenario its parameters select.
 
+    ``intra_process`` (optional): the :class:`~hfd_control.nodes.intra_process.IntraProcessBus`
+    of the nodes this one shares an executor with; its sampled topics (publishers with
+    ``WRITER_QOS``, raw subscriptions with ``SAMPLED_QOS``) then go from node to node on it, and
+    to DDS only for readers elsewhere (docs/realtime_chain.md).
+
     Parameters: a set request is validated in the on-set callback (ranges, choices,
     read-only; a refused value leaves the old one in effect) and applied in the post-set
     callback (:meth:`apply_parameters`), once rclpy has stored the values.
@@ -48,7 +53,11 @@ class HfdNode(Node):
 
     PARAMS: List[Param] = []
 
-    def __init__(self, name: str, *, loop: Any = None, **kwargs: Any) -> None:
+    def __init__(self, name: str, *, loop: Any = None, intra_process: Any = None,
+                 **kwargs: Any) -> None:
+        #: the :class:`~hfd_control.nodes.intra_process.IntraProcessBus` of the co-located nodes
+        #: (None: every sample over DDS)
+        self.intra_process = intra_process
         super().__init__(name, **kwargs)
         self._params: Dict[str, Param] = {}
         for p in COMMON + self.PARAMS:
@@ -74,6 +83,9 @@ class HfdNode(Node):
                                                m.DIAGNOSTICS_QOS)
         self._sampled_pubs: List[Tuple[str, Any]] = []
         self._inputs: Dict[str, Any] = {}       # sampled topic -> its subscription
+        # sampled topic -> its subscription's matched-writer count (the handle's method: the
+        # rclpy wrapper's ``with handle`` costs 0.8 µs of the 1 µs, on every sample)
+        self._writer_count: Dict[str, Callable[[], int]] = {}
         # fast diagnostics until the first input arrives: plant_sim waits for every node to
         # report its publishers matched (matched/<topic>) before it starts sample 0
         self._diag_fast = self.values['diagnostics_period_s'] > STARTUP_DIAGNOSTICS_PERIOD_S
@@ -156,11 +168,35 @@ class HfdNode(Node):
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
         """``Node.create_subscription``; a sampled-topic subscription is remembered for the
-        one-writer check of :meth:`receive`."""
+        one-writer check of :meth:`receive`, and (raw, with a bus) joins the intra-process
+        hand-off: ``callback`` then gets each co-located writer's sample from the bus once,
+        and DDS samples of other writers as before."""
+        bus = self.intra_process
+        entry = None
+        if bus is not None and qos_profile is m.SAMPLED_QOS and kwargs.get('raw'):
+            entry = bus.subscription(self, callback)
+            callback = entry.on_dds
         sub = super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        if entry is not None:
+            bus.register(entry, sub)
         if qos_profile is m.SAMPLED_QOS:
             self._inputs[topic] = sub
+            self._writer_count[topic] = sub.handle.get_publisher_count
         return sub
+
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        """``Node.create_publisher``; with a bus, a sampled-topic writer (``WRITER_QOS``) is a
+        :class:`~hfd_control.nodes.intra_process.BusPublisher`."""
+        pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        if self.intra_process is not None and qos_profile is m.WRITER_QOS:
+            return self.intra_process.publisher(self, pub)
+        return pub
+
+    def destroy_node(self) -> None:
+        """Leave the intra-process bus, then ``Node.destroy_node``."""
+        if self.intra_process is not None:
+            self.intra_process.leave(self)
+        super().destroy_node()
 
     def sampled_input(self, topic: str, codec: Any,
                       on_sample: Callable[[int, Tuple[float, ...]], None]) -> Any:
@@ -181,8 +217,9 @@ class HfdNode(Node):
         (logged, counted) for its content, its stamp, or because its topic has more than one
         writer (``foreign_writer``: every sampled topic of the contract has exactly one; a
         sample of a second writer is seen while both are matched, 0.7 µs per check)."""
-        sub = self._inputs.get(topic)
-        if sub is not None and sub.get_publisher_count() > 1:
+        writers = self._writer_count.get(topic)
+        if writers is not None and writers() > 1:
+            sub = self._inputs[topic]
             self.reject(topic, 'foreign_writer')
             if not self.counters.state.startswith('refusing'):
                 self.counters.state = (f'refusing {topic}: {sub.get_publisher_count()} writers '
