@@ -26,6 +26,13 @@ bus:
   sdo_timeout_s: 0.5        # [s] per SDO transfer at start-up
   tpdo_timeout_s: 0.05      # [s] wall time to wait for all TPDOs after a SYNC
   heartbeat_ms: 0           # drive producer heartbeat 0x1017 [ms]; 0 = off
+  # master-loss watchdog (docs/real_drives.md): the master sends its heartbeat (0x700 + id)
+  # every master_heartbeat_ms; each drive consumes it (0x1016) and, when none came for
+  # consumer_heartbeat_ms, reacts as 0x6007 says (3 = quick stop: torque 0)
+  master_node_id: 127
+  master_heartbeat_ms: 10   # [ms]; 0 = no watchdog (the drive keeps its last torque!)
+  consumer_heartbeat_ms: 25 # [ms] > master_heartbeat_ms; torque 0 <= 25 ms + 1 cycle after
+  abort_connection_option: 3  # 0x6007: 0 none, 1 fault, 2 disable voltage, 3 quick stop
 
 axes:
   screw_drive:              # u1, z1: Kollmorgen AKM33H on the Roh'lix traction screw (thesis)

@@ -9,10 +9,18 @@ Start-up (:meth:`Cia402Master.configure`), per drive, in NMT pre-operational:
 3. PDO mapping (CiA 301 sequence via :meth:`canopen.pdo.PdoMap.save`): RPDO1 = controlword
    0x6040 + target torque 0x6071; TPDO1 = statusword 0x6041 + position actual 0x6064; TPDO2 =
    velocity actual 0x606C + torque actual 0x6077; all synchronous (transmission type 1);
-4. NMT start (operational).
+4. master-loss watchdog: consumer heartbeat 0x1016 sub 1 = ``master_node_id << 16 |
+   consumer_heartbeat_ms`` and abort connection option code 0x6007 (``bus`` section of the
+   units file; default 3 = quick stop); the master then produces its own heartbeat (COB-ID
+   0x700 + ``master_node_id``, state operational, every ``master_heartbeat_ms``) on a python-can
+   periodic task, so a drive stops by itself when this process dies;
+5. NMT start (operational).
 
 One cycle (:meth:`Cia402Master.exchange`): send RPDO1 of every drive, send SYNC, wait (bounded)
 for TPDO1 and TPDO2 of every drive. The SYNC is produced here, so the driver owns the cycle.
+The cycle allocates no CAN message: the RPDO and SYNC frames are built once and their data
+rewritten in place; TPDOs are taken raw from the network's subscriptions (canopen's own PDO
+decoding, ~20 % of the driver's samples in a py-spy profile, is unsubscribed).
 """
 from __future__ import annotations
 
@@ -20,10 +28,12 @@ import logging
 import threading
 from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
+import can
 import canopen
 
 from . import od as objects
 from .errors import BusError
+from .udp_bus import open_bus
 from .units import Cia402Config
 
 logger = logging.getLogger(__name__)
@@ -70,17 +80,19 @@ class Cia402Master:
         self.network.NOTIFIER_CYCLE = 0.05      # [s] bounds the wait of disconnect()
         self.nodes: List[canopen.RemoteNode] = []
         self._cond = threading.Condition()
-        self._pending: Dict[Tuple[int, int], bytes] = {}
+        self._pending: Dict[int, bytes] = {}
         self._expected = 0
         self._rpdo = []
+        self._rpdo_msgs: List[can.Message] = []
+        self._sync_msg = can.Message(arbitration_id=0x80, is_extended_id=False, dlc=0)
+        self._keys: List[Tuple[int, int]] = []
+        self._heartbeat = None
         self.connected = False
 
     # -- start-up ---------------------------------------------------------------------------
     def connect(self) -> None:
-        kw = dict(interface=self.interface, channel=self.channel)
-        if self.interface not in ('virtual', 'socketcan'):
-            kw['bitrate'] = self.config.bus.bitrate
-        self.network.connect(**kw)
+        self.network.bus = open_bus(self.interface, self.channel, self.config.bus.bitrate)
+        self.network.connect()
         self.connected = True
         eds = self.config.bus.eds_file
         for axis in self.config.axes:
@@ -132,8 +144,31 @@ class Cia402Master:
                 # optional in cyclic synchronous torque mode on many drives
                 logger.warning('node %d: 0x60C2 not written (%s)', node.id, exc)
             self._configure_pdos(node)
+            self._configure_watchdog(node)
         self._expected = 2 * len(self.nodes)
+        self._start_heartbeat()
         self.network.nmt.state = 'OPERATIONAL'
+
+    def _configure_watchdog(self, node) -> None:
+        """0x1016 (consume the master's heartbeat) and 0x6007 (what to do when it stops)."""
+        bus = self.config.bus
+        if not bus.master_heartbeat_ms:
+            return
+        value = (bus.master_node_id << 16) | bus.consumer_heartbeat_ms
+        try:
+            node.sdo[objects.CONSUMER_HEARTBEAT][1].raw = value
+        except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+            raise BusError(f'node {node.id}: SDO write 0x1016 sub 1 = 0x{value:08X} failed: '
+                           f'{exc}') from None
+        self._sdo_write(node, objects.ABORT_CONNECTION_OPTION, bus.abort_connection_option)
+
+    def _start_heartbeat(self) -> None:
+        bus = self.config.bus
+        if not bus.master_heartbeat_ms or self._heartbeat is not None:
+            return
+        # NMT state byte 0x05 = operational (CiA 301 heartbeat protocol)
+        self._heartbeat = self.network.send_periodic(0x700 + bus.master_node_id, b'\x05',
+                                                     bus.master_heartbeat_ms * 1e-3)
 
     def _configure_pdos(self, node) -> None:
         try:
@@ -158,15 +193,23 @@ class Cia402Master:
         except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
             raise BusError(f'node {node.id}: writing the PDO mapping failed: {exc}') from None
         for tpdo_no in (1, 2):
-            node.tpdo[tpdo_no].add_callback(self._on_tpdo)
+            pdo_map = node.tpdo[tpdo_no]
+            self.network.unsubscribe(pdo_map.cob_id, pdo_map.on_message)
+            self.network.subscribe(pdo_map.cob_id, self._on_tpdo)
+            self._keys.append((node.id, pdo_map.cob_id))
         self._rpdo.append(node.rpdo[1])
+        self._rpdo_msgs.append(can.Message(arbitration_id=node.rpdo[1].cob_id,
+                                           is_extended_id=False, data=bytearray(4)))
 
     # -- cycle ------------------------------------------------------------------------------
-    def _on_tpdo(self, pdo_map) -> None:
+    def _on_tpdo(self, can_id, data, timestamp) -> None:
         with self._cond:
-            self._pending[(pdo_map.cob_id & 0x7F, pdo_map.cob_id & 0xF80)] = bytes(pdo_map.data)
+            self._pending[can_id] = data
             if len(self._pending) >= self._expected:
                 self._cond.notify_all()
+
+    def _complete(self) -> bool:
+        return len(self._pending) >= self._expected
 
     def exchange(self, controlwords: Sequence[int], torques: Sequence[int],
                  timeout_s: Optional[float] = None) -> Optional[List[DriveFeedback]]:
@@ -177,25 +220,28 @@ class Cia402Master:
         carry no SYNC counter): keep the timeout well above the bus round trip."""
         with self._cond:
             self._pending.clear()
-        for rpdo, cw, torque in zip(self._rpdo, controlwords, torques):
-            rpdo.data[0:4] = (int(cw) & 0xFFFF).to_bytes(2, 'little') + \
-                int(torque).to_bytes(2, 'little', signed=True)
-            rpdo.transmit()
-        self.network.sync.transmit()
+        send = self.network.bus.send
+        for msg, cw, torque in zip(self._rpdo_msgs, controlwords, torques):
+            data = msg.data
+            data[0:2] = (int(cw) & 0xFFFF).to_bytes(2, 'little')
+            data[2:4] = int(torque).to_bytes(2, 'little', signed=True)
+            send(msg)
+        send(self._sync_msg)
         with self._cond:
-            ok = self._cond.wait_for(lambda: len(self._pending) >= self._expected,
-                                     timeout=timeout_s or self.config.bus.tpdo_timeout_s)
-            if not ok:
-                return None
-            frames = dict(self._pending)
-        out = []
-        for node in self.nodes:
-            t1, t2 = frames[(node.id, 0x180)], frames[(node.id, 0x280)]
-            out.append(DriveFeedback(
-                statusword=int.from_bytes(t1[0:2], 'little'),
-                position=int.from_bytes(t1[2:6], 'little', signed=True),
-                velocity=int.from_bytes(t2[0:4], 'little', signed=True),
-                torque=int.from_bytes(t2[4:6], 'little', signed=True)))
+            if not self._complete():
+                ok = self._cond.wait_for(self._complete,
+                                         timeout=timeout_s or self.config.bus.tpdo_timeout_s)
+                if not ok:
+                    return None
+            frames = self._pending
+            out = []
+            for node_id, cob in self._keys[::2]:
+                t1, t2 = frames[cob], frames[cob + 0x100]
+                out.append(DriveFeedback(
+                    statusword=int.from_bytes(t1[0:2], 'little'),
+                    position=int.from_bytes(t1[2:6], 'little', signed=True),
+                    velocity=int.from_bytes(t2[0:4], 'little', signed=True),
+                    torque=int.from_bytes(t2[4:6], 'little', signed=True)))
         return out
 
     def shutdown(self) -> None:
@@ -208,9 +254,13 @@ class Cia402Master:
             self.network.nmt.state = 'PRE-OPERATIONAL'
         except Exception:  # noqa: BLE001 - the bus may already be gone
             pass
+        if self._heartbeat is not None:
+            self._heartbeat.stop()
+            self._heartbeat = None
         self.network.disconnect()
         self.connected = False
         # a later configure() (lifecycle cleanup -> configure) starts from a fresh network
         self.network = canopen.Network()
         self.network.NOTIFIER_CYCLE = 0.05
         self.nodes, self._rpdo, self._expected = [], [], 0
+        self._rpdo_msgs, self._keys = [], []

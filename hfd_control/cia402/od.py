@@ -17,6 +17,7 @@ DEVICE_TYPE = 0x1000             # UNSIGNED32, 0x00020192 for a CiA 402 servo dr
 ERROR_REGISTER = 0x1001          # UNSIGNED8
 COB_ID_SYNC = 0x1005             # UNSIGNED32
 COMM_CYCLE_PERIOD = 0x1006       # UNSIGNED32 [µs]
+CONSUMER_HEARTBEAT = 0x1016      # ARRAY of UNSIGNED32: sub1 = producer id << 16 | time [ms]
 PRODUCER_HEARTBEAT = 0x1017      # UNSIGNED16 [ms]
 RPDO_COMM = 0x1400               # 0x1400..0x1403 RPDO communication parameter
 RPDO_MAP = 0x1600                # 0x1600..0x1603 RPDO mapping parameter
@@ -24,6 +25,7 @@ TPDO_COMM = 0x1800               # 0x1800..0x1803 TPDO communication parameter
 TPDO_MAP = 0x1A00                # 0x1A00..0x1A03 TPDO mapping parameter
 
 # -- CiA 402 drive profile objects ---------------------------------------------------------
+ABORT_CONNECTION_OPTION = 0x6007  # INTEGER16: reaction to a lost master (heartbeat, ...)
 ERROR_CODE = 0x603F              # UNSIGNED16, last error (EMCY code)
 CONTROLWORD = 0x6040             # UNSIGNED16
 STATUSWORD = 0x6041              # UNSIGNED16
@@ -37,6 +39,15 @@ MAX_TORQUE = 0x6072              # UNSIGNED16 [per mille of 0x6076]
 MOTOR_RATED_TORQUE = 0x6076      # UNSIGNED32 [mN m], [mN] for a linear motor
 TORQUE_ACTUAL = 0x6077           # INTEGER16 [per mille of 0x6076]
 INTERPOLATION_TIME_PERIOD = 0x60C2  # RECORD: sub1 UNSIGNED8 value, sub2 INTEGER8 exponent [s]
+
+#: 0x6007 values (CiA 402): what a drive in *operation enabled* does when the connection to the
+#: master is lost (here: its heartbeat, watched through 0x1016).
+ABORT_NO_ACTION = 0
+ABORT_FAULT = 1                  # fault signal: fault reaction, then *fault*
+ABORT_DISABLE_VOLTAGE = 2        # controlword "disable voltage": power stage off
+ABORT_QUICK_STOP = 3             # controlword "quick stop": torque 0, quick stop active
+ABORT_OPTIONS = (ABORT_NO_ACTION, ABORT_FAULT, ABORT_DISABLE_VOLTAGE, ABORT_QUICK_STOP)
+HEARTBEAT_ERROR_CODE = 0x8130    # EMCY / 0x603F code "life guard error or heartbeat error"
 
 MODE_CYCLIC_SYNC_TORQUE = 10     # 0x6060 value of cyclic synchronous torque mode (CST)
 DEVICE_TYPE_SERVO = 0x00020192   # 0x1000: profile 402, servo drive
@@ -87,6 +98,8 @@ def build_object_dictionary() -> odlib.ObjectDictionary:
             _var('COB-ID SYNC', COB_ID_SYNC, 0, UNSIGNED32, 'rw', 0x80),
             _var('Communication cycle period', COMM_CYCLE_PERIOD, 0, UNSIGNED32),
             _var('Producer heartbeat time', PRODUCER_HEARTBEAT, 0, UNSIGNED16),
+            _var('Abort connection option code', ABORT_CONNECTION_OPTION, 0, INTEGER16, 'rw',
+                 ABORT_FAULT),
             _var('Error code', ERROR_CODE, 0, UNSIGNED16, 'ro'),
             _var('Controlword', CONTROLWORD, 0, UNSIGNED16),
             _var('Statusword', STATUSWORD, 0, UNSIGNED16, 'ro'),
@@ -108,6 +121,11 @@ def build_object_dictionary() -> odlib.ObjectDictionary:
     ip.add_member(_var('Interpolation time index', INTERPOLATION_TIME_PERIOD, 2, INTEGER8,
                        'rw', -3))
     od.add_object(ip)
+    hb = odlib.ODRecord('Consumer heartbeat time', CONSUMER_HEARTBEAT)
+    hb.add_member(_var('Highest sub-index supported', CONSUMER_HEARTBEAT, 0, UNSIGNED8,
+                       'const', 1))
+    hb.add_member(_var('Consumer heartbeat time 1', CONSUMER_HEARTBEAT, 1, UNSIGNED32))
+    od.add_object(hb)
     for n in range(4):
         od.add_object(_pdo_comm(f'RPDO{n + 1} communication parameter', RPDO_COMM + n))
         od.add_object(_pdo_map(f'RPDO{n + 1} mapping parameter', RPDO_MAP + n))

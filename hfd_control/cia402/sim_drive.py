@@ -26,20 +26,56 @@ margins with it (see ``config/scenarios/cia402_*.yaml``).
 
 Measurements are quantised as the encoders are (floor of position / resolution), forces as the
 drive is (per mille of the rated torque): that is the only difference from ``plant_sim``.
+
+That is the ``DriveClock.SYNC`` clock, the lock-step mode of the in-process tests. With
+``DriveClock.FREE`` the drives run as drives do (:mod:`hfd_control.cia402.sim_drives` runs
+them in their own process): :meth:`SimulatedDrivePair.tick`, called on the drives' own
+real-time clock, integrates the plant over one sample with the torque *last* set, whether or
+not a SYNC came; a SYNC only latches the new controlword / target torque and samples the
+encoders for the TPDOs.
+
+**Master-loss watchdog** (CiA 301 0x1016, CiA 402 0x6007): each drive consumes the heartbeat
+of the producer named in its 0x1016 sub 1 (``producer id << 16 | time [ms]``). Monitoring
+starts with the first heartbeat received; when none came for the consumer time, a drive in
+*operation enabled* reacts as its abort connection option code 0x6007 says (1 fault, 2 disable
+voltage, 3 quick stop; 0 nothing), sets 0x603F = 0x8130 (heartbeat error) and applies torque
+0 from that instant. The check runs on every :meth:`SimulatedDrivePair.tick` (free clock only:
+in SYNC mode nothing moves without the master anyway).
 """
 from __future__ import annotations
 
+import enum
 import threading
-from typing import Dict, List, Optional, Sequence, Tuple
+import time
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import canopen
 import numpy as np
 
 from . import od as objects
-from .state_machine import DriveStateMachine
+from .state_machine import (CW_DISABLE_VOLTAGE, CW_QUICK_STOP, DriveState,
+                            DriveStateMachine)
+from .udp_bus import open_bus
 from .units import AxisUnits, Cia402Config
 
 INJECTED_ERROR_CODE = 0x2310        # CiA 402 EMCY code "continuous over-current", for tests
+
+
+class DriveClock(enum.Enum):
+    """What advances the simulated plant."""
+
+    SYNC = 'sync'       # one sample per SYNC (lock-step: the master steps the drives)
+    FREE = 'free'       # the drives' own clock (tick): the last torque holds between SYNCs
+
+
+class DriveEvent(NamedTuple):
+    """Something a drive did on its own (for the fault drill's timing)."""
+
+    t_monotonic: float          # [s] CLOCK_MONOTONIC (the same clock in every process)
+    drive: str                  # axis name
+    what: str                   # e.g. 'heartbeat lost: quick stop, torque 0'
+    velocity_m_s: float         # [m/s] ż of that drive's mass at that instant
+
 
 _LIVE = (objects.STATUSWORD, objects.POSITION_ACTUAL, objects.VELOCITY_ACTUAL,
          objects.TORQUE_ACTUAL, objects.MODES_OF_OPERATION_DISPLAY, objects.ERROR_CODE)
@@ -152,6 +188,34 @@ class SimulatedDrive:
         self.error_code = error_code
         self.machine.raise_fault()
 
+    # -- master-loss watchdog (0x1016 / 0x6007) ------------------------------------------------
+    def consumer_heartbeat(self) -> Tuple[int, float]:
+        """``(producer node id, consumer time [s])`` from 0x1016 sub 1; time 0 = off."""
+        raw = self._int(objects.CONSUMER_HEARTBEAT, 1)
+        return (raw >> 16) & 0x7F, (raw & 0xFFFF) * 1e-3
+
+    def on_connection_lost(self) -> Optional[str]:
+        """React to a lost master as 0x6007 says; returns what was done (None: nothing)."""
+        if self.machine.state is not DriveState.OPERATION_ENABLED:
+            return None
+        option = self._int(objects.ABORT_CONNECTION_OPTION, signed=True)
+        if option == objects.ABORT_NO_ACTION:
+            return None
+        self.error_code = objects.HEARTBEAT_ERROR_CODE
+        if option == objects.ABORT_FAULT:
+            self.machine.raise_fault()
+            what = 'fault'
+        elif option == objects.ABORT_DISABLE_VOLTAGE:
+            self.machine.apply(CW_DISABLE_VOLTAGE)
+            what = 'disable voltage'
+        else:
+            self.machine.apply(CW_QUICK_STOP)
+            what = 'quick stop'
+        # the master is gone: what it last wrote must not re-enable the drive
+        self.node.set_data(objects.CONTROLWORD, 0, CW_QUICK_STOP.to_bytes(2, 'little'))
+        self.torque_per_mille = 0
+        return what + ', torque 0'
+
 
 class SimulatedDrivePair:
     """Screw drive + linear motor slaves on one bus, moving one :class:`TwoMassPlant`.
@@ -163,8 +227,10 @@ class SimulatedDrivePair:
 
     def __init__(self, config: Cia402Config, plant, disturbance: Optional[Sequence[float]] = None,
                  interface: str = 'virtual', channel: Optional[str] = None,
-                 initial_counts: Tuple[int, int] = (123456, -654321)):
+                 initial_counts: Tuple[int, int] = (123456, -654321),
+                 clock: DriveClock = DriveClock.SYNC):
         self.config = config
+        self.clock = DriveClock(clock)
         self.plant = plant
         self.disturbance = None if disturbance is None else np.asarray(disturbance, float)
         self.interface = interface
@@ -180,9 +246,21 @@ class SimulatedDrivePair:
         self.lock = threading.Lock()
         self.record = True
         self._last_z = (0.0, 0.0, 0.0, 0.0)
+        self.heartbeats: Dict[int, float] = {}      # producer id -> last heartbeat [s]
+        self._lost: Dict[str, bool] = {}             # drive name -> reacted to this loss
+        self.events: List[DriveEvent] = []
+        self.ticks = 0
 
-    def start(self) -> 'SimulatedDrivePair':
-        self.network.connect(interface=self.interface, channel=self.channel)
+    def start(self, notifier: bool = True) -> 'SimulatedDrivePair':
+        """Open the bus and boot the drives. ``notifier`` False: no python-can notifier
+        thread; the caller feeds received frames to :meth:`dispatch` (one thread)."""
+        self.network.bus = open_bus(self.interface, self.channel, self.config.bus.bitrate)
+        if notifier:
+            self.network.connect()
+        own = {d.node.id for d in self.drives}
+        for node_id in range(1, 128):
+            if node_id not in own:
+                self.network.subscribe(0x700 + node_id, self._on_heartbeat)
         for drive in self.drives:
             self.network.add_node(drive.node)
             drive.node.nmt.send_command(0x81)     # boot-up message (0x700 + id)
@@ -195,6 +273,10 @@ class SimulatedDrivePair:
 
     def stop(self) -> None:
         self.network.disconnect()
+
+    def dispatch(self, msg) -> None:
+        """Hand one received frame to the CANopen stack (``start(notifier=False)``)."""
+        self.network.notify(msg.arbitration_id, msg.data, msg.timestamp)
 
     def __enter__(self):
         return self.start()
@@ -209,6 +291,49 @@ class SimulatedDrivePair:
         """Make drive ``name`` enter its fault reaction at the next SYNC (as an over-current)."""
         with self.lock:
             self.drive(name).inject_fault(error_code)
+
+    # -- the drives' own clock (DriveClock.FREE) -----------------------------------------------
+    def tick(self, now: Optional[float] = None) -> None:
+        """One sample of the drives' clock: the master-loss watchdog, then the plant over ``dt``
+        with the torque last set (ZOH), as a drive that keeps its target between SYNCs."""
+        now = time.monotonic() if now is None else now
+        with self.lock:
+            self.ticks += 1
+            self._watch_master(now)
+            f1, f2 = self.drives[0].force_N, self.drives[1].force_N
+            d = self.disturbance
+            if self.running and (d is None or self.n < len(d)):
+                self.plant.update(f1, f2, 0.0 if d is None else float(d[self.n]))
+                if self.record:
+                    self.forces_N.append((f1, f2))
+                self.n += 1
+            elif not self.running and all(dr.machine.torque_enabled for dr in self.drives):
+                self.running = True
+            if d is None or self.n < len(d):
+                self._last_z = self.plant.output()
+
+    def _on_heartbeat(self, can_id, data, timestamp) -> None:
+        self.heartbeats[can_id & 0x7F] = time.monotonic()
+
+    def _watch_master(self, now: float) -> None:
+        for drive in self.drives:
+            producer, timeout_s = drive.consumer_heartbeat()
+            last = self.heartbeats.get(producer)
+            if timeout_s <= 0 or last is None:
+                continue                        # off, or monitoring not started yet
+            name = drive.axis.name
+            if now - last <= timeout_s:
+                self._lost[name] = False
+                continue
+            if self._lost.get(name):
+                continue
+            self._lost[name] = True
+            what = drive.on_connection_lost()
+            if what is not None:
+                v = self._last_z[2] if drive is self.drives[0] else self._last_z[3]
+                self.events.append(DriveEvent(
+                    now, name, f'heartbeat of node {producer} lost for {timeout_s * 1e3:g} ms: '
+                    f'{what}', v))
 
     # -- bus callbacks (canopen notifier thread) ---------------------------------------------
     def _on_rpdo(self, can_id, data, timestamp) -> None:
@@ -230,6 +355,14 @@ class SimulatedDrivePair:
                 if drive.pdo_dirty:
                     drive.parse_pdos()
                 drive.on_sync()
+            if self.clock is DriveClock.FREE:
+                z1, z2, dz1, dz2 = self._last_z
+                self.drives[0].measure(z1, dz1)
+                self.drives[1].measure(z2, dz2)
+                frames = [f for drive in active for f in drive.tpdo_frames(self.sync_count)]
+                for cob_id, payload in frames:
+                    self.network.send_message(cob_id, payload)
+                return
             f1, f2 = self.drives[0].force_N, self.drives[1].force_N
             d = self.disturbance
             if self.running and (d is None or self.n < len(d)):

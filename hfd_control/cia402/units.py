@@ -145,6 +145,26 @@ class BusConfig:
     sdo_timeout_s: float = 0.5      # [s] per SDO transfer during start-up
     tpdo_timeout_s: float = 0.05    # [s] wall time to wait for the TPDOs after a SYNC
     heartbeat_ms: int = 0           # drive producer heartbeat 0x1017 [ms], 0 = off
+    master_node_id: int = 127       # node id of this master's heartbeat (COB-ID 0x700 + id)
+    master_heartbeat_ms: int = 10   # [ms] period of the master's heartbeat; 0 = no watchdog
+    consumer_heartbeat_ms: int = 25  # [ms] 0x1016: a drive reacts when none came for this long
+    abort_connection_option: int = 3  # 0x6007: 0 none, 1 fault, 2 disable voltage, 3 quick stop
+
+    def __post_init__(self):
+        def whole(name, lo, hi):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
+                raise UnitsConfigError(f'bus.{name} must be an integer {lo}..{hi}, got {v!r}')
+        whole('master_node_id', 1, 127)
+        whole('master_heartbeat_ms', 0, 65535)
+        whole('consumer_heartbeat_ms', 0, 65535)
+        whole('abort_connection_option', 0, 3)
+        if self.master_heartbeat_ms and not \
+                self.consumer_heartbeat_ms > self.master_heartbeat_ms:
+            raise UnitsConfigError(
+                f'bus.consumer_heartbeat_ms ({self.consumer_heartbeat_ms}) must be greater than '
+                f'bus.master_heartbeat_ms ({self.master_heartbeat_ms}): a drive would stop '
+                f'between two heartbeats of a live master')
 
 
 @dataclass(frozen=True)

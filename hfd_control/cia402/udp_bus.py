@@ -1,0 +1,133 @@
+"""A python-can bus between processes over UDP on 127.0.0.1 only (interface ``hfd_udp``).
+
+Why not python-can's ``udp_multicast``: it joins its group with ``INADDR_ANY`` and sends with
+hop limit 1 through the interface of the default route (here ``eth0``; ``lo`` has no MULTICAST
+flag), so its frames leave the machine onto the local network segment. CAN between the driver
+and the simulated drives must stay on this machine, so this bus uses unicast datagrams to
+127.0.0.1 only (the address is fixed in the code, not configurable).
+
+A *segment* is ``SLOTS`` consecutive UDP ports starting at the channel's port (``'47000'``):
+each bus binds the first free slot port and sends every frame to the other slots, so up to
+``SLOTS`` processes (driver, drives, a monitor) share one broadcast medium as on a CAN wire.
+A frame is 16 bytes: arbitration id + flags (``<I``: bit 31 extended, bit 30 remote), DLC,
+3 bytes padding, 8 data bytes. As on CAN, a bus does not receive its own frames.
+
+``socketcan`` with ``vcan`` is the other cross-process choice where the kernel has it (this
+container has no ``can``/``vcan`` module: see docs/real_drives.md).
+"""
+from __future__ import annotations
+
+import errno
+import select
+import socket
+import struct
+import time
+from typing import List, Optional, Tuple
+
+import can
+
+from .errors import BusError
+
+INTERFACE = 'hfd_udp'
+HOST = '127.0.0.1'          # loopback only: never another address
+SLOTS = 4                   # processes per segment
+_FRAME = struct.Struct('<IB3x8s')
+_EXTENDED = 1 << 31
+_REMOTE = 1 << 30
+
+
+def parse_channel(channel) -> int:
+    """The segment's first UDP port from ``channel`` ('47000' or 47000), 1024..65535-SLOTS."""
+    try:
+        port = int(str(channel).strip())
+    except ValueError:
+        raise BusError(f"{INTERFACE} channel must be a UDP port number (e.g. '47000'), "
+                       f'got {channel!r}') from None
+    if not 1024 <= port <= 65535 - SLOTS:
+        raise BusError(f'{INTERFACE} channel must be a port 1024..{65535 - SLOTS}, got {port}')
+    return port
+
+
+class LoopbackUdpBus(can.BusABC):
+    """python-can bus over UDP datagrams on 127.0.0.1 (see the module docstring)."""
+
+    def __init__(self, channel='47000', **kwargs):
+        self._base = parse_channel(channel)
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self.slot = -1
+        for slot in range(SLOTS):
+            try:
+                self._sock.bind((HOST, self._base + slot))
+            except OSError as exc:
+                if exc.errno != errno.EADDRINUSE:
+                    self._sock.close()
+                    raise
+                continue
+            self.slot = slot
+            break
+        if self.slot < 0:
+            self._sock.close()
+            raise BusError(f'{INTERFACE} segment {self._base}: all {SLOTS} slot ports '
+                           f'{self._base}..{self._base + SLOTS - 1} on {HOST} are taken')
+        self._peers: List[Tuple[str, int]] = [(HOST, self._base + s) for s in range(SLOTS)
+                                              if s != self.slot]
+        self._sock.setblocking(False)
+        self.channel_info = f'{INTERFACE} {HOST}:{self._base} slot {self.slot}'
+        super().__init__(channel=channel, **kwargs)
+
+    def fileno(self) -> int:
+        return self._sock.fileno()
+
+    def encode(self, msg: can.Message) -> bytes:
+        head = msg.arbitration_id | (_EXTENDED if msg.is_extended_id else 0) | \
+            (_REMOTE if msg.is_remote_frame else 0)
+        return _FRAME.pack(head, msg.dlc, bytes(msg.data))
+
+    def send(self, msg: can.Message, timeout: Optional[float] = None) -> None:
+        self.send_raw(self.encode(msg))
+
+    def send_raw(self, frame: bytes) -> None:
+        """Send one encoded frame (:meth:`encode`) to every other slot of the segment."""
+        sendto = self._sock.sendto
+        for peer in self._peers:
+            try:
+                sendto(frame, peer)
+            except ConnectionRefusedError:   # an empty slot answered ICMP port unreachable
+                pass
+
+    def _recv_internal(self, timeout: Optional[float]):
+        try:
+            data = self._sock.recv(64)
+        except BlockingIOError:
+            if timeout == 0:
+                return None, False
+            ready, _, _ = select.select([self._sock], [], [], timeout)
+            if not ready:
+                return None, False
+            try:
+                data = self._sock.recv(64)
+            except BlockingIOError:
+                return None, False
+        except ConnectionRefusedError:
+            return None, False
+        head, dlc, payload = _FRAME.unpack(data)
+        msg = can.Message(timestamp=time.time(), arbitration_id=head & 0x1FFFFFFF,
+                          is_extended_id=bool(head & _EXTENDED),
+                          is_remote_frame=bool(head & _REMOTE), dlc=dlc,
+                          data=payload[:dlc], channel=self.channel_info)
+        return msg, False
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        self._sock.close()
+
+
+def open_bus(interface: str, channel, bitrate: Optional[int] = None) -> can.BusABC:
+    """A python-can bus: :class:`LoopbackUdpBus` for ``hfd_udp``, else ``can.Bus``."""
+    if interface == INTERFACE:
+        return LoopbackUdpBus(channel)
+    kw = dict(interface=interface, channel=channel)
+    if bitrate and interface not in ('virtual', 'socketcan'):
+        kw['bitrate'] = bitrate
+    return can.Bus(**kw)
