@@ -56,3 +56,17 @@ safety:
   following_error_m: 0.0002 # [m] |y_d - z2| above 200 µm -> quick stop, latched fault
   reject_factor: 1.5        # |u| above 1.5 x force_limit_N -> command rejected, latched fault
   max_missed_tpdo: 3        # consecutive cycles without drive feedback -> latched fault
+
+cycle:                      # free-running cycle (lockstep: false): fault policy, diagnostics
+  # off by default (0): on this shared 2-core machine the Python chain is late in bursts;
+  # on a machine that holds its period set e.g. 10 and 5 (docs/real_drives.md)
+  max_consecutive_late: 0   # cycles in a row that found the previous sample's command missing
+                            # -> CYCLE_TIMING fault (torque 0, quick stop); 0 = off
+  max_consecutive_missed: 0 # periods in a row in which no cycle ran -> CYCLE_TIMING; 0 = off
+  # /diagnostics levels (per cent of the period), as controller_manager's thresholds
+  periodicity_mean_error_warn_pct: 5.0
+  periodicity_mean_error_error_pct: 10.0
+  periodicity_std_warn_pct: 10.0
+  periodicity_std_error_pct: 25.0
+  execution_time_mean_warn_pct: 50.0
+  execution_time_mean_error_pct: 80.0

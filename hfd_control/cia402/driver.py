@@ -7,6 +7,7 @@ each drive → SYNC → feedback of the next sample.
 """
 from __future__ import annotations
 
+import threading
 from typing import NamedTuple, Optional, Tuple
 
 from .errors import StateMachineError
@@ -48,6 +49,9 @@ class Cia402Driver:
         self.supervisor = SafetySupervisor(
             config.safety, (config.screw_drive.force_limit_N, config.linear_motor.force_limit_N))
         self.k = -1
+        #: held around every supervisor call when a cycle thread runs (HardwareCycle) while
+        #: message callbacks submit commands on another thread
+        self.lock = threading.Lock()
         self.feedback: Optional[Feedback] = None
         self.last_output: Optional[CycleOutput] = None
         self.last_controlwords: Tuple[int, int] = (CW_DISABLE_VOLTAGE, CW_DISABLE_VOLTAGE)
@@ -126,7 +130,8 @@ class Cia402Driver:
         when the TPDOs did not come within ``feedback_timeout_s``, default the bus's)."""
         fb = self.feedback
         z2 = fb.position_m[1] if fb is not None else None
-        out = self.supervisor.cycle(self.k, z2, fb.fault if fb is not None else False)
+        with self.lock:
+            out = self.supervisor.cycle(self.k, z2, fb.fault if fb is not None else False)
         self.last_output = out
         cws = []
         for s in self._states:

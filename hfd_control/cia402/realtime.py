@@ -82,8 +82,8 @@ def _mlockall() -> None:
 
 
 def apply_realtime(request: RealtimeRequest) -> RealtimeGrant:
-    """Apply ``request`` to the calling process (all its threads for affinity and memory; the
-    scheduling class to the calling thread, which should be the cycle's)."""
+    """Apply ``request`` to the calling process: affinity, memory and the scheduling class
+    to all its threads (``/proc/self/task``); threads started later inherit them."""
     grant = RealtimeGrant()
     if request.cpus:
         try:
@@ -95,11 +95,19 @@ def apply_realtime(request: RealtimeRequest) -> RealtimeGrant:
     except OSError:
         pass
     if request.priority:
+        # every thread of the process (the bus notifier's too), and those started later
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(request.priority))
-        except OSError as exc:
-            grant.refused.append(f'SCHED_FIFO priority {request.priority}: {exc.strerror} '
-                                 f'(needs CAP_SYS_NICE or an rtprio limit, ulimit -r)')
+            tids = [int(t) for t in os.listdir('/proc/self/task')]
+        except OSError:
+            tids = [0]
+        param = os.sched_param(request.priority)
+        for tid in tids:
+            try:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+            except OSError as exc:
+                grant.refused.append(f'SCHED_FIFO priority {request.priority} (thread {tid}): '
+                                     f'{exc.strerror} (needs CAP_SYS_NICE or ulimit -r)')
+                break
     try:
         policy = os.sched_getscheduler(0)
         grant.sched = {os.SCHED_FIFO: 'SCHED_FIFO', os.SCHED_RR: 'SCHED_RR'}.get(

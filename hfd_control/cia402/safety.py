@@ -17,6 +17,7 @@ fault                  condition                                                
 ``FEEDBACK_LOST``      no TPDO from a drive for ``max_missed_tpdo`` cycles             N
 ``BUS_ERROR``          the bus raised in a cycle (python-can, canopen, OS error)       0 (same)
 ``FOREIGN_WRITER``     a second writer of the force command (the node's check)         1
+``CYCLE_TIMING``       N late commands / missed periods in a row (``cycle`` policy)     0 (same)
 =====================  ============================================================  ==========
 
 ("zero after" counts cycles from the cycle in which the cause is seen or the message arrives.)
@@ -46,6 +47,7 @@ class Fault(enum.Enum):
     FEEDBACK_LOST = 'drive feedback lost'
     BUS_ERROR = 'bus error'
     FOREIGN_WRITER = 'foreign command writer'
+    CYCLE_TIMING = 'cycle timing'
 
 
 class CycleOutput(NamedTuple):

@@ -7,10 +7,13 @@ and the simulated drives must stay on this machine, so this bus uses unicast dat
 127.0.0.1 only (the address is fixed in the code, not configurable).
 
 A *segment* is ``SLOTS`` consecutive UDP ports starting at the channel's port (``'47000'``):
-each bus binds the first free slot port and sends every frame to the other slots, so up to
-``SLOTS`` processes (driver, drives, a monitor) share one broadcast medium as on a CAN wire.
-A frame is 16 bytes: arbitration id + flags (``<I``: bit 31 extended, bit 30 remote), DLC,
-3 bytes padding, 8 data bytes. As on CAN, a bus does not receive its own frames.
+each bus binds the first free slot port, so up to ``SLOTS`` processes (driver, drives, a
+monitor) share one broadcast medium as on a CAN wire. A bus sends every frame to the slots it
+knows to be open: on opening it sends a 1-byte *hello* to every other slot; a bus that receives
+a hello (or any frame) from a slot it did not know adds it and answers with its own hello. So a
+frame costs one ``sendto`` per other participant, not per slot. A frame is 16 bytes:
+arbitration id + flags (``<I``: bit 31 extended, bit 30 remote), DLC, 3 bytes padding, 8 data
+bytes. As on CAN, a bus does not receive its own frames.
 
 ``socketcan`` with ``vcan`` is the other cross-process choice where the kernel has it (this
 container has no ``can``/``vcan`` module: see docs/real_drives.md).
@@ -34,6 +37,7 @@ SLOTS = 4                   # processes per segment
 _FRAME = struct.Struct('<IB3x8s')
 _EXTENDED = 1 << 31
 _REMOTE = 1 << 30
+_HELLO = b'H'
 
 
 def parse_channel(channel) -> int:
@@ -70,9 +74,11 @@ class LoopbackUdpBus(can.BusABC):
             self._sock.close()
             raise BusError(f'{INTERFACE} segment {self._base}: all {SLOTS} slot ports '
                            f'{self._base}..{self._base + SLOTS - 1} on {HOST} are taken')
-        self._peers: List[Tuple[str, int]] = [(HOST, self._base + s) for s in range(SLOTS)
-                                              if s != self.slot]
+        self._slots = {(HOST, self._base + s) for s in range(SLOTS) if s != self.slot}
+        self._peers: List[Tuple[str, int]] = []
         self._sock.setblocking(False)
+        for peer in sorted(self._slots):
+            self._sendto(_HELLO, peer)
         self.channel_info = f'{INTERFACE} {HOST}:{self._base} slot {self.slot}'
         super().__init__(channel=channel, **kwargs)
 
@@ -87,30 +93,43 @@ class LoopbackUdpBus(can.BusABC):
     def send(self, msg: can.Message, timeout: Optional[float] = None) -> None:
         self.send_raw(self.encode(msg))
 
+    def _sendto(self, frame: bytes, peer) -> None:
+        try:
+            self._sock.sendto(frame, peer)
+        except (ConnectionRefusedError, BlockingIOError):   # empty slot / full buffer (as a
+            pass                                            # CAN frame lost on the wire)
+
     def send_raw(self, frame: bytes) -> None:
-        """Send one encoded frame (:meth:`encode`) to every other slot of the segment."""
-        sendto = self._sock.sendto
+        """Send one encoded frame (:meth:`encode`) to every known participant."""
         for peer in self._peers:
-            try:
-                sendto(frame, peer)
-            except ConnectionRefusedError:   # an empty slot answered ICMP port unreachable
-                pass
+            self._sendto(frame, peer)
+
+    def _learn(self, peer) -> None:
+        if peer in self._slots and peer not in self._peers:
+            self._peers.append(peer)
+            self._sendto(_HELLO, peer)
 
     def _recv_internal(self, timeout: Optional[float]):
-        try:
-            data = self._sock.recv(64)
-        except BlockingIOError:
-            if timeout == 0:
-                return None, False
-            ready, _, _ = select.select([self._sock], [], [], timeout)
-            if not ready:
-                return None, False
+        end = None
+        while True:
             try:
-                data = self._sock.recv(64)
-            except BlockingIOError:
-                return None, False
-        except ConnectionRefusedError:
-            return None, False
+                data, peer = self._sock.recvfrom(64)
+            except (BlockingIOError, ConnectionRefusedError):
+                if timeout == 0:
+                    return None, False
+                if end is None:
+                    end = None if timeout is None else time.monotonic() + timeout
+                left = None if end is None else end - time.monotonic()
+                if left is not None and left <= 0:
+                    return None, False
+                ready, _, _ = select.select([self._sock], [], [], left)
+                if not ready:
+                    return None, False
+                continue
+            if peer not in self._peers:
+                self._learn(peer)
+            if len(data) == _FRAME.size:
+                break
         head, dlc, payload = _FRAME.unpack(data)
         msg = can.Message(timestamp=time.time(), arbitration_id=head & 0x1FFFFFFF,
                           is_extended_id=bool(head & _EXTENDED),

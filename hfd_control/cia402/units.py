@@ -189,6 +189,37 @@ class SafetyConfig:
 
 
 @dataclass(frozen=True)
+class CycleConfig:
+    """The free-running cycle's fault policy and diagnostic thresholds
+    (:mod:`hfd_control.cia402.cycle`; thresholds in per cent of the period, as
+    controller_manager's ``diagnostics.threshold`` parameters)."""
+
+    max_consecutive_late: int = 0       # late commands in a row -> CYCLE_TIMING fault; 0 = off
+    max_consecutive_missed: int = 0     # missed periods in a row -> CYCLE_TIMING fault; 0 = off
+    periodicity_mean_error_warn_pct: float = 5.0    # |mean interval - period| / period
+    periodicity_mean_error_error_pct: float = 10.0
+    periodicity_std_warn_pct: float = 10.0          # std dev of the interval / period
+    periodicity_std_error_pct: float = 25.0
+    execution_time_mean_warn_pct: float = 50.0      # mean execution time / period
+    execution_time_mean_error_pct: float = 80.0
+
+    def __post_init__(self):
+        for name in ('max_consecutive_late', 'max_consecutive_missed'):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 100000):
+                raise UnitsConfigError(f'cycle.{name} must be an integer 0..100000 (0 = off), '
+                                       f'got {v!r}')
+        for what in ('periodicity_mean_error', 'periodicity_std', 'execution_time_mean'):
+            warn = getattr(self, what + '_warn_pct')
+            err = getattr(self, what + '_error_pct')
+            _finite_positive(f'cycle.{what}_warn_pct', warn)
+            _finite_positive(f'cycle.{what}_error_pct', err)
+            if not warn <= err:
+                raise UnitsConfigError(f'cycle.{what}_warn_pct ({warn}) must be <= '
+                                       f'cycle.{what}_error_pct ({err})')
+
+
+@dataclass(frozen=True)
 class Cia402Config:
     """Everything in ``config/cia402.yaml``: bus, the two axes, safety limits."""
 
@@ -196,6 +227,7 @@ class Cia402Config:
     linear_motor: AxisUnits
     bus: BusConfig = field(default_factory=BusConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    cycle: CycleConfig = field(default_factory=CycleConfig)
 
     def __post_init__(self):
         if self.screw_drive.node_id == self.linear_motor.node_id:
@@ -275,7 +307,8 @@ def config_from_dict(raw: Mapping[str, Any]) -> Cia402Config:
     return Cia402Config(screw_drive=_axis('screw_drive', axes['screw_drive']),
                         linear_motor=_axis('linear_motor', axes['linear_motor']),
                         bus=_section(BusConfig, 'bus', raw.get('bus')),
-                        safety=_section(SafetyConfig, 'safety', raw.get('safety')))
+                        safety=_section(SafetyConfig, 'safety', raw.get('safety')),
+                        cycle=_section(CycleConfig, 'cycle', raw.get('cycle')))
 
 
 def load_config(path: Optional[str] = None) -> Cia402Config:

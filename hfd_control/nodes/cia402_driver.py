@@ -9,8 +9,13 @@ clears. State and fault reasons on ``/hfd/diagnostics`` (ERROR level while fault
 
 * ``lockstep: true`` (simulation): the cycle of sample k runs when ``/hfd/force_cmd`` stamped k
   arrives, or after ``step_timeout_s`` without it (then the watchdog counts the missing command).
-* ``lockstep: false`` (hardware): a steady-clock timer at the scenario rate runs the cycle with
-  the newest valid command (SPEC §4: the hardware driver does not wait).
+* ``lockstep: false`` (hardware): the cycle thread of :class:`~hfd_control.cia402.cycle.
+  HardwareCycle` runs the cycle at the scenario rate (absolute CLOCK_MONOTONIC deadlines) with
+  the newest valid command (SPEC §4: the hardware driver does not wait); the bus exchange
+  blocks that thread only. Its timing (periodicity, execution time, overruns, missed cycles,
+  late commands) goes to ``/diagnostics`` every second with OK/WARN/ERROR levels, and its
+  policy latches ``CYCLE_TIMING`` after N late or missed cycles in a row (``cycle`` section of
+  the units file). Real-time settings (``rt_*`` parameters) are tried, logged, never required.
 
 ``simulate_drives: true`` starts :class:`~hfd_control.cia402.sim_drive.SimulatedDrivePair` on
 the bus in this process (python-can ``virtual`` interface) to try the driver without hardware.
@@ -36,15 +41,15 @@ import sys
 import time
 from typing import Any, List, Optional
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from rclpy.clock import Clock as RosClock
-from rclpy.clock import ClockType
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
+from hfd_control.cia402.cycle import CyclePolicy, HardwareCycle
 from hfd_control.cia402.driver import Cia402Driver
+from hfd_control.cia402.realtime import GcMode, RealtimeRequest
 from hfd_control.cia402.safety import Fault
 from hfd_control.cia402.units import load_config
 from hfd_control.contract import GRAPH_TOPICS, SERVICE_ESTOP, SERVICE_RESET, TOPIC_ESTOP
@@ -58,6 +63,10 @@ from hfd_control.nodes.time_owner import CommandGate, TimeOwnerNode
 
 #: Watchdog ticks (10 ms) between two checks of the force command's writer (≤ 50 ms).
 WRITER_CHECK_TICKS = 5
+#: Watchdog ticks (10 ms) between two cycle diagnostics on /diagnostics (1 Hz).
+CYCLE_DIAGNOSTICS_TICKS = 100
+#: The standard aggregator topic (diagnostic_aggregator, rqt_robot_monitor read it).
+TOPIC_ROS_DIAGNOSTICS = '/diagnostics'
 
 SUMMARY = ('CANopen CiA 402 driver for the screw drive and the linear motor (cyclic synchronous '
            'torque, SYNC-driven): replaces plant_sim. Publishes /clock and /hfd/joint_states, '
@@ -104,6 +113,14 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
               'to hold a client of /hfd/reset ("*" = anyone)', read_only=True),
         Param('auth_key_file', '', 'shared HMAC key file (mode 0600): take only signed '
               'commands and signed reset tokens; empty = off', read_only=True),
+        Param('rt_priority', 0, 'free-running: SCHED_FIFO priority of the cycle thread '
+              '(0 = off; tried and logged, never required)', lo=0, hi=99, read_only=True),
+        Param('rt_cpus', '', 'free-running: CPU affinity of the cycle thread, e.g. "1" '
+              '(empty = any)', read_only=True),
+        Param('rt_lock_memory', False, 'free-running: mlockall the process', read_only=True),
+        Param('rt_gc', 'freeze', 'garbage collector: freeze (start-up objects never scanned '
+              'again), manual (off; young generation collected between cycles), auto',
+              choices=tuple(g.value for g in GcMode), read_only=True),
     ]
     WATCHDOG_PERIOD_S = 0.01
 
@@ -135,7 +152,18 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             self.create_subscription(String, TOPIC_RESET_AUTH, self._on_reset_token, 10)
         self._faults_seen = 0
         self._waiting_since = time.monotonic()
-        self._cycle_timer = None
+        self.cycle_thread: Optional[HardwareCycle] = None
+        self.realtime = self._realtime_request()
+        self._ros_diag_pub = self.create_publisher(DiagnosticArray, TOPIC_ROS_DIAGNOSTICS, 10)
+
+    def _realtime_request(self) -> RealtimeRequest:
+        v = self.values
+        try:
+            cpus = frozenset(int(c) for c in str(v['rt_cpus']).split(',') if c.strip())
+            return RealtimeRequest(int(v['rt_priority']), cpus, bool(v['rt_lock_memory']),
+                                   GcMode(v['rt_gc']))
+        except ValueError as exc:
+            raise ValueError(f'cia402_driver: parameter rt_*: {exc}') from None
 
     # ---- start-up ----
     def graph_missing(self) -> List[str]:
@@ -212,18 +240,32 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
 
     def _halt(self) -> None:
         self.running = False
-        if self._cycle_timer is not None:
-            self._cycle_timer.cancel()
-            self._cycle_timer = None
+        self._stop_cycle()
         if self.driver.master.connected and self.driver.k >= 0:
             self.driver.disable()
 
     def _begin(self, fb) -> None:
         self.running_from_here()
         self._publish(fb)
-        if not self.lockstep and self._cycle_timer is None:
-            steady = RosClock(clock_type=ClockType.STEADY_TIME)
-            self._cycle_timer = self.create_timer(1.0 / self.rate_hz, self._cycle, clock=steady)
+        if not self.lockstep and self.cycle_thread is None:
+            self.cycle_thread = HardwareCycle(
+                self.rate_hz, self._cycle, self._command_late,
+                CyclePolicy(self.config.cycle, self.supervisor), lambda: self.driver.k,
+                on_fault=lambda reason: self._on_fault_change(), realtime=self.realtime,
+                on_started=lambda grant: self.get_logger().info(
+                    f'cycle thread at {self.rate_hz:g} Hz; real time granted: '
+                    f'{grant.summary()}'))
+            self.cycle_thread.start()
+
+    def _stop_cycle(self) -> None:
+        if self.cycle_thread is not None:
+            self.cycle_thread.stop()
+            self.cycle_thread = None
+
+    def _command_late(self) -> bool:
+        """The command of the sample published last has not arrived (an older one applies)."""
+        last_ns = self.command_gate.last_ns
+        return last_ns is None or last_ns < self.k * self.dt_ns
 
     def _publish(self, fb) -> None:
         self.k = fb.k if fb is not None else self.driver.k
@@ -245,19 +287,23 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         if not self.guard.sample_ok():
             self._foreign_writer()
             return
-        reason, t_ns, u = self.check_command(data)
+        with self.driver.lock:
+            reason, t_ns, u = self.check_command(data)
+            if not reason:
+                refused = self.supervisor.submit_command(u[0], u[1])
+            elif reason == 'non_finite':
+                self.supervisor.submit_command(math.nan, math.nan)
+            else:
+                self.supervisor.reject_command(reason)
         if reason == 'non_finite':
-            self.supervisor.submit_command(math.nan, math.nan)
             self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
             self._on_fault_change()
             if self.lockstep and t_ns == self.k * self.dt_ns:
                 self._cycle()
             return
         if reason:
-            self.supervisor.reject_command(reason)
             self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
             return
-        refused = self.supervisor.submit_command(u[0], u[1])
         if refused and not self.supervisor.faulted:
             self.reject(m.TOPIC_FORCE_CMD, 'out_of_range', t_ns)
         else:
@@ -372,14 +418,21 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             self.publish_diagnostics()
 
     def finish(self, error: Optional[str]) -> None:
-        """End the run (the cycle timer stops; the drives stay as the last cycle left them)."""
-        if self._cycle_timer is not None:
-            self._cycle_timer.cancel()
+        """End the run (the cycle stops; the drives stay as the last cycle left them)."""
+        self._stop_cycle()
         super().finish(error)
 
     def watch(self, now: float) -> None:
         """A second writer (every :data:`WRITER_CHECK_TICKS` ticks); lock-step: a stalled graph
         ends the run, a command late by ``step_timeout_s`` runs the cycle without it."""
+        if self.cycle_thread is not None:
+            if self.cycle_thread.error is not None:
+                self.finish(f'cia402_driver: the cycle thread stopped: '
+                            f'{type(self.cycle_thread.error).__name__}: '
+                            f'{self.cycle_thread.error}')
+                return
+            if self.watchdog_ticks % CYCLE_DIAGNOSTICS_TICKS == 0:
+                self.publish_cycle_diagnostics()
         if self.watchdog_ticks % WRITER_CHECK_TICKS == 0 \
                 and Fault.FOREIGN_WRITER not in self.supervisor.faults:
             if self.guard.writer_problem():
@@ -406,6 +459,28 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
                 f'{f.name}: {r}' for f, r in sup.faults.items())
         st.values += [KeyValue(key=k, value=str(val)) for k, val in self.diagnostic_values()]
         self._diag_pub.publish(diagnostic_array([st], self.get_clock().now().to_msg()))
+
+    def publish_cycle_diagnostics(self) -> None:
+        """The cycle's window (since the last call) on /diagnostics and /hfd/diagnostics, as
+        controller_manager reports its loop: periodicity, execution time, overruns."""
+        cycle = self.cycle_thread
+        if cycle is None or not self.context.ok():
+            return
+        level, reasons, window = cycle.diagnostics(take=True)
+        st = DiagnosticStatus(level=bytes([int(level)]), name=f'{self.get_name()}: cycle',
+                              hardware_id='cia402')
+        st.message = ('; '.join(reasons) if reasons else
+                      f'{self.rate_hz:g} Hz cycle within its thresholds')
+        totals = cycle.stats.as_dict()
+        st.values = [KeyValue(key=k, value=f'{v:.1f}' if isinstance(v, float) else str(v))
+                     for k, v in window.items()]
+        st.values += [KeyValue(key=f'total/{k}', value=f'{v:.1f}' if isinstance(v, float)
+                               else str(v)) for k, v in totals.items()]
+        if cycle.grant is not None:
+            st.values.append(KeyValue(key='rt', value=cycle.grant.summary()))
+        array = diagnostic_array([st], self.get_clock().now().to_msg())
+        self._ros_diag_pub.publish(array)
+        self._diag_pub.publish(array)
 
     def diagnostic_values(self):
         sup, drv = self.supervisor, self.driver

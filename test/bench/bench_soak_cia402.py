@@ -1,29 +1,46 @@
-"""Soak benchmark: the graph through the CiA 402 driver (simulated drives), free-running at 1 kHz.
+"""Soak benchmark: the graph through the CiA 402 driver, free-running, drives in their own process.
 
 The five nodes in one process (EventsExecutor) as on a machine (``lockstep:=false``, trajectory
-triggered by joint states), the driver running its SYNC cycle on a 1 kHz steady-clock timer and
-talking CANopen to two simulated CiA 402 drives on python-can's ``virtual`` bus (issue 13, item 8).
+triggered by joint states), the driver running its SYNC cycle on a steady-clock timer at
+``--rate`` and talking CANopen to the two simulated CiA 402 drives. By default (``--drives
+process``) the drives run in their own process (``python -m hfd_control.cia402.sim_drives``,
+free-running on their own clock) over the loopback-only UDP bus ``hfd_udp``; ``--drives
+in-process`` puts them in the graph's process on python-can's ``virtual`` bus (the old set-up).
 Prints, for ``--duration`` seconds of wall time (default 600 s = 10 minutes):
 
 * cycles run and **missed cycles**: periods of the span from the first to the last cycle in
   which no cycle ran (``span x rate + 1 - cycles``; rclpy's timer does not drift, it skips),
   and **late cycles** (an interval between two cycle starts above 1.5 periods);
-* **cycle-time jitter**: interval between two cycle starts minus the 1 ms period, p50 / p99 /
+* **cycle-time jitter**: interval between two cycle starts minus the period, p50 / p99 /
   max of its absolute value [µs], and the interval's p50 / p99 / max [ms];
 * **command latency**: wall time from the driver publishing ``/hfd/joint_states`` of sample k
   to it receiving ``/hfd/force_cmd`` stamped k (the three hops controller -> saturation ->
   driver plus the allocator's), p50 / p99 / max [µs]; **late commands**: cycles that found the
   command of the previous sample not yet arrived (they apply an older one);
-* faults latched by the safety supervisor (watchdog, following error, ...).
+* the driver's own cycle diagnostics (execution time, overruns) and the drives' clock overruns;
+* faults latched by the safety supervisor (watchdog, following error, ...); what real-time
+  settings were granted (``rt``).
+
+``--drill``: the fault drill instead of a soak. The graph (with the recorder) runs in a child
+process; mid-move (``--kill-at`` s after enable) it is SIGKILLed; the drives' process reports
+when each drive went to torque 0 on its own (master heartbeat lost, 0x1016 / 0x6007), the
+table's velocity then and after ``DRILL_COAST_S``, and the bag written up to the kill is
+recovered (``hfd_control.bag.recover``).
 
 Figures, not assertions; the suite does not run this file (``make bench`` does).
-Run: ``.venv/bin/python test/bench/bench_soak_cia402.py [--duration S] [--allocator none|smb]``.
+Run: ``.venv/bin/python test/bench/bench_soak_cia402.py --duration 60 --allocator optimal
+[--rate 1000|2000] [--record DIR] [--json] [--drives process|in-process] [--drill]``.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import signal
+import socket
+import subprocess
 import sys
+import tempfile
 import time
 from array import array
 
@@ -31,6 +48,11 @@ import numpy as np
 
 #: Private domain (outside the test suites' 20..99 and bench_ros_rtf's 100/101).
 DOMAIN = 98
+ALLOCATORS = ('none', 'smb', 'pb', 'optimal')
+RATES = (1000.0, 2000.0)
+#: fault drill: seconds after the kill the drives keep running before they report (coasting)
+DRILL_COAST_S = 2.0
+DRILL_PORT = 47300
 
 
 def percentiles(x, scale=1.0):
@@ -41,13 +63,69 @@ def percentiles(x, scale=1.0):
             f'max {np.max(a):.1f}')
 
 
-def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) -> dict:
+def free_segment(start: int = 47200) -> int:
+    """A UDP port base on 127.0.0.1 whose hfd_udp slots are all free (hfd_control.cia402
+    .udp_bus.SLOTS = 4)."""
+    from hfd_control.cia402.udp_bus import HOST, SLOTS
+    for base in range(start, start + 400, SLOTS):
+        socks = []
+        try:
+            for s in range(SLOTS):
+                sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(sock)
+                sock.bind((HOST, base + s))
+            return base
+        except OSError:
+            continue
+        finally:
+            for sock in socks:
+                sock.close()
+    raise RuntimeError(f'no free hfd_udp segment in {start}..{start + 400}')
+
+
+class DrivesProcess:
+    """``python -m hfd_control.cia402.sim_drives`` as a child; its stdout read at the end."""
+
+    def __init__(self, port: int, rate_hz: float, run_s: float, extra=()):
+        self.log = tempfile.TemporaryFile(mode='w+')
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'hfd_control.cia402.sim_drives', '--channel', str(port),
+             '--rate', f'{rate_hz:g}', '--run-duration', f'{run_s:g}', *extra],
+            stdout=self.log, stderr=subprocess.STDOUT, text=True)
+        deadline = time.monotonic() + 60.0
+        while 'sim_drives: ready' not in self.output():
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f'sim_drives did not start: {self.output()}')
+            time.sleep(0.05)
+
+    def output(self) -> str:
+        self.log.seek(0)
+        return self.log.read()
+
+    def stop(self) -> dict:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        for line in reversed(self.output().splitlines()):
+            if line.startswith('{'):
+                return json.loads(line)
+        return {'error': self.output()[-2000:]}
+
+
+def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
+         drives: str = 'process', record: str = '', channel: str = '', rt=None,
+         announce=None) -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
     from rclpy.task import Future
 
+    from hfd_control.cia402.realtime import RealtimeRequest, apply_realtime
     from hfd_control.core.scenario import load_scenario
     from hfd_control.core.simulation import build_loop
     from hfd_control.nodes import messages as m
@@ -57,12 +135,13 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) ->
     from hfd_control.nodes.saturation import SaturationNode
     from hfd_control.nodes.trajectory import TrajectoryNode
     from hfd_sim.graph import config_file, scenario_parameters
+    from hfd_sim.graph_common import recorder_node
     from hfd_sim.run import preset_scenario
 
-    # the driver's simulated drives play the scenario's disturbance for its whole duration
-    sc = load_scenario(preset_scenario(rate_hz), allocator=allocator,
-                       duration_s=float(duration_s) + 30.0)
-    loop = build_loop(sc)
+    # the simulated drives play the scenario's disturbance for the whole soak
+    run_s = float(duration_s) + 30.0
+    sc = load_scenario(preset_scenario(rate_hz), allocator=allocator, duration_s=run_s)
+    loop = build_loop(sc).build()
     n = sc.n_steps
     dt_ns = m.dt_to_ns(sc.dt)
 
@@ -96,6 +175,18 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) ->
                 self.latency.append(t - self.t_pub[k])
             super()._on_force_cmd(data)
 
+    drives_proc = None
+    if drives == 'process':
+        if channel:
+            port = int(channel)         # drives started by the caller (the drill)
+        else:
+            port = free_segment()
+            drives_proc = DrivesProcess(port, rate_hz, run_s)
+        bus = [Parameter('interface', value='hfd_udp'), Parameter('channel', value=str(port))]
+    else:
+        bus = [Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
+               Parameter('channel', value=f'soak_{os.getpid()}')]
+
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     ctx = Context()
@@ -105,18 +196,24 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) ->
     common.append(Parameter('lockstep', value=False))
     executor = EventsExecutor(context=ctx)
     nodes = []
+    recorder = None
+    drives_summary = {}
     try:
         nodes.append(TrajectoryNode(loop=loop, context=ctx, parameter_overrides=common + [
             Parameter('trigger', value='joint_states')]))
         for cls in (ControllerNode, AllocatorNode, SaturationNode):
             nodes.append(cls(loop=loop, context=ctx, parameter_overrides=common))
-        driver = SoakDriver(loop=loop, context=ctx, parameter_overrides=common + [
-            Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
-            Parameter('channel', value=f'soak_{os.getpid()}'),
-            Parameter('wait_for_graph', value='own'), Parameter('settle_s', value=0.5)])
+        driver = SoakDriver(loop=loop, context=ctx, parameter_overrides=common + bus + [
+            Parameter('wait_for_graph', value='own'), Parameter('settle_s', value=0.5),
+            Parameter('extra_subscribers', value=1 if record else 0)])
         nodes.append(driver)
+        if record:
+            recorder = recorder_node(sc, record, ctx)
+            nodes.append(recorder)
         for node in nodes:
             executor.add_node(node)
+        grant = apply_realtime(rt or RealtimeRequest())
+        print(f'soak: real time granted: {grant.summary()}', file=sys.stderr)
         done = Future()
         t_wall = time.monotonic()
         stop_at = None
@@ -129,7 +226,9 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) ->
             if stop_at is None and driver.running:
                 stop_at = time.monotonic() + duration_s
                 print(f'soak: drives enabled after {time.monotonic() - t_wall:.1f} s; running '
-                      f'{duration_s:g} s', file=sys.stderr)
+                      f'{duration_s:g} s', file=sys.stderr, flush=True)
+                if announce:
+                    announce()
             if (stop_at is not None and time.monotonic() >= stop_at) or driver.finished.done() \
                     or time.monotonic() - t_wall > duration_s + 120.0:
                 if not done.done():
@@ -142,15 +241,20 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) ->
             print('soak: interrupted, partial figures', file=sys.stderr)
         t_cycle = np.asarray(driver.t_cycle)
         sup = driver.supervisor
-        faults = {f.name: r for f, r in sup.faults.items()}
+        faults = [f'{f.name}: {r}' for f, r in sup.faults.items()]
         latency = np.asarray(driver.latency)
         late = driver.late
         error = driver.error
+        diag = dict(driver.cycle_stats.as_dict()) if hasattr(driver, 'cycle_stats') else {}
     finally:
+        if recorder is not None:
+            recorder.finish(executor, 0, timeout_s=10.0)
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+        if drives_proc is not None:
+            drives_summary = drives_proc.stop()
     period = 1.0 / rate_hz
     iv = np.diff(t_cycle)
     span = t_cycle[-1] - t_cycle[0] if len(t_cycle) > 1 else 0.0
@@ -160,13 +264,36 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0) ->
             'missed_cycles': max(expected - len(t_cycle), 0),
             'late_cycles': int(np.sum(iv > 1.5 * period)),
             'intervals': iv, 'jitter': np.abs(iv - period),
-            'latency': latency, 'late_commands': late, 'faults': faults, 'error': error}
+            'latency': latency, 'late_commands': late, 'faults': faults, 'error': error,
+            'drives': drives, 'rt': grant.as_dict(), 'record': record or None,
+            'driver_cycle': diag,
+            'drives_process': {k: drives_summary.get(k) for k in ('ticks', 'overruns',
+                                                                  'syncs', 'rt')}
+            if drives_summary else None}
+
+
+def _p(x, q, scale=1e6):
+    return float(np.percentile(x, q) * scale) if len(x) else None
+
+
+def as_json(r: dict) -> dict:
+    keys = ('rate_hz', 'allocator', 'duration_s', 'cycles', 'expected_cycles', 'missed_cycles',
+            'late_cycles', 'late_commands', 'faults', 'error', 'drives', 'rt', 'record',
+            'driver_cycle', 'drives_process')
+    out = {k: r[k] for k in keys}
+    out.update(latency_p50_us=_p(r['latency'], 50), latency_p99_us=_p(r['latency'], 99),
+               latency_max_us=_p(r['latency'], 100), jitter_p50_us=_p(r['jitter'], 50),
+               jitter_p99_us=_p(r['jitter'], 99), jitter_max_us=_p(r['jitter'], 100),
+               late_commands_pct=100.0 * r['late_commands'] / max(r['cycles'], 1),
+               missed_cycles_pct=100.0 * r['missed_cycles'] / max(r['expected_cycles'], 1))
+    return out
 
 
 def report(r: dict) -> str:
     lines = [
-        f'soak: graph through cia402_driver + simulated drives, free-running at '
-        f'{r["rate_hz"]:g} Hz, allocator {r["allocator"]}, {r["duration_s"]:.1f} s',
+        f'soak: graph through cia402_driver, drives {r["drives"]}, free-running at '
+        f'{r["rate_hz"]:g} Hz, allocator {r["allocator"]}, {r["duration_s"]:.1f} s'
+        + (f', recording to {r["record"]}' if r['record'] else ', not recording'),
         f'  cycles {r["cycles"]} of {r["expected_cycles"]} periods: missed cycles '
         f'{r["missed_cycles"]} ({100 * r["missed_cycles"] / max(r["expected_cycles"], 1):.2f} %), '
         f'late cycles (interval > 1.5 periods) {r["late_cycles"]}',
@@ -175,23 +302,116 @@ def report(r: dict) -> str:
         f'  command latency joint_states k -> force_cmd k [us]: '
         f'{percentiles(r["latency"], 1e6)} ({len(r["latency"])} commands)',
         f'  late commands (cycle found the previous sample\'s command missing): '
-        f'{r["late_commands"]} of {r["cycles"]}',
+        f'{r["late_commands"]} of {r["cycles"]} '
+        f'({100 * r["late_commands"] / max(r["cycles"], 1):.2f} %)',
+        f'  driver cycle diagnostics: {r["driver_cycle"] or "n/a"}',
+        f'  drives process: {r["drives_process"] or "n/a"}',
+        f'  real time granted: {r["rt"]}',
         f'  faults latched: {r["faults"] or "none"}' + (f'; error: {r["error"]}'
                                                         if r['error'] else ''),
     ]
     return '\n'.join(lines)
 
 
+def drill(args) -> dict:
+    """The fault drill (module docstring): SIGKILL the graph's process mid-move."""
+    from hfd_control.bag.recover import recover
+    port = free_segment(DRILL_PORT)
+    run_s = args.kill_at + 60.0
+    drives = DrivesProcess(port, args.rate, run_s)
+    record = args.record or tempfile.mkdtemp(prefix='hfd_drill_') + '/bag'
+    child = subprocess.Popen(
+        [sys.executable, os.path.abspath(__file__), '--duration', f'{args.kill_at + 30:g}',
+         '--allocator', args.allocator, '--rate', f'{args.rate:g}', '--record', record,
+         '--channel', str(port), '--announce'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    t_enable = None
+    lines = []
+    try:
+        for line in child.stdout:
+            lines.append(line)
+            if line.startswith('soak: enabled at'):
+                t_enable = time.monotonic()
+                break
+        if t_enable is None:
+            raise RuntimeError('the graph never enabled the drives:\n' + ''.join(lines[-30:]))
+        time.sleep(max(0.0, t_enable + args.kill_at - time.monotonic()))
+        t_kill = time.monotonic()
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+        time.sleep(DRILL_COAST_S)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+        summary = drives.stop()
+    events = summary.get('events', [])
+    per_drive = {}
+    for ev in events:
+        per_drive.setdefault(ev['drive'], {
+            'kill_to_torque0_ms': (ev['t_monotonic'] - t_kill) * 1e3, 'what': ev['what'],
+            'velocity_at_stop_mm_s': ev['velocity_m_s'] * 1e3})
+    rep = recover(record)
+    from hfd_control.cia402.units import load_config
+    bus = load_config().bus
+    return {'drill': 'SIGKILL of the graph process (driver + 4 nodes + recorder) mid-move',
+            'rate_hz': args.rate, 'allocator': args.allocator, 'kill_at_s': args.kill_at,
+            'heartbeat_ms': bus.master_heartbeat_ms,
+            'consumer_heartbeat_ms': bus.consumer_heartbeat_ms,
+            'bound_ms': 3 * bus.master_heartbeat_ms, 'drives': per_drive,
+            'drive_states': summary.get('drives'),
+            'table_velocity_after_coast_mm_s': [
+                v * 1e3 for v in summary.get('velocity_m_s', [])],
+            'coast_s': DRILL_COAST_S, 'syncs': summary.get('syncs'),
+            'bag': {'path': str(rep.path), 'already_complete': rep.complete,
+                    'messages_recovered': rep.messages, 'bytes_dropped': rep.bytes_dropped,
+                    'counts': rep.counts}}
+
+
 def main(argv=None) -> int:
+    from hfd_control.cia402.realtime import GcMode, RealtimeRequest
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--duration', type=float, default=600.0, metavar='S',
                     help='wall time of the soak after the drives are enabled [s] (default 600)')
-    ap.add_argument('--allocator', choices=['none', 'smb'], default='none',
-                    help='allocator (PB is refused by the driver: raw peaks > 444 N, README)')
+    ap.add_argument('--allocator', choices=ALLOCATORS, default='optimal',
+                    help='allocator (default optimal; pb and optimal run with the raw force '
+                    'limit of the scenario presets)')
+    ap.add_argument('--rate', type=float, choices=RATES, default=1000.0,
+                    help='cycle rate [Hz] (default 1000; PID presets exist for 1000 and 2000)')
+    ap.add_argument('--record', default='', metavar='DIR', help='record an MCAP bag to DIR')
+    ap.add_argument('--json', action='store_true', help='print one JSON object')
+    ap.add_argument('--drives', choices=('process', 'in-process'), default='process',
+                    help='simulated drives in their own process (default) or in this one')
+    ap.add_argument('--channel', default='', help=argparse.SUPPRESS)   # drill: drives running
+    ap.add_argument('--announce', action='store_true', help=argparse.SUPPRESS)
+    ap.add_argument('--priority', type=int, default=0,
+                    help='SCHED_FIFO priority for this process (default 0: off)')
+    ap.add_argument('--cpus', default='', help='CPU affinity, e.g. 0 (default: any)')
+    ap.add_argument('--lock-memory', action='store_true', help='mlockall')
+    ap.add_argument('--gc', choices=[g.value for g in GcMode], default='freeze',
+                    help='garbage collector: freeze after start-up (default), manual, auto')
+    ap.add_argument('--drill', action='store_true',
+                    help='fault drill: SIGKILL the graph mid-move, time the drives\' stop')
+    ap.add_argument('--kill-at', type=float, default=2.5, metavar='S',
+                    help='drill: seconds after enable (mid-move: cruise 0.62..5.0 s)')
     args = ap.parse_args(argv)
     if not args.duration > 0:
         ap.error(f'--duration must be > 0 s, got {args.duration}')
-    print(report(soak(args.duration, args.allocator)))
+    try:
+        cpus = frozenset(int(c) for c in args.cpus.split(',') if c.strip())
+        rt = RealtimeRequest(args.priority, cpus, args.lock_memory, GcMode(args.gc))
+    except ValueError as exc:
+        ap.error(str(exc))
+    if args.drill:
+        out = drill(args)
+        print(json.dumps(out, indent=None if args.json else 2))
+        return 0
+
+    def announce():
+        print('soak: enabled at', time.monotonic(), flush=True)
+    r = soak(args.duration, args.allocator, args.rate, args.drives, args.record, args.channel,
+             rt, announce if args.announce else None)
+    print(json.dumps(as_json(r)) if args.json else report(r))
     return 0
 
 
