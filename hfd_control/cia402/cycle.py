@@ -17,6 +17,10 @@ ERROR). The policy (:class:`CyclePolicy`): ``max_consecutive_late`` late command
 ``max_consecutive_missed`` missed periods in a row latch ``Fault.CYCLE_TIMING`` in the safety
 supervisor (torque 0 and quick stop from that same cycle).
 
+The thread lowers the interpreter's switch interval (``sys.setswitchinterval``, 5 ms by
+default) to a fifth of the period: otherwise the cycle, woken on time, waits up to 5 ms for the
+GIL held by the executor thread.
+
 Per-cycle work allocates no container: the statistics are running sums of floats.
 """
 from __future__ import annotations
@@ -25,6 +29,7 @@ import enum
 import gc
 import math
 import os
+import sys
 import threading
 import time
 from typing import Callable, Dict, List, Optional
@@ -276,6 +281,10 @@ class HardwareCycle:
         return self._thread is not None and not self._stop.is_set()
 
     def _run(self) -> None:
+        # a thread waiting for the GIL asks for it only after the switch interval (5 ms by
+        # default): longer than the period. Ask within a fifth of it.
+        if sys.getswitchinterval() > self.period_s / 5:
+            sys.setswitchinterval(self.period_s / 5)
         self.grant = apply_thread_realtime(self._realtime)
         self._on_started(self.grant)
         manual_gc = self._realtime.gc is GcMode.MANUAL

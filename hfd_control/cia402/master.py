@@ -19,13 +19,16 @@ Start-up (:meth:`Cia402Master.configure`), per drive, in NMT pre-operational:
 One cycle (:meth:`Cia402Master.exchange`): send RPDO1 of every drive, send SYNC, wait (bounded)
 for TPDO1 and TPDO2 of every drive. The SYNC is produced here, so the driver owns the cycle.
 The cycle allocates no CAN message: the RPDO and SYNC frames are built once and their data
-rewritten in place; TPDOs are taken raw from the network's subscriptions (canopen's own PDO
-decoding, ~20 % of the driver's samples in a py-spy profile, is unsubscribed).
+rewritten in place. In the free-running cycle (:meth:`Cia402Master.receive_in_cycle`) the
+cycle reads the bus itself (python-can's notifier thread is stopped): the TPDOs are taken
+raw (canopen's own PDO decoding, ~20 % of the driver's samples in a py-spy profile, is
+unsubscribed), anything else is handed to the canopen network.
 """
 from __future__ import annotations
 
 import logging
 import threading
+import time
 from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import can
@@ -79,9 +82,13 @@ class Cia402Master:
         self.network = canopen.Network()
         self.network.NOTIFIER_CYCLE = 0.05      # [s] bounds the wait of disconnect()
         self.nodes: List[canopen.RemoteNode] = []
-        self._cond = threading.Condition()
         self._pending: Dict[int, bytes] = {}
         self._expected = 0
+        self._cond = threading.Condition()
+        self._direct = False
+        self._cycle_msgs: List[can.Message] = []
+        self._batch = None
+        self._tpdo_ids: frozenset = frozenset()
         self._rpdo = []
         self._rpdo_msgs: List[can.Message] = []
         self._sync_msg = can.Message(arbitration_id=0x80, is_extended_id=False, dlc=0)
@@ -148,6 +155,30 @@ class Cia402Master:
         self._expected = 2 * len(self.nodes)
         self._start_heartbeat()
         self.network.nmt.state = 'OPERATIONAL'
+        self._tpdo_ids = frozenset(cob for _, cob in self._keys)
+        self._cycle_msgs = self._rpdo_msgs + [self._sync_msg]
+        self._batch = getattr(self.network.bus, 'send_batch', None)
+
+    def receive_in_cycle(self) -> None:
+        """From now on the cycle reads the bus itself (the free-running cycle thread calls
+        this): python-can's notifier thread is stopped (its hand-off to the waiting cycle cost
+        two GIL switches per cycle); frames that are not TPDOs of this cycle (EMCY,
+        heartbeats, NMT) still go to the canopen network. SDO transfers need the notifier:
+        none after this (a new :meth:`configure` starts a fresh network)."""
+        notifier = self.network.notifier
+        if notifier is not None:
+            notifier.stop(1.0)
+            self.network.notifier = None
+        self._direct = True
+
+    def _on_tpdo(self, can_id, data, timestamp) -> None:
+        with self._cond:
+            self._pending[can_id] = data
+            if len(self._pending) >= self._expected:
+                self._cond.notify_all()
+
+    def _complete(self) -> bool:
+        return len(self._pending) >= self._expected
 
     def _configure_watchdog(self, node) -> None:
         """0x1016 (consume the master's heartbeat) and 0x6007 (what to do when it stops)."""
@@ -202,15 +233,6 @@ class Cia402Master:
                                            is_extended_id=False, data=bytearray(4)))
 
     # -- cycle ------------------------------------------------------------------------------
-    def _on_tpdo(self, can_id, data, timestamp) -> None:
-        with self._cond:
-            self._pending[can_id] = data
-            if len(self._pending) >= self._expected:
-                self._cond.notify_all()
-
-    def _complete(self) -> bool:
-        return len(self._pending) >= self._expected
-
     def exchange(self, controlwords: Sequence[int], torques: Sequence[int],
                  timeout_s: Optional[float] = None) -> Optional[List[DriveFeedback]]:
         """RPDO1 to every drive, SYNC, then the TPDOs answering it (None on timeout).
@@ -218,30 +240,56 @@ class Cia402Master:
         ``timeout_s`` [s] wall time to wait for the TPDOs; default ``bus.tpdo_timeout_s``.
         A TPDO that arrives after its cycle timed out is taken for the next cycle's (TPDOs
         carry no SYNC counter): keep the timeout well above the bus round trip."""
-        with self._cond:
-            self._pending.clear()
-        send = self.network.bus.send
+        if not self._direct:
+            with self._cond:
+                self._pending.clear()
+        pending = self._pending
+        bus = self.network.bus
         for msg, cw, torque in zip(self._rpdo_msgs, controlwords, torques):
             data = msg.data
             data[0:2] = (int(cw) & 0xFFFF).to_bytes(2, 'little')
             data[2:4] = int(torque).to_bytes(2, 'little', signed=True)
-            send(msg)
-        send(self._sync_msg)
+        if self._batch is not None:
+            self._batch(self._cycle_msgs)         # RPDOs + SYNC in one datagram (hfd_udp)
+        else:
+            for msg in self._cycle_msgs:
+                bus.send(msg)
+        if not self._direct:
+            return self._wait_notified(timeout_s)
+        pending.clear()
+        deadline = time.monotonic() + (timeout_s or self.config.bus.tpdo_timeout_s)
+        tpdo_ids, expected, notify = self._tpdo_ids, self._expected, self.network.notify
+        while len(pending) < expected:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            msg = bus.recv(left)
+            if msg is None:
+                return None
+            if msg.arbitration_id in tpdo_ids:
+                pending[msg.arbitration_id] = msg.data
+            else:
+                notify(msg.arbitration_id, msg.data, msg.timestamp)
+        return self._decode(pending)
+
+    def _wait_notified(self, timeout_s: Optional[float]) -> Optional[List[DriveFeedback]]:
         with self._cond:
             if not self._complete():
                 ok = self._cond.wait_for(self._complete,
                                          timeout=timeout_s or self.config.bus.tpdo_timeout_s)
                 if not ok:
                     return None
-            frames = self._pending
-            out = []
-            for node_id, cob in self._keys[::2]:
-                t1, t2 = frames[cob], frames[cob + 0x100]
-                out.append(DriveFeedback(
-                    statusword=int.from_bytes(t1[0:2], 'little'),
-                    position=int.from_bytes(t1[2:6], 'little', signed=True),
-                    velocity=int.from_bytes(t2[0:4], 'little', signed=True),
-                    torque=int.from_bytes(t2[4:6], 'little', signed=True)))
+            return self._decode(self._pending)
+
+    def _decode(self, frames) -> List[DriveFeedback]:
+        out = []
+        for node_id, cob in self._keys[::2]:
+            t1, t2 = frames[cob], frames[cob + 0x100]
+            out.append(DriveFeedback(
+                statusword=int.from_bytes(t1[0:2], 'little'),
+                position=int.from_bytes(t1[2:6], 'little', signed=True),
+                velocity=int.from_bytes(t2[0:4], 'little', signed=True),
+                torque=int.from_bytes(t2[4:6], 'little', signed=True)))
         return out
 
     def shutdown(self) -> None:
@@ -263,4 +311,4 @@ class Cia402Master:
         self.network = canopen.Network()
         self.network.NOTIFIER_CYCLE = 0.05
         self.nodes, self._rpdo, self._expected = [], [], 0
-        self._rpdo_msgs, self._keys = [], []
+        self._rpdo_msgs, self._keys, self._direct = [], [], False

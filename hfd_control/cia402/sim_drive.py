@@ -49,6 +49,7 @@ import threading
 import time
 from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
+import can
 import canopen
 import numpy as np
 
@@ -360,8 +361,7 @@ class SimulatedDrivePair:
                 self.drives[0].measure(z1, dz1)
                 self.drives[1].measure(z2, dz2)
                 frames = [f for drive in active for f in drive.tpdo_frames(self.sync_count)]
-                for cob_id, payload in frames:
-                    self.network.send_message(cob_id, payload)
+                self._send(frames)
                 return
             f1, f2 = self.drives[0].force_N, self.drives[1].force_N
             d = self.disturbance
@@ -379,5 +379,14 @@ class SimulatedDrivePair:
             self.drives[0].measure(z1, dz1)
             self.drives[1].measure(z2, dz2)
             frames = [f for drive in active for f in drive.tpdo_frames(self.sync_count)]
+        self._send(frames)
+
+    def _send(self, frames) -> None:
+        """The TPDOs answering one SYNC: one datagram where the bus batches (hfd_udp)."""
+        bus = self.network.bus
+        if hasattr(bus, 'send_batch'):
+            bus.send_batch([can.Message(arbitration_id=cob_id, data=payload,
+                                        is_extended_id=False) for cob_id, payload in frames])
+            return
         for cob_id, payload in frames:
             self.network.send_message(cob_id, payload)

@@ -11,7 +11,10 @@ each bus binds the first free slot port, so up to ``SLOTS`` processes (driver, d
 monitor) share one broadcast medium as on a CAN wire. A bus sends every frame to the slots it
 knows to be open: on opening it sends a 1-byte *hello* to every other slot; a bus that receives
 a hello (or any frame) from a slot it did not know adds it and answers with its own hello. So a
-frame costs one ``sendto`` per other participant, not per slot. A frame is 16 bytes:
+frame costs one ``sendto`` per other participant, not per slot. :meth:`LoopbackUdpBus.send_batch`
+puts several frames (the RPDOs and the SYNC of a cycle; the TPDOs answering a SYNC) in one
+datagram, received in order as separate frames: in this VM a datagram that wakes a sleeping
+receiver costs ~50 µs of the sender's time, a frame in it ~1 µs. A frame is 16 bytes:
 arbitration id + flags (``<I``: bit 31 extended, bit 30 remote), DLC, 3 bytes padding, 8 data
 bytes. As on CAN, a bus does not receive its own frames.
 
@@ -38,6 +41,8 @@ _FRAME = struct.Struct('<IB3x8s')
 _EXTENDED = 1 << 31
 _REMOTE = 1 << 30
 _HELLO = b'H'
+_MAX_DATAGRAM = 64 * 16
+HELLO_WAIT_S = 0.05         # [s] an opening bus waits this long for the others' hellos
 
 
 def parse_channel(channel) -> int:
@@ -77,10 +82,27 @@ class LoopbackUdpBus(can.BusABC):
         self._slots = {(HOST, self._base + s) for s in range(SLOTS) if s != self.slot}
         self._peers: List[Tuple[str, int]] = []
         self._sock.setblocking(False)
+        self._backlog: List[bytes] = []
         for peer in sorted(self._slots):
             self._sendto(_HELLO, peer)
+        self._await_hellos(HELLO_WAIT_S)
         self.channel_info = f'{INTERFACE} {HOST}:{self._base} slot {self.slot}'
         super().__init__(channel=channel, **kwargs)
+
+    def _await_hellos(self, wait_s: float) -> None:
+        """Learn the participants already on the segment before the first send (a frame sent
+        to nobody is lost); frames that come meanwhile are kept for :meth:`recv`."""
+        end = time.monotonic() + wait_s
+        while True:
+            left = end - time.monotonic()
+            if left <= 0 or not select.select([self._sock], [], [], left)[0]:
+                return
+            try:
+                data, peer = self._sock.recvfrom(_MAX_DATAGRAM)
+            except (BlockingIOError, ConnectionRefusedError):
+                continue
+            self._learn(peer)
+            self._keep(data)
 
     def fileno(self) -> int:
         return self._sock.fileno()
@@ -99,6 +121,11 @@ class LoopbackUdpBus(can.BusABC):
         except (ConnectionRefusedError, BlockingIOError):   # empty slot / full buffer (as a
             pass                                            # CAN frame lost on the wire)
 
+    def send_batch(self, msgs) -> None:
+        """Send ``msgs`` in one datagram (at most 64 frames); received as separate frames, in
+        order, as if sent one after the other."""
+        self.send_raw(b''.join(self.encode(msg) for msg in msgs))
+
     def send_raw(self, frame: bytes) -> None:
         """Send one encoded frame (:meth:`encode`) to every known participant."""
         for peer in self._peers:
@@ -111,9 +138,11 @@ class LoopbackUdpBus(can.BusABC):
 
     def _recv_internal(self, timeout: Optional[float]):
         end = None
+        if self._backlog:
+            return self._decode(self._backlog.pop(0)), False
         while True:
             try:
-                data, peer = self._sock.recvfrom(64)
+                data, peer = self._sock.recvfrom(_MAX_DATAGRAM)
             except (BlockingIOError, ConnectionRefusedError):
                 if timeout == 0:
                     return None, False
@@ -129,13 +158,24 @@ class LoopbackUdpBus(can.BusABC):
             if peer not in self._peers:
                 self._learn(peer)
             if len(data) == _FRAME.size:
-                break
+                return self._decode(data), False
+            if len(data) > _FRAME.size:
+                self._keep(data[_FRAME.size:])
+                return self._decode(data[:_FRAME.size]), False
+
+    def _keep(self, data: bytes) -> None:
+        """Frames of a datagram to hand out by later :meth:`recv` calls (a hello has none)."""
+        size = _FRAME.size
+        for i in range(0, len(data) - size + 1, size):
+            self._backlog.append(data[i:i + size])
+
+    def _decode(self, data: bytes) -> can.Message:
         head, dlc, payload = _FRAME.unpack(data)
         msg = can.Message(timestamp=time.time(), arbitration_id=head & 0x1FFFFFFF,
                           is_extended_id=bool(head & _EXTENDED),
                           is_remote_frame=bool(head & _REMOTE), dlc=dlc,
                           data=payload[:dlc], channel=self.channel_info)
-        return msg, False
+        return msg
 
     def shutdown(self) -> None:
         super().shutdown()

@@ -255,6 +255,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
                 on_started=lambda grant: self.get_logger().info(
                     f'cycle thread at {self.rate_hz:g} Hz; real time granted: '
                     f'{grant.summary()}'))
+            self.driver.master.receive_in_cycle()
             self.cycle_thread.start()
 
     def _stop_cycle(self) -> None:

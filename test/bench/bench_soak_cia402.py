@@ -181,7 +181,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             port = int(channel)         # drives started by the caller (the drill)
         else:
             port = free_segment()
-            drives_proc = DrivesProcess(port, rate_hz, run_s)
+            extra = ('--priority', str(min(rt.priority + 1, 99))) if rt and rt.priority else ()
+            drives_proc = DrivesProcess(port, rate_hz, run_s, extra)
         bus = [Parameter('interface', value='hfd_udp'), Parameter('channel', value=str(port))]
     else:
         bus = [Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
@@ -239,13 +240,15 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
                 executor.spin_until_future_complete(done, timeout_sec=1.0)
         except KeyboardInterrupt:
             print('soak: interrupted, partial figures', file=sys.stderr)
+        cycle = driver.cycle_thread
+        diag = cycle.stats.as_dict() if cycle is not None else {}
+        driver._stop_cycle()                # no append while the arrays are read
         t_cycle = np.asarray(driver.t_cycle)
         sup = driver.supervisor
         faults = [f'{f.name}: {r}' for f, r in sup.faults.items()]
         latency = np.asarray(driver.latency)
         late = driver.late
         error = driver.error
-        diag = dict(driver.cycle_stats.as_dict()) if hasattr(driver, 'cycle_stats') else {}
     finally:
         if recorder is not None:
             recorder.finish(executor, 0, timeout_s=10.0)
@@ -385,7 +388,8 @@ def main(argv=None) -> int:
     ap.add_argument('--channel', default='', help=argparse.SUPPRESS)   # drill: drives running
     ap.add_argument('--announce', action='store_true', help=argparse.SUPPRESS)
     ap.add_argument('--priority', type=int, default=0,
-                    help='SCHED_FIFO priority for this process (default 0: off)')
+                    help='SCHED_FIFO priority for this process, all threads (default 0: off); '
+                    'the drives process gets one more')
     ap.add_argument('--cpus', default='', help='CPU affinity, e.g. 0 (default: any)')
     ap.add_argument('--lock-memory', action='store_true', help='mlockall')
     ap.add_argument('--gc', choices=[g.value for g in GcMode], default='freeze',
