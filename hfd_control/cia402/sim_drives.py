@@ -92,6 +92,51 @@ class DriveProcess:
             't_monotonic': time.monotonic()}
 
 
+class SimDrivesProcess:
+    """``python -m hfd_control.cia402.sim_drives`` as a child process (for runners, benches and
+    tests): started and waited for (``ready``) in the constructor; :meth:`stop` sends SIGTERM
+    and returns the JSON summary it prints. ``run_s`` [s] the disturbance record's length."""
+
+    def __init__(self, port: int, rate_hz: float = 1000.0, run_s: float = 0.0, extra=(),
+                 start_timeout_s: float = 60.0):
+        import subprocess
+        import tempfile
+        self.log = tempfile.TemporaryFile(mode='w+')
+        cmd = [sys.executable, '-m', 'hfd_control.cia402.sim_drives', '--channel', str(port),
+               '--rate', f'{rate_hz:g}']
+        if run_s:
+            cmd += ['--run-duration', f'{run_s:g}']
+        self.proc = subprocess.Popen(cmd + list(extra), stdout=self.log,
+                                     stderr=subprocess.STDOUT, text=True)
+        deadline = time.monotonic() + start_timeout_s
+        while 'sim_drives: ready' not in self.output():
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                self.proc.kill()
+                self.proc.wait()
+                raise Cia402Error(f'sim_drives did not start within {start_timeout_s} s: '
+                                  f'{self.output()[-2000:]}')
+            time.sleep(0.05)
+
+    def output(self) -> str:
+        self.log.seek(0)
+        return self.log.read()
+
+    def stop(self, timeout_s: float = 10.0) -> dict:
+        """SIGTERM, wait, the summary (``{'error': output}`` if it printed none)."""
+        import subprocess
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        for line in reversed(self.output().splitlines()):
+            if line.startswith('{'):
+                return json.loads(line)
+        return {'error': self.output()[-2000:]}
+
+
 def build_pair(args) -> SimulatedDrivePair:
     from hfd_control.core.factory import build_loop
     from hfd_control.core.scenario import load_scenario

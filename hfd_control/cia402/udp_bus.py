@@ -182,6 +182,25 @@ class LoopbackUdpBus(can.BusABC):
         self._sock.close()
 
 
+def free_segment(start: int = 47200, span: int = 400) -> int:
+    """A first port ``>= start`` whose ``SLOTS`` ports are all free on 127.0.0.1 now (for a
+    runner that starts the drives' process; another process may still take it later)."""
+    for base in range(start, start + span, SLOTS):
+        socks = []
+        try:
+            for slot in range(SLOTS):
+                sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(sock)
+                sock.bind((HOST, base + slot))
+            return base
+        except OSError:
+            continue
+        finally:
+            for sock in socks:
+                sock.close()
+    raise BusError(f'no free {INTERFACE} segment of {SLOTS} ports in {start}..{start + span}')
+
+
 def open_bus(interface: str, channel, bitrate: Optional[int] = None) -> can.BusABC:
     """A python-can bus: :class:`LoopbackUdpBus` for ``hfd_udp``, else ``can.Bus``."""
     if interface == INTERFACE:

@@ -37,7 +37,6 @@ import argparse
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -61,59 +60,6 @@ def percentiles(x, scale=1.0):
     a = np.asarray(x) * scale
     return (f'p50 {np.percentile(a, 50):.1f}, p99 {np.percentile(a, 99):.1f}, '
             f'max {np.max(a):.1f}')
-
-
-def free_segment(start: int = 47200) -> int:
-    """A UDP port base on 127.0.0.1 whose hfd_udp slots are all free (hfd_control.cia402
-    .udp_bus.SLOTS = 4)."""
-    from hfd_control.cia402.udp_bus import HOST, SLOTS
-    for base in range(start, start + 400, SLOTS):
-        socks = []
-        try:
-            for s in range(SLOTS):
-                sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(sock)
-                sock.bind((HOST, base + s))
-            return base
-        except OSError:
-            continue
-        finally:
-            for sock in socks:
-                sock.close()
-    raise RuntimeError(f'no free hfd_udp segment in {start}..{start + 400}')
-
-
-class DrivesProcess:
-    """``python -m hfd_control.cia402.sim_drives`` as a child; its stdout read at the end."""
-
-    def __init__(self, port: int, rate_hz: float, run_s: float, extra=()):
-        self.log = tempfile.TemporaryFile(mode='w+')
-        self.proc = subprocess.Popen(
-            [sys.executable, '-m', 'hfd_control.cia402.sim_drives', '--channel', str(port),
-             '--rate', f'{rate_hz:g}', '--run-duration', f'{run_s:g}', *extra],
-            stdout=self.log, stderr=subprocess.STDOUT, text=True)
-        deadline = time.monotonic() + 60.0
-        while 'sim_drives: ready' not in self.output():
-            if self.proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f'sim_drives did not start: {self.output()}')
-            time.sleep(0.05)
-
-    def output(self) -> str:
-        self.log.seek(0)
-        return self.log.read()
-
-    def stop(self) -> dict:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-        try:
-            self.proc.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-        for line in reversed(self.output().splitlines()):
-            if line.startswith('{'):
-                return json.loads(line)
-        return {'error': self.output()[-2000:]}
 
 
 def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
@@ -175,6 +121,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
                 self.latency.append(t - self.t_pub[k])
             super()._on_force_cmd(data)
 
+    from hfd_control.cia402.sim_drives import SimDrivesProcess
+    from hfd_control.cia402.udp_bus import free_segment
     drives_proc = None
     if drives == 'process':
         if channel:
@@ -182,7 +130,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         else:
             port = free_segment()
             extra = ('--priority', str(min(rt.priority + 1, 99))) if rt and rt.priority else ()
-            drives_proc = DrivesProcess(port, rate_hz, run_s, extra)
+            drives_proc = SimDrivesProcess(port, rate_hz, run_s, extra)
         bus = [Parameter('interface', value='hfd_udp'), Parameter('channel', value=str(port))]
     else:
         bus = [Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
@@ -319,9 +267,11 @@ def report(r: dict) -> str:
 def drill(args) -> dict:
     """The fault drill (module docstring): SIGKILL the graph's process mid-move."""
     from hfd_control.bag.recover import recover
+    from hfd_control.cia402.sim_drives import SimDrivesProcess
+    from hfd_control.cia402.udp_bus import free_segment
     port = free_segment(DRILL_PORT)
     run_s = args.kill_at + 60.0
-    drives = DrivesProcess(port, args.rate, run_s)
+    drives = SimDrivesProcess(port, args.rate, run_s)
     record = args.record or tempfile.mkdtemp(prefix='hfd_drill_') + '/bag'
     child = subprocess.Popen(
         [sys.executable, os.path.abspath(__file__), '--duration', f'{args.kill_at + 30:g}',
