@@ -316,7 +316,7 @@ def drill(args) -> dict:
             'table_velocity_after_coast_mm_s': [
                 v * 1e3 for v in summary.get('velocity_m_s', [])],
             'coast_s': DRILL_COAST_S, 'syncs': summary.get('syncs'),
-            'bag': {'path': str(rep.path), 'already_complete': rep.complete,
+            'bag': {'path': str(rep.mcap_path), 'already_complete': rep.complete,
                     'messages_recovered': rep.messages, 'bytes_dropped': rep.bytes_dropped,
                     'counts': rep.counts}}
 
