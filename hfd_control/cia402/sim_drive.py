@@ -29,10 +29,15 @@ drive is (per mille of the rated torque): that is the only difference from ``pla
 
 That is the ``DriveClock.SYNC`` clock, the lock-step mode of the in-process tests. With
 ``DriveClock.FREE`` the drives run as drives do (:mod:`hfd_control.cia402.sim_drives` runs
-them in their own process): :meth:`SimulatedDrivePair.tick`, called on the drives' own
-real-time clock, integrates the plant over one sample with the torque *last* set, whether or
-not a SYNC came; a SYNC only latches the new controlword / target torque and samples the
-encoders for the TPDOs.
+them in their own process): the plant runs in real time, sample n over ``[t0 + n dt,
+t0 + (n + 1) dt)`` of CLOCK_MONOTONIC (t0: both drives enabled), with the torque *last* set,
+whether or not a SYNC came (:meth:`SimulatedDrivePair.tick`, called on the drives' own clock,
+integrates what is due). A SYNC first brings the plant up to its instant with the torque held,
+then latches the new controlword / target torque (acting from then on) and samples the
+encoders for the TPDOs: the torque computed from SYNC n's feedback acts from SYNC n + 1, one
+sample of computation delay as on a real drive, and a late command leaves the old torque on.
+The cutting disturbance acts only while both drives are in *operation enabled* (the cut needs
+the feed): a quick-stopped table is not pushed on by the record.
 
 **Master-loss watchdog** (CiA 301 0x1016, CiA 402 0x6007): each drive consumes the heartbeat
 of the producer named in its 0x1016 sub 1 (``producer id << 16 | time [ms]``). Monitoring
@@ -251,6 +256,7 @@ class SimulatedDrivePair:
         self._lost: Dict[str, bool] = {}             # drive name -> reacted to this loss
         self.events: List[DriveEvent] = []
         self.ticks = 0
+        self._t0 = 0.0                  # [s] CLOCK_MONOTONIC of sample 0 (DriveClock.FREE)
 
     def start(self, notifier: bool = True) -> 'SimulatedDrivePair':
         """Open the bus and boot the drives. ``notifier`` False: no python-can notifier
@@ -295,23 +301,39 @@ class SimulatedDrivePair:
 
     # -- the drives' own clock (DriveClock.FREE) -----------------------------------------------
     def tick(self, now: Optional[float] = None) -> None:
-        """One sample of the drives' clock: the master-loss watchdog, then the plant over ``dt``
+        """The drives' own clock: the master-loss watchdog, then the plant up to ``now``
         with the torque last set (ZOH), as a drive that keeps its target between SYNCs."""
         now = time.monotonic() if now is None else now
         with self.lock:
             self.ticks += 1
             self._watch_master(now)
-            f1, f2 = self.drives[0].force_N, self.drives[1].force_N
-            d = self.disturbance
-            if self.running and (d is None or self.n < len(d)):
-                self.plant.update(f1, f2, 0.0 if d is None else float(d[self.n]))
-                if self.record:
-                    self.forces_N.append((f1, f2))
-                self.n += 1
-            elif not self.running and all(dr.machine.torque_enabled for dr in self.drives):
-                self.running = True
-            if d is None or self.n < len(d):
-                self._last_z = self.plant.output()
+            self._start_run(now)
+            self._advance(now)
+
+    def _start_run(self, now: float) -> None:
+        if not self.running and all(dr.machine.torque_enabled for dr in self.drives):
+            self.running = True
+            self._t0 = now
+
+    def _advance(self, now: float) -> None:
+        """Integrate every sample due by ``now`` (sample n spans ``[t0 + n dt, t0 + (n+1) dt)``
+        of CLOCK_MONOTONIC, integrated once its end is within half a sample): the plant runs
+        in real time whether or not SYNCs come, and a SYNC on time finds it at its instant."""
+        if not self.running:
+            return
+        d = self.disturbance
+        dt = self.plant.dt
+        f1, f2 = self.drives[0].force_N, self.drives[1].force_N
+        # the cut needs the feed: with a drive out of operation (quick stop, fault) the
+        # cutting force ends (else the record would push the stopped table on)
+        cutting = d is not None and all(dr.machine.torque_enabled for dr in self.drives)
+        while self._t0 + (self.n + 1) * dt <= now + 0.5 * dt and (d is None or self.n < len(d)):
+            self.plant.update(f1, f2, float(d[self.n]) if cutting else 0.0)
+            if self.record:
+                self.forces_N.append((f1, f2))
+            self.n += 1
+        if d is None or self.n < len(d):
+            self._last_z = self.plant.output()
 
     def _on_heartbeat(self, can_id, data, timestamp) -> None:
         self.heartbeats[can_id & 0x7F] = time.monotonic()
@@ -352,11 +374,16 @@ class SimulatedDrivePair:
             if not active:
                 return
             self.sync_count += 1
+            if self.clock is DriveClock.FREE:
+                # the past sample ran with the torque held; the new target acts from now on
+                now = time.monotonic()
+                self._advance(now)
             for drive in active:
                 if drive.pdo_dirty:
                     drive.parse_pdos()
                 drive.on_sync()
             if self.clock is DriveClock.FREE:
+                self._start_run(now)
                 z1, z2, dz1, dz2 = self._last_z
                 self.drives[0].measure(z1, dz1)
                 self.drives[1].measure(z2, dz2)

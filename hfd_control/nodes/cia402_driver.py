@@ -153,6 +153,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self._faults_seen = 0
         self._waiting_since = time.monotonic()
         self.cycle_thread: Optional[HardwareCycle] = None
+        self._first_command_by: Optional[float] = None
         self.realtime = self._realtime_request()
         self._ros_diag_pub = self.create_publisher(DiagnosticArray, TOPIC_ROS_DIAGNOSTICS, 10)
 
@@ -248,6 +249,14 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self.running_from_here()
         self._publish(fb)
         if not self.lockstep and self.cycle_thread is None:
+            # the cycle starts with the graph's answer to sample 0 (its first callbacks are
+            # slow; a cycle already running would count them against the watchdog), or after
+            # step_timeout_s without one (the watchdog then trips as without the wait)
+            self._first_command_by = time.monotonic() + self.values['step_timeout_s']
+
+    def _start_cycle(self) -> None:
+        self._first_command_by = None
+        if self.cycle_thread is None and self.running:
             self.cycle_thread = HardwareCycle(
                 self.rate_hz, self._cycle, self._command_late,
                 CyclePolicy(self.config.cycle, self.supervisor), lambda: self.driver.k,
@@ -259,6 +268,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             self.cycle_thread.start()
 
     def _stop_cycle(self) -> None:
+        self._first_command_by = None
         if self.cycle_thread is not None:
             self.cycle_thread.stop()
             self.cycle_thread = None
@@ -312,6 +322,8 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self._on_fault_change()
         if self.lockstep:
             self._cycle()
+        elif self._first_command_by is not None:
+            self._start_cycle()
 
     def _on_ref(self, data: bytes) -> None:
         reason, t_ns, values = m.REFERENCE.decode(data)
@@ -426,6 +438,8 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
     def watch(self, now: float) -> None:
         """A second writer (every :data:`WRITER_CHECK_TICKS` ticks); lock-step: a stalled graph
         ends the run, a command late by ``step_timeout_s`` runs the cycle without it."""
+        if self._first_command_by is not None and now > self._first_command_by:
+            self._start_cycle()
         if self.cycle_thread is not None:
             if self.cycle_thread.error is not None:
                 self.finish(f'cia402_driver: the cycle thread stopped: '

@@ -271,12 +271,14 @@ def drill(args) -> dict:
     from hfd_control.cia402.udp_bus import free_segment
     port = free_segment(DRILL_PORT)
     run_s = args.kill_at + 60.0
-    drives = SimDrivesProcess(port, args.rate, run_s)
+    extra = ('--priority', str(min(args.priority + 1, 99))) if args.priority else ()
+    drives = SimDrivesProcess(port, args.rate, run_s, extra)
     record = args.record or tempfile.mkdtemp(prefix='hfd_drill_') + '/bag'
     child = subprocess.Popen(
         [sys.executable, os.path.abspath(__file__), '--duration', f'{args.kill_at + 30:g}',
          '--allocator', args.allocator, '--rate', f'{args.rate:g}', '--record', record,
-         '--channel', str(port), '--announce'],
+         '--channel', str(port), '--announce', '--priority', str(args.priority),
+         '--gc', args.gc],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     t_enable = None
     lines = []
@@ -307,7 +309,10 @@ def drill(args) -> dict:
     rep = recover(record)
     from hfd_control.cia402.units import load_config
     bus = load_config().bus
+    child_out = ''.join(lines) + (child.stdout.read() if child.stdout else '')
+    faults = [ln.strip() for ln in child_out.splitlines() if 'FAULT latched' in ln]
     return {'drill': 'SIGKILL of the graph process (driver + 4 nodes + recorder) mid-move',
+            'faults_before_kill': faults,
             'rate_hz': args.rate, 'allocator': args.allocator, 'kill_at_s': args.kill_at,
             'heartbeat_ms': bus.master_heartbeat_ms,
             'consumer_heartbeat_ms': bus.consumer_heartbeat_ms,
