@@ -28,13 +28,12 @@ from __future__ import annotations
 import enum
 import gc
 import math
-import os
 import sys
 import threading
 import time
 from typing import Callable, Dict, List, Optional
 
-from .realtime import GcMode, RealtimeGrant, RealtimeRequest
+from .realtime import GcMode, RealtimeGrant, RealtimeRequest, apply_realtime
 from .safety import Fault, SafetySupervisor
 from .units import CycleConfig
 
@@ -199,45 +198,6 @@ class CyclePolicy:
         return None
 
 
-def apply_thread_realtime(request: RealtimeRequest) -> RealtimeGrant:
-    """SCHED_FIFO and CPU affinity for the *calling thread* only (the cycle's), mlockall and
-    the GC mode for the process; reports what was granted."""
-    grant = RealtimeGrant()
-    if request.cpus:
-        try:
-            os.sched_setaffinity(0, set(request.cpus))
-        except OSError as exc:
-            grant.refused.append(f'cpu affinity {sorted(request.cpus)}: {exc.strerror}')
-    if request.priority:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(request.priority))
-        except OSError as exc:
-            grant.refused.append(f'SCHED_FIFO priority {request.priority}: {exc.strerror} '
-                                 f'(needs CAP_SYS_NICE or ulimit -r)')
-    try:
-        grant.cpus = sorted(os.sched_getaffinity(0))
-        policy = os.sched_getscheduler(0)
-        grant.sched = 'SCHED_FIFO' if policy == os.SCHED_FIFO else 'SCHED_OTHER'
-        grant.priority = os.sched_getparam(0).sched_priority
-    except OSError:
-        pass
-    if request.lock_memory:
-        from .realtime import _mlockall
-        try:
-            _mlockall()
-            grant.memory_locked = True
-        except OSError as exc:
-            grant.memory_locked = False
-            grant.refused.append(f'mlockall: {exc.strerror} (needs CAP_IPC_LOCK or ulimit -l)')
-    if request.gc is not GcMode.AUTO:
-        gc.collect()
-        gc.freeze()
-        if request.gc is GcMode.MANUAL:
-            gc.disable()
-    grant.gc = request.gc.value
-    return grant
-
-
 class HardwareCycle:
     """Runs ``step()`` every period on its own thread (see the module docstring).
 
@@ -285,7 +245,7 @@ class HardwareCycle:
         # default): longer than the period. Ask within a fifth of it.
         if sys.getswitchinterval() > self.period_s / 5:
             sys.setswitchinterval(self.period_s / 5)
-        self.grant = apply_thread_realtime(self._realtime)
+        self.grant = apply_realtime(self._realtime, whole_process=False)
         self._on_started(self.grant)
         manual_gc = self._realtime.gc is GcMode.MANUAL
         period = self.period_s

@@ -81,9 +81,11 @@ def _mlockall() -> None:
         raise OSError(errno, os.strerror(errno))
 
 
-def apply_realtime(request: RealtimeRequest) -> RealtimeGrant:
-    """Apply ``request`` to the calling process: affinity, memory and the scheduling class
-    to all its threads (``/proc/self/task``); threads started later inherit them."""
+def apply_realtime(request: RealtimeRequest, whole_process: bool = True) -> RealtimeGrant:
+    """Apply ``request``: the scheduling class to every thread of the process
+    (``/proc/self/task``; threads started later inherit it) or, with ``whole_process`` False,
+    to the calling thread only (the cycle's); affinity to the calling thread (threads started
+    later inherit it), mlockall and the GC mode to the process."""
     grant = RealtimeGrant()
     if request.cpus:
         try:
@@ -97,7 +99,7 @@ def apply_realtime(request: RealtimeRequest) -> RealtimeGrant:
     if request.priority:
         # every thread of the process (the bus notifier's too), and those started later
         try:
-            tids = [int(t) for t in os.listdir('/proc/self/task')]
+            tids = [int(t) for t in os.listdir('/proc/self/task')] if whole_process else [0]
         except OSError:
             tids = [0]
         param = os.sched_param(request.priority)
