@@ -34,5 +34,9 @@ setup(
             'recorder = hfd_control.bag.recorder:main',
             'player = hfd_control.bag.player:main',
         ],
+        # python-can finds the loopback-only UDP bus by name: can.Bus(interface='hfd_udp')
+        'can.interface': [
+            'hfd_udp = hfd_control.cia402.udp_bus:LoopbackUdpBus',
+        ],
     },
 )
