@@ -27,6 +27,10 @@ it); with ``auth_key_file`` only signed commands and signed reset tokens on ``/h
 ``FOREIGN_WRITER`` (:mod:`hfd_control.nodes.guard`); an exception of the bus in a cycle latches
 ``BUS_ERROR`` with torque 0 and quick stop.
 
+The hardware side (bus cycle, safety supervisor, free-running cycle thread, operator
+decisions) is :class:`~hfd_control.cia402.hardware.Cia402Hardware`, without ROS; this node turns
+messages and services into its calls and its feedback into messages.
+
 It is a managed node (``rclpy.lifecycle``, as ros2_control's hardware components): *configure*
 opens the bus and checks the drives (device type, rated torque, PDO mapping), *activate* enables
 them (sample 0), *deactivate* sends torque 0 and disables them, *cleanup* closes the bus. With
@@ -34,7 +38,6 @@ them (sample 0), *deactivate* sends torque 0 and disables them, *cleanup* closes
 ``ros2 lifecycle set /cia402_driver configure`` / ``activate`` do it. SIGINT/SIGTERM: torque 0,
 drives disabled, bus closed, exit code 0.
 """
-import math
 import os
 import signal
 import sys
@@ -47,8 +50,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from hfd_control.cia402.cycle import CyclePolicy, HardwareCycle
-from hfd_control.cia402.driver import Cia402Driver
+from hfd_control.cia402.hardware import Cia402Hardware
 from hfd_control.cia402.realtime import GcMode, RealtimeRequest
 from hfd_control.cia402.safety import Fault
 from hfd_control.cia402.units import load_config
@@ -85,8 +87,9 @@ PUBLISHES = [(m.TOPIC_CLOCK, 'rosgraph_msgs/Clock: sample time k*dt'),
 
 
 class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
-    """The driver, a managed node. ``finished`` completes after the scenario's ``n_steps``
-    (lock-step), or with an error (start-up timeout, refused writer in lock-step, ...)."""
+    """The driver, a managed node around :class:`Cia402Hardware`. ``finished`` completes after
+    the scenario's ``n_steps`` (lock-step), or with an error (start-up timeout, refused writer
+    in lock-step, ...)."""
 
     PARAMS = TimeOwnerNode.PARAMS + [
         Param('units_file', '', 'drive units and limits YAML; empty = config/cia402.yaml',
@@ -133,8 +136,9 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self.command_gate = CommandGate(
             0 if self.lockstep else self.config.safety.watchdog_cycles * self.dt_ns)
         self.rate_hz = float(self.scenario.rate_hz)
-        self.driver = Cia402Driver(self.config, self.rate_hz, v['interface'] or None,
-                                   v['channel'] or None)
+        self.hardware = Cia402Hardware(self.config, self.rate_hz, v['interface'] or None,
+                                       v['channel'] or None, realtime_request(v))
+        self.driver, self.supervisor = self.hardware.driver, self.hardware.supervisor
         self.sim = None
         if v['simulate_drives']:
             from hfd_control.cia402.sim_drive import SimulatedDrivePair
@@ -142,29 +146,23 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
                 self.config, self.loop.plant, self.loop.disturbance[:self.n_steps],
                 interface=self.driver.master.interface, channel=self.driver.master.channel)
             self.sim.start()
-        self.supervisor = self.driver.supervisor
-        self._sub_ref = self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref,
-                                                 m.SAMPLED_QOS, raw=True)
+        self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref, m.SAMPLED_QOS,
+                                 raw=True)
         self.create_subscription(Bool, TOPIC_ESTOP, self._on_estop_topic, 10)
         self.create_service(Trigger, SERVICE_ESTOP, self._on_estop_service)
         self.create_service(Trigger, SERVICE_RESET, self._on_reset_service)
         if self._auth is not None:
             self.create_subscription(String, TOPIC_RESET_AUTH, self._on_reset_token, 10)
-        self._faults_seen = 0
-        self._waiting_since = time.monotonic()
-        self.cycle_thread: Optional[HardwareCycle] = None
-        self._first_command_by: Optional[float] = None
-        self.realtime = self._realtime_request()
         self._ros_diag_pub = self.create_publisher(DiagnosticArray, TOPIC_ROS_DIAGNOSTICS, 10)
+        self._waiting_since = time.monotonic()
 
-    def _realtime_request(self) -> RealtimeRequest:
-        v = self.values
-        try:
-            cpus = frozenset(int(c) for c in str(v['rt_cpus']).split(',') if c.strip())
-            return RealtimeRequest(int(v['rt_priority']), cpus, bool(v['rt_lock_memory']),
-                                   GcMode(v['rt_gc']))
-        except ValueError as exc:
-            raise ValueError(f'cia402_driver: parameter rt_*: {exc}') from None
+    @property
+    def cycle_thread(self):
+        return self.hardware.cycle
+
+    @property
+    def last_reset(self) -> str:
+        return self.hardware.last_reset
 
     # ---- start-up ----
     def graph_missing(self) -> List[str]:
@@ -193,28 +191,39 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
     # ---- lifecycle ----
     _transition_error = ''
 
+    def _failed(self, what: str, exc: Exception) -> TransitionCallbackReturn:
+        self._transition_error = f'{type(exc).__name__}: {exc}'
+        self.get_logger().error(f'{what} failed: {self._transition_error}')
+        return TransitionCallbackReturn.FAILURE
+
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Open the bus and check and configure the drives (they stay disabled)."""
         try:
-            self.driver.configure()
+            self.hardware.configure()
         except Exception as exc:  # noqa: BLE001 - bus / drive errors are the transition's result
-            self._transition_error = f'{type(exc).__name__}: {exc}'
-            self.get_logger().error(f'configure failed: {self._transition_error}')
-            self.driver.master.shutdown()
-            return TransitionCallbackReturn.FAILURE
+            self.hardware.close()
+            return self._failed('configure', exc)
         self.counters.state = 'configured (drives disabled)'
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Enable both drives and run the cycle (sample 0 first time)."""
         try:
-            fb = self.driver.enable()
+            fb = self.hardware.enable()
         except Exception as exc:  # noqa: BLE001 - bus / drive errors are the transition's result
-            self._transition_error = f'{type(exc).__name__}: {exc}'
-            self.get_logger().error(f'activate failed: {self._transition_error}')
             self.driver.disable()
-            return TransitionCallbackReturn.FAILURE
-        self._begin(fb)
+            return self._failed('activate', exc)
+        self.running_from_here()
+        self._publish(fb)
+        if not self.lockstep:
+            # the cycle starts with the graph's answer to sample 0 (a fresh graph's first
+            # callbacks are slow; a running cycle would count them against the watchdog)
+            self.hardware.arm_cycle(
+                time.monotonic(), self.values['step_timeout_s'], self._cycle,
+                self._command_late, lambda reason: self._on_fault_change(),
+                lambda grant: self.get_logger().info(
+                    f'cycle thread at {self.rate_hz:g} Hz; real time granted: '
+                    f'{grant.summary()}'))
         return super().on_activate(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -225,14 +234,14 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Close the bus."""
-        self.driver.master.shutdown()
+        self.hardware.close()
         self.counters.state = 'unconfigured'
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Torque 0, drives disabled, bus closed."""
-        self._halt()
-        self.driver.shutdown()
+        self.running = False
+        self.hardware.shutdown()
         return TransitionCallbackReturn.SUCCESS
 
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -241,37 +250,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
 
     def _halt(self) -> None:
         self.running = False
-        self._stop_cycle()
-        if self.driver.master.connected and self.driver.k >= 0:
-            self.driver.disable()
-
-    def _begin(self, fb) -> None:
-        self.running_from_here()
-        self._publish(fb)
-        if not self.lockstep and self.cycle_thread is None:
-            # the cycle starts with the graph's answer to sample 0 (its first callbacks are
-            # slow; a cycle already running would count them against the watchdog), or after
-            # step_timeout_s without one (the watchdog then trips as without the wait)
-            self._first_command_by = time.monotonic() + self.values['step_timeout_s']
-
-    def _start_cycle(self) -> None:
-        self._first_command_by = None
-        if self.cycle_thread is None and self.running:
-            self.cycle_thread = HardwareCycle(
-                self.rate_hz, self._cycle, self._command_late,
-                CyclePolicy(self.config.cycle, self.supervisor), lambda: self.driver.k,
-                on_fault=lambda reason: self._on_fault_change(), realtime=self.realtime,
-                on_started=lambda grant: self.get_logger().info(
-                    f'cycle thread at {self.rate_hz:g} Hz; real time granted: '
-                    f'{grant.summary()}'))
-            self.driver.master.receive_in_cycle()
-            self.cycle_thread.start()
-
-    def _stop_cycle(self) -> None:
-        self._first_command_by = None
-        if self.cycle_thread is not None:
-            self.cycle_thread.stop()
-            self.cycle_thread = None
+        self.hardware.halt()
 
     def _command_late(self) -> bool:
         """The command of the sample published last has not arrived (an older one applies)."""
@@ -298,97 +277,72 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         if not self.guard.sample_ok():
             self._foreign_writer()
             return
-        with self.driver.lock:
-            reason, t_ns, u = self.check_command(data)
-            if not reason:
-                refused = self.supervisor.submit_command(u[0], u[1])
-            elif reason == 'non_finite':
-                self.supervisor.submit_command(math.nan, math.nan)
-            else:
-                self.supervisor.reject_command(reason)
-        if reason == 'non_finite':
-            self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
-            self._on_fault_change()
-            if self.lockstep and t_ns == self.k * self.dt_ns:
-                self._cycle()
-            return
+        reason, t_ns, u = self.check_command(data)
+        refused = self.hardware.submit_command(reason, u)
         if reason:
             self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
-            return
-        if refused and not self.supervisor.faulted:
+        elif refused and not self.supervisor.faulted:
             self.reject(m.TOPIC_FORCE_CMD, 'out_of_range', t_ns)
         else:
             self.count(m.TOPIC_FORCE_CMD)
         self._on_fault_change()
-        if self.lockstep:
+        if self.lockstep and (reason is None or (reason == 'non_finite'
+                                                 and t_ns == self.k * self.dt_ns)):
             self._cycle()
-        elif self._first_command_by is not None:
-            self._start_cycle()
+        elif not self.lockstep and reason is None:
+            self.hardware.command_arrived()
 
     def _on_ref(self, data: bytes) -> None:
         reason, t_ns, values = m.REFERENCE.decode(data)
+        self.hardware.submit_reference(reason, values[0] if reason is None else None)
         if reason == 'non_finite':
-            self.supervisor.submit_reference(math.nan)
             self._on_fault_change()
         if reason:
             self.reject(m.TOPIC_REFERENCE, reason, t_ns)
-            return
-        self.count(m.TOPIC_REFERENCE)
-        self.supervisor.submit_reference(values[0])
+        else:
+            self.count(m.TOPIC_REFERENCE)
 
     def _on_estop_topic(self, msg: Bool) -> None:
-        self.supervisor.set_estop_input(bool(msg.data), 'topic ' + TOPIC_ESTOP)
+        self.hardware.set_estop_input(bool(msg.data), 'topic ' + TOPIC_ESTOP)
         self._on_fault_change()
 
     def _on_estop_service(self, request, response):
-        self.supervisor.estop('service')
+        self.hardware.estop('service')
         self._on_fault_change()
         response.success = True
         response.message = 'e-stop latched: torque zero, quick stop; call /hfd/reset to clear'
         return response
 
     def _on_reset_service(self, request, response):
-        if self._auth is not None:
-            ok, text = False, (f'reset refused: authentication is on; send a signed token on '
-                               f'{TOPIC_RESET_AUTH} (python -m hfd_control.nodes.operator reset '
-                               f'--key FILE)')
-        else:
-            problem = self.guard.reset_problem()
-            ok, text = (False, problem) if problem else self.supervisor.request_reset()
-        response.success, response.message = ok, text
-        self._log_reset(ok, text)
+        problem = (f'reset refused: authentication is on; send a signed token on '
+                   f'{TOPIC_RESET_AUTH} (python -m hfd_control.nodes.operator reset --key '
+                   f'FILE)') if self._auth is not None else self.guard.reset_problem()
+        response.success, response.message = self._reset(problem)
         return response
 
     def _on_reset_token(self, msg: String) -> None:
         ok, text = self._auth.check_reset_token(msg.data)
-        if ok:
-            ok, text = self.supervisor.request_reset()
-        else:
-            text = 'reset refused: ' + text
-        self._log_reset(ok, text)
+        self._reset(None if ok else 'reset refused: ' + text)
 
-    def _log_reset(self, ok: bool, text: str) -> None:
-        if not ok:
-            self.counters.reject(SERVICE_RESET, 'refused')
-        self.reset_requests += 1
-        self.last_reset = text
+    def _reset(self, problem: Optional[str]):
+        ok, text = self.hardware.request_reset(problem)
         if ok:
             self.get_logger().warning(f'reset requested: {text}')
         else:
+            self.counters.reject(SERVICE_RESET, 'refused')
             self.get_logger().error(f'reset refused: {text}')
         self.publish_diagnostics()
-
-    last_reset = ''
-    reset_requests = 0
+        return ok, text
 
     def _foreign_writer(self) -> None:
         """A sample while /hfd/force_cmd has more than one writer: refuse it, latch
         ``FOREIGN_WRITER`` (torque 0 at the next cycle), end a lock-step run."""
         problem = self.writer_problem_text()
-        self.supervisor.reject_command('foreign_writer')
+        self.hardware.reject_command('foreign_writer')
         self.reject(m.TOPIC_FORCE_CMD, 'foreign_writer')
         if Fault.FOREIGN_WRITER not in self.supervisor.faults:
-            self.supervisor.latch(Fault.FOREIGN_WRITER, problem)
+            with self.driver.lock:
+                self.supervisor.latch(Fault.FOREIGN_WRITER, problem)
             self._on_fault_change()
             if self.lockstep and self.running:
                 self._cycle()                       # torque 0 goes out now
@@ -401,7 +355,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             return
         # lock-step must lose no sample: wait for the (simulated) drives as long as for a
         # command; a missing joint state would stall the graph
-        fb = self.driver.step(self.values['step_timeout_s'] if self.lockstep else None)
+        fb = self.hardware.step(self.values['step_timeout_s'] if self.lockstep else None)
         self._on_fault_change()
         if fb is None and self.lockstep:
             if Fault.BUS_ERROR in self.supervisor.faults:
@@ -413,41 +367,36 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             return
         if self.lockstep and self.driver.k >= self.n_steps:
             self.k = self.driver.k
-            faults = self.supervisor.faults
             # like plant_sim, sample n_steps is not published; a run that latched a fault
             # is a failed run (its metrics are those of a stopped machine)
-            self.finish('cia402_driver: the run ended with a latched fault: ' + '; '.join(
-                f'{f.name}: {r}' for f, r in faults.items()) if faults else None)
+            faults = self.hardware.fault_text()
+            self.finish('cia402_driver: the run ended with a latched fault: ' + faults
+                        if faults else None)
             return
         self._publish(fb)
 
     def _on_fault_change(self) -> None:
-        n = len(self.supervisor.faults)
-        if n != self._faults_seen:
-            self._faults_seen = n
+        n = self.hardware.fault_change()
+        if n is not None:
             if n:
-                self.get_logger().error('FAULT latched: ' + '; '.join(
-                    f'{f.name}: {r}' for f, r in self.supervisor.faults.items()))
+                self.get_logger().error('FAULT latched: ' + self.hardware.fault_text())
             self.publish_diagnostics()
 
     def finish(self, error: Optional[str]) -> None:
         """End the run (the cycle stops; the drives stay as the last cycle left them)."""
-        self._stop_cycle()
+        self.hardware.stop_cycle()
         super().finish(error)
 
     def watch(self, now: float) -> None:
-        """A second writer (every :data:`WRITER_CHECK_TICKS` ticks); lock-step: a stalled graph
-        ends the run, a command late by ``step_timeout_s`` runs the cycle without it."""
-        if self._first_command_by is not None and now > self._first_command_by:
-            self._start_cycle()
-        if self.cycle_thread is not None:
-            if self.cycle_thread.error is not None:
-                self.finish(f'cia402_driver: the cycle thread stopped: '
-                            f'{type(self.cycle_thread.error).__name__}: '
-                            f'{self.cycle_thread.error}')
-                return
-            if self.watchdog_ticks % CYCLE_DIAGNOSTICS_TICKS == 0:
-                self.publish_cycle_diagnostics()
+        """Cycle diagnostics (1 Hz) and a dead cycle thread; a second writer (every
+        :data:`WRITER_CHECK_TICKS` ticks); lock-step: a stalled graph ends the run, a command
+        late by ``step_timeout_s`` runs the cycle without it."""
+        error = self.hardware.poll(now)
+        if error:
+            self.finish('cia402_driver: ' + error)
+            return
+        if self.watchdog_ticks % CYCLE_DIAGNOSTICS_TICKS == 0:
+            self.publish_cycle_diagnostics()
         if self.watchdog_ticks % WRITER_CHECK_TICKS == 0 \
                 and Fault.FOREIGN_WRITER not in self.supervisor.faults:
             if self.guard.writer_problem():
@@ -467,70 +416,38 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         if not self.context.ok():
             return
         st = self.counters.status(self.get_name())
-        sup = self.supervisor
-        if sup.faulted:
+        if self.supervisor.faulted:
             st.level = DiagnosticStatus.ERROR
-            st.message = 'FAULT latched (reset required): ' + '; '.join(
-                f'{f.name}: {r}' for f, r in sup.faults.items())
-        st.values += [KeyValue(key=k, value=str(val)) for k, val in self.diagnostic_values()]
+            st.message = 'FAULT latched (reset required): ' + self.hardware.fault_text()
+        st.values += [KeyValue(key=k, value=str(val)) for k, val in
+                      self.owner_diagnostics() + self.hardware.status_values()]
         self._diag_pub.publish(diagnostic_array([st], self.get_clock().now().to_msg()))
 
     def publish_cycle_diagnostics(self) -> None:
-        """The cycle's window (since the last call) on /diagnostics and /hfd/diagnostics, as
-        controller_manager reports its loop: periodicity, execution time, overruns."""
-        cycle = self.cycle_thread
-        if cycle is None or not self.context.ok():
+        """The cycle's window on /diagnostics and /hfd/diagnostics, as controller_manager
+        reports its loop (periodicity, execution time, overruns)."""
+        status = self.hardware.cycle_status()
+        if status is None or not self.context.ok():
             return
-        level, reasons, window = cycle.diagnostics(take=True)
+        level, message, values = status
         st = DiagnosticStatus(level=bytes([int(level)]), name=f'{self.get_name()}: cycle',
-                              hardware_id='cia402')
-        st.message = ('; '.join(reasons) if reasons else
-                      f'{self.rate_hz:g} Hz cycle within its thresholds')
-        totals = cycle.stats.as_dict()
-        st.values = [KeyValue(key=k, value=f'{v:.1f}' if isinstance(v, float) else str(v))
-                     for k, v in window.items()]
-        st.values += [KeyValue(key=f'total/{k}', value=f'{v:.1f}' if isinstance(v, float)
-                               else str(v)) for k, v in totals.items()]
-        if cycle.grant is not None:
-            st.values.append(KeyValue(key='rt', value=cycle.grant.summary()))
+                              hardware_id='cia402', message=message,
+                              values=[KeyValue(key=k, value=v) for k, v in values])
         array = diagnostic_array([st], self.get_clock().now().to_msg())
         self._ros_diag_pub.publish(array)
         self._diag_pub.publish(array)
 
-    def diagnostic_values(self):
-        sup, drv = self.supervisor, self.driver
-        fb = drv.feedback
-        vals = self.owner_diagnostics() + [
-                ('supervisor', sup.state),
-                ('faults', ','.join(f.name for f in sup.faults) or 'none'),
-                ('missed_feedback', drv.missed_feedback),
-                ('bus_errors', drv.bus_errors), ('last_bus_error', drv.last_bus_error or 'none'),
-                ('last_reset', self.last_reset or 'none'),
-                ('reset_requests', self.reset_requests),
-                ('controlwords', ' '.join(f'0x{c:04X}' for c in drv.last_controlwords)),
-                ('target_torque_per_mille', ' '.join(str(t) for t in drv.last_torques))]
-        vals += [(f'fault/{f.name}', r) for f, r in sup.faults.items()]
-        vals += [(f'safety/{k}', n) for k, n in sup.counters.items()]
-        if fb is not None:
-            for axis, state, sw in zip(self.config.axes, fb.states, fb.statuswords):
-                vals += [(f'{axis.name}/state', state.value), (f'{axis.name}/statusword',
-                                                               f'0x{sw:04X}')]
-        return vals
-
     def destroy_node(self) -> None:
         """Torque 0, drives disabled, bus closed (also after SIGINT/SIGTERM), then destroy."""
         try:
-            self._halt()
-            self.driver.shutdown()
+            self.running = False
+            self.hardware.shutdown()
             by = '' if self.finished.done() or self.context.ok() else \
                 ' by a signal (SIGINT/SIGTERM)'
-            text = (f'stopped{by}: target torque '
-                    f'{" ".join(str(t) for t in self.driver.last_torques)} per mille, '
-                    f'controlwords '
-                    f'{" ".join(f"0x{c:04X}" for c in self.driver.last_controlwords)}, bus closed'
-                    + ('' if self.sim is None else '; simulated drives: ' + ', '.join(
-                        f'{d.machine.state.value} at {d.torque_per_mille} per mille'
-                        for d in self.sim.drives)))
+            text = f'stopped{by}: {self.hardware.stop_summary()}, bus closed' + (
+                '' if self.sim is None else '; simulated drives: ' + ', '.join(
+                    f'{d.machine.state.value} at {d.torque_per_mille} per mille'
+                    for d in self.sim.drives))
             if self.context.ok():
                 self.get_logger().info(text)
             else:                       # rosout is gone with the context
@@ -539,6 +456,16 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             if self.sim is not None:
                 self.sim.stop()
             super().destroy_node()
+
+
+def realtime_request(values) -> RealtimeRequest:
+    """The ``rt_*`` parameters as a request (bad values: one error naming what is allowed)."""
+    try:
+        cpus = frozenset(int(c) for c in str(values['rt_cpus']).split(',') if c.strip())
+        return RealtimeRequest(int(values['rt_priority']), cpus, bool(values['rt_lock_memory']),
+                               GcMode(values['rt_gc']))
+    except ValueError as exc:
+        raise ValueError(f'cia402_driver: parameter rt_*: {exc}') from None
 
 
 def process_age_s() -> float:

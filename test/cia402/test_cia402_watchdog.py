@@ -158,9 +158,14 @@ def test_sigkill_of_the_driver_quick_stops_both_drives(rig):
     for name, d in summary['drives'].items():
         assert d['torque_per_mille'] == 0 and d['state'] == 'quick stop active', (name, d)
         assert d['error_code'] == '0x8130'                   # heartbeat error (CiA 301)
-    # torque 0: the plant only decelerates (viscous b1, b2, eq. 2.9); no force pushes it on
-    v_stop = events['linear_motor']['velocity_m_s']
-    assert abs(summary['velocity_m_s'][1]) < abs(v_stop)
+    # torque 0 and no cut: the momentum m1 ż1 + m2 ż2 only decays, d/dt = -(b1 ż1 + b2 ż2)
+    # (eq. 2.9 summed; the spring is internal); the table comes to rest
+    from hfd_control.core.plant import PlantParams
+    p = PlantParams()
+    p_stop = p.m1 * events['screw_drive']['velocity_m_s'] + \
+        p.m2 * events['linear_motor']['velocity_m_s']
+    p_end = p.m1 * summary['velocity_m_s'][0] + p.m2 * summary['velocity_m_s'][1]
+    assert abs(p_end) < abs(p_stop)
 
 
 def test_without_the_watchdog_the_drives_keep_the_last_torque(rig, tmp_path):
