@@ -64,7 +64,7 @@ def percentiles(x, scale=1.0):
 
 def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
          drives: str = 'process', record: str = '', channel: str = '', rt=None,
-         announce=None) -> dict:
+         announce=None, handoff: str = 'intra') -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -144,20 +144,25 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     common = [Parameter(k, value=v) for k, v in scenario_parameters(sc).items()]
     common.append(Parameter('lockstep', value=False))
     executor = EventsExecutor(context=ctx)
+    from hfd_sim.inprocess import make_bus
+    bus_ip = make_bus(handoff)          # intra-process hand-off between the co-located nodes
+    if bus_ip is not None:
+        bus_ip.use_executor(executor)
+    kw = {'loop': loop, 'context': ctx, 'intra_process': bus_ip}
     nodes = []
     recorder = None
     drives_summary = {}
     try:
-        nodes.append(TrajectoryNode(loop=loop, context=ctx, parameter_overrides=common + [
-            Parameter('trigger', value='joint_states')]))
+        nodes.append(TrajectoryNode(parameter_overrides=common + [
+            Parameter('trigger', value='joint_states')], **kw))
         for cls in (ControllerNode, AllocatorNode, SaturationNode):
-            nodes.append(cls(loop=loop, context=ctx, parameter_overrides=common))
-        driver = SoakDriver(loop=loop, context=ctx, parameter_overrides=common + bus + [
+            nodes.append(cls(parameter_overrides=common, **kw))
+        driver = SoakDriver(**kw, parameter_overrides=common + bus + [
             Parameter('wait_for_graph', value='own'), Parameter('settle_s', value=0.5),
             Parameter('extra_subscribers', value=1 if record else 0)])
         nodes.append(driver)
         if record:
-            recorder = recorder_node(sc, record, ctx)
+            recorder = recorder_node(sc, record, ctx, intra_process=bus_ip)
             nodes.append(recorder)
         for node in nodes:
             executor.add_node(node)
@@ -190,7 +195,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             print('soak: interrupted, partial figures', file=sys.stderr)
         cycle = driver.cycle_thread
         diag = cycle.stats.as_dict() if cycle is not None else {}
-        driver._stop_cycle()                # no append while the arrays are read
+        driver.hardware.stop_cycle()        # no append while the arrays are read
         t_cycle = np.asarray(driver.t_cycle)
         sup = driver.supervisor
         faults = [f'{f.name}: {r}' for f, r in sup.faults.items()]
@@ -217,6 +222,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             'intervals': iv, 'jitter': np.abs(iv - period),
             'latency': latency, 'late_commands': late, 'faults': faults, 'error': error,
             'drives': drives, 'rt': grant.as_dict(), 'record': record or None,
+            'handoff': handoff,
             'driver_cycle': diag,
             'drives_process': {k: drives_summary.get(k) for k in ('ticks', 'overruns',
                                                                   'syncs', 'rt')}
@@ -229,7 +235,7 @@ def _p(x, q, scale=1e6):
 
 def as_json(r: dict) -> dict:
     keys = ('rate_hz', 'allocator', 'duration_s', 'cycles', 'expected_cycles', 'missed_cycles',
-            'late_cycles', 'late_commands', 'faults', 'error', 'drives', 'rt', 'record',
+            'late_cycles', 'late_commands', 'faults', 'error', 'drives', 'rt', 'record', 'handoff',
             'driver_cycle', 'drives_process')
     out = {k: r[k] for k in keys}
     out.update(latency_p50_us=_p(r['latency'], 50), latency_p99_us=_p(r['latency'], 99),
@@ -243,7 +249,8 @@ def as_json(r: dict) -> dict:
 def report(r: dict) -> str:
     lines = [
         f'soak: graph through cia402_driver, drives {r["drives"]}, free-running at '
-        f'{r["rate_hz"]:g} Hz, allocator {r["allocator"]}, {r["duration_s"]:.1f} s'
+        f'{r["rate_hz"]:g} Hz, allocator {r["allocator"]}, handoff {r["handoff"]}, '
+        f'{r["duration_s"]:.1f} s'
         + (f', recording to {r["record"]}' if r['record'] else ', not recording'),
         f'  cycles {r["cycles"]} of {r["expected_cycles"]} periods: missed cycles '
         f'{r["missed_cycles"]} ({100 * r["missed_cycles"] / max(r["expected_cycles"], 1):.2f} %), '
@@ -278,7 +285,7 @@ def drill(args) -> dict:
         [sys.executable, os.path.abspath(__file__), '--duration', f'{args.kill_at + 30:g}',
          '--allocator', args.allocator, '--rate', f'{args.rate:g}', '--record', record,
          '--channel', str(port), '--announce', '--priority', str(args.priority),
-         '--gc', args.gc],
+         '--gc', args.gc, '--handoff', args.handoff],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     t_enable = None
     lines = []
@@ -349,6 +356,9 @@ def main(argv=None) -> int:
     ap.add_argument('--lock-memory', action='store_true', help='mlockall')
     ap.add_argument('--gc', choices=[g.value for g in GcMode], default='freeze',
                     help='garbage collector: freeze after start-up (default), manual, auto')
+    ap.add_argument('--handoff', choices=('intra', 'dds'), default='intra',
+                    help='co-located nodes hand samples over in-process (default; '
+                    'docs/realtime_chain.md) or over DDS')
     ap.add_argument('--drill', action='store_true',
                     help='fault drill: SIGKILL the graph mid-move, time the drives\' stop')
     ap.add_argument('--kill-at', type=float, default=2.5, metavar='S',
@@ -369,7 +379,7 @@ def main(argv=None) -> int:
     def announce():
         print('soak: enabled at', time.monotonic(), flush=True)
     r = soak(args.duration, args.allocator, args.rate, args.drives, args.record, args.channel,
-             rt, announce if args.announce else None)
+             rt, announce if args.announce else None, args.handoff)
     print(json.dumps(as_json(r)) if args.json else report(r))
     return 0
 
