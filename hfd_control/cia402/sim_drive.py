@@ -50,11 +50,11 @@ in SYNC mode nothing moves without the master anyway).
 from __future__ import annotations
 
 import enum
+import struct
 import threading
 import time
 from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
-import can
 import canopen
 import numpy as np
 
@@ -83,6 +83,11 @@ class DriveEvent(NamedTuple):
     velocity_m_s: float         # [m/s] ż of that drive's mass at that instant
 
 
+_EMPTY: Dict[int, bytes] = {}
+#: struct codes of the live objects a TPDO maps (CiA 402 data types)
+_LIVE_CODES = {objects.STATUSWORD: 'H', objects.POSITION_ACTUAL: 'i',
+               objects.VELOCITY_ACTUAL: 'i', objects.TORQUE_ACTUAL: 'h'}
+
 _LIVE = (objects.STATUSWORD, objects.POSITION_ACTUAL, objects.VELOCITY_ACTUAL,
          objects.TORQUE_ACTUAL, objects.MODES_OF_OPERATION_DISPLAY, objects.ERROR_CODE)
 
@@ -102,7 +107,8 @@ class SimulatedDrive:
         self.pdo_dirty = True
         self.rpdo: Dict[int, List[Tuple[int, int, int]]] = {}
         self.tpdo: List[Tuple[int, int, List[Tuple[int, int, int]]]] = []
-        store = self.node.data_store
+        self._packers: List[Optional[struct.Struct]] = []
+        store = self._store = self.node.data_store
         store.setdefault(objects.MOTOR_RATED_TORQUE, {})[0] = \
             axis.rated_drive_units.to_bytes(4, 'little')
         self.node.add_read_callback(self._on_read)
@@ -124,7 +130,12 @@ class SimulatedDrive:
             self.pdo_dirty = True
 
     def _int(self, index: int, subindex: int = 0, signed: bool = False) -> int:
-        return int.from_bytes(self.node.get_data(index, subindex), 'little', signed=signed)
+        # what SDO and RPDO wrote is in the data store (no callback, no OD lookup: the per-SYNC
+        # path); what was never written comes from the object dictionary's default
+        raw = self._store.get(index, _EMPTY).get(subindex)
+        if raw is None:
+            raw = self.node.get_data(index, subindex)
+        return int.from_bytes(raw, 'little', signed=signed)
 
     @property
     def mode(self) -> int:
@@ -151,6 +162,7 @@ class SimulatedDrive:
             if not cob & 0x80000000:
                 self.tpdo.append((cob & 0x7FF, self._int(objects.TPDO_COMM + n, 2),
                                   entries(objects.TPDO_MAP + n)))
+        self._packers = [self._packer(mapped) for _c, _t, mapped in self.tpdo]
         self.pdo_dirty = False
 
     def receive_rpdo(self, cob_id: int, data: bytes) -> None:
@@ -162,12 +174,35 @@ class SimulatedDrive:
 
     def tpdo_frames(self, sync_count: int) -> List[Tuple[int, bytes]]:
         frames = []
-        for cob_id, trans_type, mapped in self.tpdo:
+        for (cob_id, trans_type, mapped), packer in zip(self.tpdo, self._packers):
             if not 1 <= trans_type <= 240 or sync_count % trans_type:
                 continue
-            data = b''.join(self.node.get_data(i, s)[:bits // 8] for i, s, bits in mapped)
+            if packer is not None:       # live objects only: packed from the drive's state
+                data = packer.pack(*[self._live(i) for i, _s, _b in mapped])
+            else:
+                data = b''.join(self.node.get_data(i, s)[:bits // 8] for i, s, bits in mapped)
             frames.append((cob_id, data))
         return frames
+
+    def _live(self, index: int) -> int:
+        if index == objects.STATUSWORD:
+            return self.machine.statusword
+        if index == objects.POSITION_ACTUAL:
+            return self.position_counts
+        if index == objects.VELOCITY_ACTUAL:
+            return self.velocity_counts
+        return self.torque_per_mille
+
+    @staticmethod
+    def _packer(mapped) -> Optional[struct.Struct]:
+        """``struct`` of a TPDO that maps only live objects at their natural size, else None."""
+        codes = []
+        for index, subindex, bits in mapped:
+            code = _LIVE_CODES.get(index)
+            if code is None or subindex or struct.calcsize(code) * 8 != bits:
+                return None
+            codes.append(code)
+        return struct.Struct('<' + ''.join(codes))
 
     # -- one SYNC -------------------------------------------------------------------------
     def on_sync(self) -> None:
@@ -411,9 +446,8 @@ class SimulatedDrivePair:
     def _send(self, frames) -> None:
         """The TPDOs answering one SYNC: one datagram where the bus batches (hfd_udp)."""
         bus = self.network.bus
-        if hasattr(bus, 'send_batch'):
-            bus.send_batch([can.Message(arbitration_id=cob_id, data=payload,
-                                        is_extended_id=False) for cob_id, payload in frames])
+        if hasattr(bus, 'send_frames'):
+            bus.send_frames(frames)
             return
         for cob_id, payload in frames:
             self.network.send_message(cob_id, payload)

@@ -126,6 +126,11 @@ class LoopbackUdpBus(can.BusABC):
         order, as if sent one after the other."""
         self.send_raw(b''.join(self.encode(msg) for msg in msgs))
 
+    def send_frames(self, frames) -> None:
+        """``[(11-bit id, data)]`` in one datagram, without building ``can.Message`` objects."""
+        pack = _FRAME.pack
+        self.send_raw(b''.join(pack(cob, len(data), data) for cob, data in frames))
+
     def send_raw(self, frame: bytes) -> None:
         """Send one encoded frame (:meth:`encode`) to every known participant."""
         for peer in self._peers:
