@@ -460,12 +460,17 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
 
 def realtime_request(values) -> RealtimeRequest:
     """The ``rt_*`` parameters as a request (bad values: one error naming what is allowed)."""
+    text = str(values['rt_cpus'])
     try:
-        cpus = frozenset(int(c) for c in str(values['rt_cpus']).split(',') if c.strip())
+        cpus = frozenset(int(c) for c in text.split(',') if c.strip())
+    except ValueError:
+        raise ValueError(f"cia402_driver: rt_cpus must be comma-separated CPU numbers (e.g. "
+                         f"'1' or '0,1'), got {text!r}") from None
+    try:
         return RealtimeRequest(int(values['rt_priority']), cpus, bool(values['rt_lock_memory']),
                                GcMode(values['rt_gc']))
     except ValueError as exc:
-        raise ValueError(f'cia402_driver: parameter rt_*: {exc}') from None
+        raise ValueError(f'cia402_driver: {exc}') from None
 
 
 def process_age_s() -> float:
