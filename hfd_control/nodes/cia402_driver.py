@@ -16,6 +16,8 @@ clears. State and fault reasons on ``/hfd/diagnostics`` (ERROR level while fault
   late commands) goes to ``/diagnostics`` every second with OK/WARN/ERROR levels, and its
   policy latches ``CYCLE_TIMING`` after N late or missed cycles in a row (``cycle`` section of
   the units file). Real-time settings (``rt_*`` parameters) are tried, logged, never required.
+  ``cycle: timer`` runs it on a steady-clock timer of the executor instead (the cycle then
+  waits for the executor's other callbacks; no cycle diagnostics or policy).
 
 ``simulate_drives: true`` starts :class:`~hfd_control.cia402.sim_drive.SimulatedDrivePair` on
 the bus in this process (python-can ``virtual`` interface) to try the driver without hardware.
@@ -45,6 +47,8 @@ import time
 from typing import Any, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
@@ -116,6 +120,10 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
               'to hold a client of /hfd/reset ("*" = anyone)', read_only=True),
         Param('auth_key_file', '', 'shared HMAC key file (mode 0600): take only signed '
               'commands and signed reset tokens; empty = off', read_only=True),
+        Param('cycle', 'thread', 'free-running: the cycle on its own real-time thread (thread: '
+              'timing diagnostics, cycle policy, rt_* settings) or on a steady timer of the '
+              'executor (timer: the cycle waits for the executor, as before issue 17)',
+              choices=('thread', 'timer'), read_only=True),
         Param('rt_priority', 0, 'free-running: SCHED_FIFO priority of the cycle thread '
               '(0 = off; tried and logged, never required)', lo=0, hi=99, read_only=True),
         Param('rt_cpus', '', 'free-running: CPU affinity of the cycle thread, e.g. "1" '
@@ -155,6 +163,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             self.create_subscription(String, TOPIC_RESET_AUTH, self._on_reset_token, 10)
         self._ros_diag_pub = self.create_publisher(DiagnosticArray, TOPIC_ROS_DIAGNOSTICS, 10)
         self._waiting_since = time.monotonic()
+        self._cycle_timer = None
 
     @property
     def cycle_thread(self):
@@ -215,7 +224,12 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             return self._failed('activate', exc)
         self.running_from_here()
         self._publish(fb)
-        if not self.lockstep:
+        if not self.lockstep and self.values['cycle'] == 'timer':
+            if self._cycle_timer is None:
+                steady = RosClock(clock_type=ClockType.STEADY_TIME)
+                self._cycle_timer = self.create_timer(1.0 / self.rate_hz, self._cycle,
+                                                      clock=steady)
+        elif not self.lockstep:
             # the cycle starts with the graph's answer to sample 0 (a fresh graph's first
             # callbacks are slow; a running cycle would count them against the watchdog)
             self.hardware.arm_cycle(
@@ -250,7 +264,13 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
 
     def _halt(self) -> None:
         self.running = False
+        self._stop_timer()
         self.hardware.halt()
+
+    def _stop_timer(self) -> None:
+        if self._cycle_timer is not None:
+            self._cycle_timer.cancel()
+            self._cycle_timer = None
 
     def _command_late(self) -> bool:
         """The command of the sample published last has not arrived (an older one applies)."""
@@ -289,7 +309,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         if self.lockstep and (reason is None or (reason == 'non_finite'
                                                  and t_ns == self.k * self.dt_ns)):
             self._cycle()
-        elif not self.lockstep and reason is None:
+        elif reason is None:
             self.hardware.command_arrived()
 
     def _on_ref(self, data: bytes) -> None:
@@ -384,6 +404,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
 
     def finish(self, error: Optional[str]) -> None:
         """End the run (the cycle stops; the drives stay as the last cycle left them)."""
+        self._stop_timer()
         self.hardware.stop_cycle()
         super().finish(error)
 
@@ -441,6 +462,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         """Torque 0, drives disabled, bus closed (also after SIGINT/SIGTERM), then destroy."""
         try:
             self.running = False
+            self._stop_timer()
             self.hardware.shutdown()
             by = '' if self.finished.done() or self.context.ok() else \
                 ' by a signal (SIGINT/SIGTERM)'

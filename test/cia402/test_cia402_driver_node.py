@@ -49,7 +49,11 @@ class Harness:
         values = dict(simulate_drives=True, interface='virtual', channel=unique_channel('node'),
                       settle_s=0.0, step_timeout_s=0.02, diagnostics_period_s=0.05,
                       wait_for_graph='own', command_writer='fake_controller',
-                      reset_operators='fake_controller')
+                      reset_operators='fake_controller',
+                      # free-running on the executor's timer: these tests check the safety
+                      # logic; the cycle thread's timing is tested with the real executable
+                      # and drive process (test_cia402_watchdog.py)
+                      cycle='timer')
         values.update(params)
         self.driver = Cia402DriverNode(loop=loop, context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in values.items()])
@@ -92,8 +96,14 @@ class Harness:
             self.executor.spin_once(timeout_sec=0.01)
 
     def spin_samples(self, n):
+        """n more joint states received *and* n more SYNCs on the drives: free-running, the
+        cycle thread may have published samples that the executor delivers only later, so
+        samples alone do not prove that n cycles ran since the call."""
         target = len(self.samples) + n
-        self.spin_until(lambda: len(self.samples) >= target)
+        sim = self.driver.sim
+        syncs = sim.sync_count + n if sim is not None else 0
+        self.spin_until(lambda: len(self.samples) >= target
+                        and (sim is None or sim.sync_count >= syncs))
 
     def call(self, client):
         assert client.wait_for_service(timeout_sec=5.0)

@@ -70,8 +70,9 @@ def test_lifecycle_transitions_drive_the_drives(managed):
     assert state(h) == 'inactive'
     assert h.applied == (0, 0)                          # torque 0 ...
     assert drive_states(h) == [DriveState.SWITCH_ON_DISABLED] * 2   # ... and disabled
+    for _ in range(20):                                 # samples the cycle thread published
+        h.executor.spin_once(timeout_sec=0.005)         # before it stopped are delivered
     n = len(h.samples)
-    h.spin_until(lambda: True)
     for _ in range(20):
         h.executor.spin_once(timeout_sec=0.005)
     assert len(h.samples) == n                          # the cycle stopped
