@@ -1,4 +1,4 @@
-"""The topic contract of hfd_control, in one table, with no ROS import (SPEC §4).
+"""The topic contract of hfd_control, in one table, with no ROS import (docs/design_basis.md §4).
 
 Every node, the recorder and player, the offline bag writer and ``analyze`` read the facts of the
 graph from here: topic and service names, message types (as ``pkg/msg/Type`` strings), the
@@ -18,7 +18,7 @@ Import rule: this module imports the standard library only; ``hfd_control.bag``,
 """
 import struct
 from math import isfinite
-from typing import Any, Dict, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 # ---- topic and service names (absolute; /clock is global by ROS convention) ----
 TOPIC_CLOCK = '/clock'
@@ -79,7 +79,9 @@ class Topic(NamedTuple):
 
     def counts(self) -> Tuple[int, int, int]:
         """Values per JointState field (position, velocity, effort); 0 = unused."""
-        return tuple(len(self.names) if f in self.fields else 0 for f in FIELDS)
+        n = len(self.names)
+        p, v, e = (n if f in self.fields else 0 for f in FIELDS)
+        return p, v, e
 
     def doc(self) -> str:
         """One line for the nodes' ``--help``: type, channels, fields and units."""
@@ -230,8 +232,10 @@ class JointStateCodec:
         # (rclpy's own buffer carries uninitialised padding bytes and 4 bytes past the end,
         # which rosbags' reader rejects) and the offsets of the used fields' doubles
         o = _align(16 + 1, 4)
-        self._write = []                   # (offset, Struct) of each used field, in order
-        counts, p = [], o + self._names_len
+        # (offset, Struct) of each used field, in order
+        self._write: List[Tuple[int, struct.Struct]] = []
+        counts: List[Tuple[int, int]] = []
+        p = o + self._names_len
         for n in self.counts:
             pad = _align(p, 4) - p
             counts.append((p + pad, n))
@@ -251,7 +255,8 @@ class JointStateCodec:
         # the encoder packs it in one call, the decoder's fast path compares each constant
         # segment at once and unpacks only the doubles (both without a copy of the template)
         tpl = bytes(buf)
-        consts, start = [], 12
+        consts: List[Tuple[int, int, bytes]] = []      # (start, end, bytes) of each
+        start = 12
         fmt_pack, fmt_vals = '<4siI', '<'
         for off, st in self._write:
             consts.append((start, off, tpl[start:off]))
@@ -267,7 +272,7 @@ class JointStateCodec:
         self._groups = tuple(st.size // 8 for _, st in self._write)
         self._pack = struct.Struct(fmt_pack).pack
         self._values = struct.Struct(fmt_vals).unpack_from
-        self._one = None                 # the one group's constant prefix (no tail) or None
+        self._one: Optional[bytes] = None  # the one group's constant prefix (no tail) or None
         if len(self._write) == 1 and not self._tail:
             self._one = consts[0][2]
         self._fast_len = len(tpl)
@@ -283,7 +288,7 @@ class JointStateCodec:
         sec, nsec = divmod(t_ns, NS_PER_S)
         if self._one is not None:
             return self._pack(self._hdr, sec, nsec, self._one, *values)
-        args = [self._hdr, sec, nsec]
+        args: List[Any] = [self._hdr, sec, nsec]
         i = 0
         for (_, _, const), n in zip(self._consts, self._groups):
             args.append(const)
@@ -305,11 +310,11 @@ class JointStateCodec:
             else:
                 sec, nsec = _STAMP.unpack_from(buf, 4)
                 t_ns = sec * NS_PER_S + nsec
-                values = self._values(buf, 12)
-                for v in values:
+                fast = self._values(buf, 12)
+                for v in fast:
                     if not isfinite(v):
                         return 'non_finite', t_ns, ()
-                return None, t_ns, values
+                return None, t_ns, fast
         try:
             if buf[:2] != _CDR_LE:
                 return 'malformed', 0, ()
@@ -348,12 +353,13 @@ class JointStateCodec:
 class ClockCodec:
     """Serialized ``rosgraph_msgs/Clock`` (CDR: stamp only)."""
 
-    _buf = bytearray(_CDR_LE + b'\x00\x00' + bytes(8))
+    _pack = struct.Struct('<4siI').pack      # encapsulation, sec, nanosec
+    _hdr = _CDR_LE + b'\x00\x00'
 
     def encode(self, t_ns: int) -> bytes:
         """Serialized clock message at ``t_ns`` [ns]."""
-        _STAMP.pack_into(self._buf, 4, *divmod(t_ns, NS_PER_S))
-        return bytes(self._buf)
+        sec, nsec = divmod(t_ns, NS_PER_S)
+        return self._pack(self._hdr, sec, nsec)
 
     @staticmethod
     def decode(buf: bytes) -> Tuple[Optional[str], int]:
