@@ -25,8 +25,9 @@ Valid commands below the reject bound are clamped to ``±force_limit_i`` on ever
 A latched fault is cleared only by :meth:`request_reset`, never by a new command; commands that
 arrive while faulted are counted and dropped, and after a reset only commands newer than the
 reset are applied. Between two valid commands the last one is held (a hardware driver applies
-the newest command each cycle, docs/design_basis.md §4); the watchdog, armed when the drives are enabled
-(:meth:`SafetySupervisor.arm`), bounds how long, and also trips when no command ever comes.
+the newest command each cycle, docs/design_basis.md §4); the watchdog, armed when the drives
+are enabled (:meth:`SafetySupervisor.arm`), bounds how long, and also trips when no command
+ever comes.
 """
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
 """Hardware driver node for the HFD's two CANopen CiA 402 drives: a drop-in for ``plant_sim``.
 
-Topic contract of ``plant_sim`` (docs/design_basis.md §4): publishes ``/clock`` and ``/hfd/joint_states`` of
-sample k (k = SYNC cycles since both drives were enabled, stamp k·dt), applies
-``/hfd/force_cmd``; also reads ``/hfd/reference`` for the following-error check. Safety
+Topic contract of ``plant_sim`` (docs/design_basis.md §4): publishes ``/clock`` and
+``/hfd/joint_states`` of sample k (k = SYNC cycles since both drives were enabled, stamp k·dt),
+applies ``/hfd/force_cmd``; also reads ``/hfd/reference`` for the following-error check. Safety
 (:mod:`hfd_control.cia402.safety`): command watchdog, force limits, NaN/out-of-range rejection,
 following-error limit, drive fault bit, e-stop — each latches a fault that only ``/hfd/reset``
 clears. State and fault reasons on ``/hfd/diagnostics`` (ERROR level while faulted).
@@ -11,11 +11,12 @@ clears. State and fault reasons on ``/hfd/diagnostics`` (ERROR level while fault
   arrives, or after ``step_timeout_s`` without it (then the watchdog counts the missing command).
 * ``lockstep: false`` (hardware): the cycle thread of :class:`~hfd_control.cia402.cycle.
   HardwareCycle` runs the cycle at the scenario rate (absolute CLOCK_MONOTONIC deadlines) with
-  the newest valid command (docs/design_basis.md §4: the hardware driver does not wait); the bus exchange
-  blocks that thread only. Its timing (periodicity, execution time, overruns, missed cycles,
-  late commands) goes to ``/diagnostics`` every second with OK/WARN/ERROR levels, and its
-  policy latches ``CYCLE_TIMING`` after N late or missed cycles in a row (``cycle`` section of
-  the units file). Real-time settings (``rt_*`` parameters) are tried, logged, never required.
+  the newest valid command (docs/design_basis.md §4: the hardware driver does not wait); the
+  bus exchange blocks that thread only. Its timing (periodicity, execution time, overruns,
+  missed cycles, late commands) goes to ``/diagnostics`` every second with OK/WARN/ERROR
+  levels, and its policy latches ``CYCLE_TIMING`` after N late or missed cycles in a row
+  (``cycle`` section of the units file). Real-time settings (``rt_*`` parameters) are tried,
+  logged, never required.
   ``cycle: timer`` runs it on a steady-clock timer of the executor instead (the cycle then
   waits for the executor's other callbacks; no cycle diagnostics or policy).
 
