@@ -17,6 +17,7 @@ fault                  condition                                                
 ``FEEDBACK_LOST``      no TPDO from a drive for ``max_missed_tpdo`` cycles             N
 ``BUS_ERROR``          the bus raised in a cycle (python-can, canopen, OS error)       0 (same)
 ``FOREIGN_WRITER``     a second writer of the force command (the node's check)         1
+``CYCLE_TIMING``       N late commands / missed periods in a row (``cycle`` policy)     0 (same)
 =====================  ============================================================  ==========
 
 ("zero after" counts cycles from the cycle in which the cause is seen or the message arrives.)
@@ -24,8 +25,9 @@ Valid commands below the reject bound are clamped to ``±force_limit_i`` on ever
 A latched fault is cleared only by :meth:`request_reset`, never by a new command; commands that
 arrive while faulted are counted and dropped, and after a reset only commands newer than the
 reset are applied. Between two valid commands the last one is held (a hardware driver applies
-the newest command each cycle, SPEC §4); the watchdog, armed when the drives are enabled
-(:meth:`SafetySupervisor.arm`), bounds how long, and also trips when no command ever comes.
+the newest command each cycle, docs/design_basis.md §4); the watchdog, armed when the drives
+are enabled (:meth:`SafetySupervisor.arm`), bounds how long, and also trips when no command
+ever comes.
 """
 from __future__ import annotations
 
@@ -46,6 +48,7 @@ class Fault(enum.Enum):
     FEEDBACK_LOST = 'drive feedback lost'
     BUS_ERROR = 'bus error'
     FOREIGN_WRITER = 'foreign command writer'
+    CYCLE_TIMING = 'cycle timing'
 
 
 class CycleOutput(NamedTuple):
