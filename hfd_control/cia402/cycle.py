@@ -86,6 +86,8 @@ class CycleStats:
         self.consecutive_missed = 0
         self.total_interval = _Running()
         self.total_exec = _Running()
+        self.total_cpu = _Running()         # the cycle thread's CPU time per cycle
+        self.total_read = _Running()        # read -> update part of the execution time
         self._new_window()
 
     def _new_window(self) -> None:
@@ -107,9 +109,16 @@ class CycleStats:
         else:
             self.consecutive_late = 0
 
-    def end(self, interval_s: Optional[float], exec_s: float) -> None:
+    def end(self, interval_s: Optional[float], exec_s: float, cpu_s: float = math.nan,
+            update_s: float = math.nan) -> None:
         """The cycle ended: ``interval_s`` from the previous start (None for the first),
-        ``exec_s`` its execution time [s]."""
+        ``exec_s`` its execution time [s], ``cpu_s`` the thread's CPU time in it (the rest
+        of ``exec_s`` is waiting: for the bus, the interpreter lock, the CPU), ``update_s``
+        the read -> update part of ``exec_s`` (split cycle)."""
+        if cpu_s == cpu_s:
+            self.total_cpu.add(cpu_s)
+        if update_s == update_s:
+            self.total_read.add(update_s)
         if interval_s is not None:
             self.interval.add(interval_s)
             self.total_interval.add(interval_s)
@@ -144,7 +153,9 @@ class CycleStats:
                 'periodicity_std_us': self.total_interval.std * 1e6,
                 'periodicity_max_us': self.total_interval.max * 1e6,
                 'execution_time_mean_us': self.total_exec.mean * 1e6,
-                'execution_time_max_us': self.total_exec.max * 1e6}
+                'execution_time_max_us': self.total_exec.max * 1e6,
+                'cpu_time_mean_us': self.total_cpu.mean * 1e6,
+                'update_time_mean_us': self.total_read.mean * 1e6}
 
 
 def diagnostic_level(window: Dict[str, float], period_s: float,
@@ -210,8 +221,14 @@ class HardwareCycle:
                  policy: CyclePolicy, current_k: Callable[[], int],
                  on_fault: Callable[[str], None] = lambda reason: None,
                  realtime: RealtimeRequest = RealtimeRequest(gc=GcMode.AUTO),
-                 on_started: Callable[[RealtimeGrant], None] = lambda grant: None):
+                 on_started: Callable[[RealtimeGrant], None] = lambda grant: None,
+                 update: Optional[Callable[[int], None]] = None):
         self.period_s = 1.0 / float(rate_hz)
+        #: read -> update -> write (ros2_control): ``update(periods)`` (read the drives' answer
+        #: to the last SYNC, step the chain; ``periods`` since the last cycle, > 1 after missed
+        #: ones) runs first in each cycle but the first, then ``is_late()``, then ``step()``
+        #: (the write); None: ``step()`` alone
+        self._update = update
         self.stats = CycleStats(self.period_s)
         self._step, self._is_late, self._policy = step, is_late, policy
         self._current_k, self._on_fault = current_k, on_fault
@@ -250,9 +267,11 @@ class HardwareCycle:
         manual_gc = self._realtime.gc is GcMode.MANUAL
         period = self.period_s
         clock, sleep, stop = time.monotonic, time.sleep, self._stop
+        cpu = time.thread_time
         stats, policy = self.stats, self._policy
         deadline = clock()
         previous = None
+        update, first = self._update, True
         try:
             while not stop.is_set():
                 now = clock()
@@ -261,6 +280,14 @@ class HardwareCycle:
                     now = clock()
                 missed = int((now - deadline) / period) if now - deadline >= period else 0
                 deadline += (missed + 1) * period
+                cpu0 = cpu()
+                if update is not None:
+                    if not first:           # sample 0 was published at enable
+                        update(missed + 1)      # periods since the last cycle
+                    first = False
+                    updated = clock() - now
+                else:
+                    updated = math.nan
                 late = self._is_late()
                 with self.lock:
                     stats.begin(missed, late)
@@ -271,7 +298,8 @@ class HardwareCycle:
                 self._step()
                 end = clock()
                 with self.lock:
-                    stats.end(None if previous is None else now - previous, end - now)
+                    stats.end(None if previous is None else now - previous, end - now,
+                              cpu() - cpu0, updated)
                 previous = now
                 if manual_gc and deadline - clock() > 0.3 * period:
                     gc.collect(0)

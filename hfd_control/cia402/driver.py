@@ -151,6 +151,47 @@ class Cia402Driver:
         self._states = self.feedback.states
         return self.feedback
 
+    # ---- the free-running cycle split in its halves (ros2_control's read -> update -> write) ----
+    def write(self) -> None:
+        """The write half: decide on sample ``k`` (the feedback :meth:`read` took) and the
+        newest command, send the RPDOs and the SYNC of sample ``k + 1`` without waiting for the
+        drives' answer (:meth:`Cia402Master.send`)."""
+        fb = self.feedback
+        z2 = fb.position_m[1] if fb is not None else None
+        with self.lock:
+            out = self.supervisor.cycle(self.k, z2, fb.fault if fb is not None else False)
+        self.last_output = out
+        cws = [controlword_towards(s, out.enable, fault_reset=out.fault_reset)
+               for s in self._states]
+        torques = [axis.force_to_drive(f) for axis, f in zip(self.config.axes, out.force_N)]
+        self.last_controlwords, self.last_torques = tuple(cws), tuple(torques)
+        try:
+            self.master.send(cws, torques)
+        except BUS_EXCEPTIONS as exc:
+            self._on_bus_error(exc)
+
+    def read(self, timeout_s: float, periods: int = 1) -> Optional[Feedback]:
+        """The read half: the TPDOs answering the last :meth:`write`'s SYNC, sample
+        ``k + periods`` (None when they did not come within ``timeout_s`` [s]: counted as
+        missed feedback). ``periods`` > 1 after missed cycles: the drives ran on their own
+        clock meanwhile (the held torque), so the sample is stamped with the time it was
+        taken; stamping it ``k + 1`` would put the reference ``periods - 1`` samples behind
+        the table (at 0.3 m/s one missed 1 ms period is 300 µm of false following error,
+        ~1000 N through the 1 kHz preset's K_p)."""
+        try:
+            raw = self.master.collect(timeout_s)
+        except BUS_EXCEPTIONS as exc:
+            raw = None
+            self._on_bus_error(exc)
+        self.k += max(1, int(periods))
+        if raw is None:
+            self.missed_feedback += 1
+            self.feedback = None
+            return None
+        self.feedback = self._decode(raw, self.k)
+        self._states = self.feedback.states
+        return self.feedback
+
     def _on_bus_error(self, exc: BaseException) -> None:
         """Latch ``BUS_ERROR`` and send torque 0 with quick stop at once (best effort: the bus
         that raised may raise again; the drives' own SYNC/heartbeat watchdogs are the backstop).

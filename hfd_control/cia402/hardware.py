@@ -130,13 +130,23 @@ class Cia402Hardware:
         """One bus cycle (lock-step: called per command; free-running: by the thread)."""
         return self.driver.step(timeout_s)
 
+    def write(self) -> None:
+        """The write half of a split cycle (:meth:`Cia402Driver.write`)."""
+        self.driver.write()
+
+    def read(self, timeout_s: float, periods: int = 1) -> Optional[Feedback]:
+        """The read half of a split cycle (:meth:`Cia402Driver.read`)."""
+        return self.driver.read(timeout_s, periods)
+
     def arm_cycle(self, now: float, wait_s: float, step: Callable[[], None],
                   is_late: Callable[[], bool], on_fault: Callable[[str], None],
-                  on_started: Callable[[RealtimeGrant], None]) -> None:
+                  on_started: Callable[[RealtimeGrant], None],
+                  update: Optional[Callable[[int], None]] = None) -> None:
         """Prepare the free-running cycle: it starts at the first valid command
-        (:meth:`command_arrived`) or ``wait_s`` [s] after ``now`` (:meth:`poll`)."""
+        (:meth:`command_arrived`) or ``wait_s`` [s] after ``now`` (:meth:`poll`).
+        ``update``: read -> update -> write (:class:`HardwareCycle`)."""
         if self.cycle is None:
-            self._cycle_args = (step, is_late, on_fault, on_started)
+            self._cycle_args = (step, is_late, on_fault, on_started, update)
             self._first_command_by = now + wait_s
 
     def command_arrived(self) -> None:
@@ -147,11 +157,12 @@ class Cia402Hardware:
         self._first_command_by = None
         if self.cycle is not None or self._cycle_args is None:
             return
-        step, is_late, on_fault, on_started = self._cycle_args
+        step, is_late, on_fault, on_started, update = self._cycle_args
         self.cycle = HardwareCycle(self.rate_hz, step, is_late,
                                    CyclePolicy(self.config.cycle, self.supervisor),
                                    lambda: self.driver.k, on_fault=on_fault,
-                                   realtime=self.realtime, on_started=on_started)
+                                   realtime=self.realtime, on_started=on_started,
+                                   update=update)
         self.driver.master.receive_in_cycle()
         self.cycle.start()
 

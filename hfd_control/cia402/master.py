@@ -272,6 +272,50 @@ class Cia402Master:
                 notify(msg.arbitration_id, msg.data, msg.timestamp)
         return self._decode(pending)
 
+    def send(self, controlwords: Sequence[int], torques: Sequence[int]) -> None:
+        """The write half of a cycle (free-running, :meth:`receive_in_cycle`): RPDO1 to every
+        drive and the SYNC, without waiting. The drives answer that SYNC with their TPDOs
+        while the cycle sleeps; :meth:`collect` at the next cycle's start takes them (a
+        CANopen master does not block its cycle on the drives' reply)."""
+        for msg, cw, torque in zip(self._rpdo_msgs, controlwords, torques):
+            data = msg.data
+            data[0:2] = (int(cw) & 0xFFFF).to_bytes(2, 'little')
+            data[2:4] = int(torque).to_bytes(2, 'little', signed=True)
+        if self._batch is not None:
+            self._batch(self._cycle_msgs)
+        else:
+            for msg in self._cycle_msgs:
+                self.network.bus.send(msg)
+
+    def collect(self, timeout_s: float) -> Optional[List[DriveFeedback]]:
+        """The read half of a cycle: the TPDOs that answered the last :meth:`send`'s SYNC
+        (already in the socket buffer when the drives answer within the period; waits at most
+        ``timeout_s`` [s] for the missing ones; None if they did not come). Everything queued
+        is read: the newest frame of each TPDO wins (one that came after its cycle's timeout
+        is overwritten by the answer to the newer SYNC)."""
+        pending = self._pending
+        pending.clear()
+        bus = self.network.bus
+        tpdo_ids, expected, notify = self._tpdo_ids, self._expected, self.network.notify
+        deadline = None
+        while True:
+            msg = bus.recv(0.0)
+            if msg is None:
+                if len(pending) >= expected:
+                    return self._decode(pending)
+                if deadline is None:
+                    deadline = time.monotonic() + timeout_s
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                msg = bus.recv(left)
+                if msg is None:
+                    return None
+            if msg.arbitration_id in tpdo_ids:
+                pending[msg.arbitration_id] = msg.data
+            else:
+                notify(msg.arbitration_id, msg.data, msg.timestamp)
+
     def _wait_notified(self, timeout_s: Optional[float]) -> Optional[List[DriveFeedback]]:
         with self._cond:
             if not self._complete():

@@ -52,6 +52,9 @@ class HfdNode(Node):
     """
 
     PARAMS: List[Param] = []
+    #: a node of the control chain: on an intra-process bus whose driver steps the chain on
+    #: its cycle thread (``cycle: chain``), its sampled callbacks run there (the recorder's not)
+    CHAIN_NODE = True
 
     def __init__(self, name: str, *, loop: Any = None, intra_process: Any = None,
                  **kwargs: Any) -> None:

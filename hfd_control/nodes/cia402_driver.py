@@ -72,6 +72,9 @@ from hfd_control.nodes.time_owner import CommandGate, TimeOwnerNode
 WRITER_CHECK_TICKS = 5
 #: Watchdog ticks (10 ms) between two cycle diagnostics on /diagnostics (1 Hz).
 CYCLE_DIAGNOSTICS_TICKS = 100
+#: ``cycle: chain``: the longest wait for the drives' TPDOs at a cycle's start [periods]
+#: (they answered the previous SYNC; on time they are already in the socket buffer).
+READ_WAIT_PERIODS = 0.5
 #: The standard aggregator topic (diagnostic_aggregator, rqt_robot_monitor read it).
 TOPIC_ROS_DIAGNOSTICS = '/diagnostics'
 
@@ -122,9 +125,11 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         Param('auth_key_file', '', 'shared HMAC key file (mode 0600): take only signed '
               'commands and signed reset tokens; empty = off', read_only=True),
         Param('cycle', 'thread', 'free-running: the cycle on its own real-time thread (thread: '
-              'timing diagnostics, cycle policy, rt_* settings) or on a steady timer of the '
-              'executor (timer: the cycle waits for the executor, as before issue 17)',
-              choices=('thread', 'timer'), read_only=True),
+              'timing diagnostics, cycle policy, rt_* settings; chain: the same thread also '
+              'steps the co-located chain, read -> update -> write, needs an intra-process '
+              'bus) or on a steady timer of the executor (timer: the cycle waits for the '
+              'executor, as before issue 17)',
+              choices=('thread', 'chain', 'timer'), read_only=True),
         Param('rt_priority', 0, 'free-running: SCHED_FIFO priority of the cycle thread '
               '(0 = off; tried and logged, never required)', lo=0, hi=99, read_only=True),
         Param('rt_cpus', '', 'free-running: CPU affinity of the cycle thread, e.g. "1" '
@@ -165,6 +170,12 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self._ros_diag_pub = self.create_publisher(DiagnosticArray, TOPIC_ROS_DIAGNOSTICS, 10)
         self._waiting_since = time.monotonic()
         self._cycle_timer = None
+        self._chain = not self.lockstep and v['cycle'] == 'chain'
+        if self._chain and self.intra_process is None:
+            raise ValueError("cia402_driver: cycle 'chain' steps the co-located chain on the "
+                             "cycle thread and needs the nodes in this process on an "
+                             "intra-process bus (hfd_sim.inprocess.make_bus); without one "
+                             "use cycle 'thread'")
 
     @property
     def cycle_thread(self):
@@ -234,11 +245,10 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             # the cycle starts with the graph's answer to sample 0 (a fresh graph's first
             # callbacks are slow; a running cycle would count them against the watchdog)
             self.hardware.arm_cycle(
-                time.monotonic(), self.values['step_timeout_s'], self._cycle,
+                time.monotonic(), self.values['step_timeout_s'],
+                self._cycle_write if self._chain else self._cycle,
                 self._command_late, lambda reason: self._on_fault_change(),
-                lambda grant: self.get_logger().info(
-                    f'cycle thread at {self.rate_hz:g} Hz; real time granted: '
-                    f'{grant.summary()}'))
+                self._cycle_started, update=self._cycle_update if self._chain else None)
         return super().on_activate(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -267,6 +277,21 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self.running = False
         self._stop_timer()
         self.hardware.halt()
+        self._inline_off()
+
+    def _cycle_started(self, grant) -> None:
+        """On the cycle thread, once: log the grant; ``cycle: chain``: the chain's samples
+        published on this thread are delivered on it."""
+        if self._chain:
+            self.intra_process.inline_here()
+        self.get_logger().info(
+            f'cycle thread at {self.rate_hz:g} Hz'
+            + (' (read -> update of the co-located chain -> write)' if self._chain else '')
+            + f'; real time granted: {grant.summary()}')
+
+    def _inline_off(self) -> None:
+        if self._chain and self.intra_process is not None:
+            self.intra_process.inline_off()
 
     def _stop_timer(self) -> None:
         if self._cycle_timer is not None:
@@ -396,6 +421,26 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             return
         self._publish(fb)
 
+    def _cycle_update(self, periods: int = 1) -> None:
+        """``cycle: chain``, on the cycle thread: read the drives' answer to the last SYNC
+        (sample k; already received when they answer within the period, else waited for at
+        most :data:`READ_WAIT_PERIODS`), publish it and step the co-located chain through the
+        intra-process bus, synchronously: its ``/hfd/force_cmd`` k is taken before the write."""
+        if not self.running or not self.context.ok():
+            return
+        fb = self.hardware.read(READ_WAIT_PERIODS / self.rate_hz, periods)
+        self._on_fault_change()
+        self._publish(fb)
+        self.intra_process.run_inline()
+
+    def _cycle_write(self) -> None:
+        """``cycle: chain``: the write half (supervisor on sample k and command k, RPDOs and
+        the SYNC of sample k + 1; the drives latch the command at that SYNC)."""
+        if not self.running or not self.context.ok():
+            return
+        self.hardware.write()
+        self._on_fault_change()
+
     def _on_fault_change(self) -> None:
         n = self.hardware.fault_change()
         if n is not None:
@@ -407,6 +452,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         """End the run (the cycle stops; the drives stay as the last cycle left them)."""
         self._stop_timer()
         self.hardware.stop_cycle()
+        self._inline_off()
         super().finish(error)
 
     def watch(self, now: float) -> None:

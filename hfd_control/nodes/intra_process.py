@@ -28,9 +28,12 @@ Only nodes built with the same bus and spun by one executor (one thread) may sha
 in-process runner (:mod:`hfd_sim.inprocess`) builds one per graph. A process with one node per
 process (``--processes``, ``ros2 run``) has no bus and uses DDS as before.
 """
+import threading
 from collections import deque
 from time import perf_counter
 from typing import Any, Callable, Deque, Dict, List, Tuple
+
+get_ident = threading.get_ident
 
 #: Wall time one drain may take before it yields to the executor [s].
 DRAIN_BUDGET_S = 0.005
@@ -44,7 +47,7 @@ class BusSubscription:
     DDS copies of bus samples still to be dropped (:attr:`copies`)."""
 
     __slots__ = ('topic', 'callback', 'node', 'dds', 'copies', 'closed', 'dropped_copies',
-                 '_tally')
+                 '_tally', 'inline')
 
     def __init__(self, callback: Callable[[bytes], None], node: Any,
                  tally: Dict[str, int]) -> None:
@@ -56,6 +59,9 @@ class BusSubscription:
         self.closed = False
         self.dropped_copies = 0     # DDS copies of bus samples dropped
         self._tally = tally         # the bus's per-topic count of them
+        #: delivered on the cycle thread by :meth:`IntraProcessBus.run_inline` when published
+        #: there (a node of the control chain: ``CHAIN_NODE``); else by the executor's drain
+        self.inline = bool(getattr(node, 'CHAIN_NODE', False))
 
     def on_dds(self, data: bytes) -> None:
         """A sample from DDS: dropped if it is the copy of one the bus delivered, else passed
@@ -103,11 +109,24 @@ class BusPublisher:
         local = self._local
         if local:                                   # IntraProcessBus.post, inline
             bus = self._bus
-            append = bus._queue.append
-            for sub in local:
-                append((sub.callback, data))
-            if not bus._draining:
-                bus._wake()
+            if bus._inline_ident is not None and get_ident() == bus._inline_ident:
+                # on the cycle thread: the chain's subscriptions run in this thread's
+                # run_inline(), the others (recorder) on the executor
+                inline, queue, wake = bus._inline.append, bus._queue.append, False
+                for sub in local:
+                    if sub.inline:
+                        inline((sub.callback, data))
+                    else:
+                        queue((sub.callback, data))
+                        wake = True
+                if wake and not bus._draining:
+                    bus._wake()
+            else:
+                append = bus._queue.append
+                for sub in local:
+                    append((sub.callback, data))
+                if not bus._draining:
+                    bus._wake()
         if self._dds_count() > len(local):
             for sub in local:
                 sub.copies.append(data)
@@ -147,6 +166,12 @@ class IntraProcessBus:
         self._draining = False
         self.drains = 0             # executor callbacks that drained the queue
         self.dds_published: Dict[str, int] = {}    # topic -> samples also sent to DDS
+        #: the cycle thread that delivers the chain's samples itself (:meth:`inline_here`)
+        self._inline_ident = None
+        self._inline: Deque[Tuple[Callable[[bytes], None], bytes]] = deque()
+        #: held while a callback runs (executor drain or :meth:`run_inline`): the chain's
+        #: callbacks never run on two threads at once
+        self.lock = threading.Lock()
         self.copies_dropped: Dict[str, int] = {}   # topic -> their copies dropped here
 
     # ---- membership ----
@@ -257,16 +282,49 @@ class IntraProcessBus:
         queue = self._queue
         popleft = queue.popleft
         end = perf_counter() + self.budget_s
+        lock = self.lock
         try:
             while queue:
                 callback, data = popleft()
-                callback(data)
+                with lock:          # one callback at a time: run_inline waits one at most
+                    callback(data)
                 if perf_counter() > end:
                     break
         finally:
             self._draining = False
             if queue:
                 self._wake()
+
+    # ---- the chain stepped on the hardware cycle's thread (ros2_control's update) ----
+    def inline_here(self) -> None:
+        """From now on, a sample published on *this* thread (the driver's cycle thread) to a
+        subscription of a control-chain node (``CHAIN_NODE``) is delivered by
+        :meth:`run_inline` on this thread, synchronously, not by the executor: read ->
+        update -> write in one loop, no thread hop and no interpreter-lock ping-pong on the
+        critical path. Other subscriptions (the recorder) and samples published on other
+        threads go through the executor's drain as before. :meth:`inline_off` ends it."""
+        self._inline_ident = threading.get_ident()
+
+    def inline_off(self) -> None:
+        self._inline_ident = None
+        queue, inline = self._queue, self._inline
+        if inline:                  # whatever was left goes to the executor
+            queue.extend(inline)
+            inline.clear()
+            self._wake()
+
+    def run_inline(self) -> int:
+        """Deliver the samples published on the cycle thread to the chain, in order, a
+        callback's own publishes behind (the whole chain of one sample). Returns how many."""
+        inline = self._inline
+        popleft = inline.popleft
+        n = 0
+        with self.lock:
+            while inline:
+                callback, data = popleft()
+                callback(data)
+                n += 1
+        return n
 
     def pending(self) -> int:
         """Samples queued and not yet delivered."""

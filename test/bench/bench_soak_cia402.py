@@ -52,6 +52,8 @@ RATES = (1000.0, 2000.0)
 #: fault drill: seconds after the kill the drives keep running before they report (coasting)
 DRILL_COAST_S = 2.0
 DRILL_PORT = 47300
+#: SCHED_FIFO priority tried by default (the drives process gets one more)
+DEFAULT_PRIORITY = 50
 
 
 def percentiles(x, scale=1.0):
@@ -64,7 +66,7 @@ def percentiles(x, scale=1.0):
 
 def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
          drives: str = 'process', record: str = '', channel: str = '', rt=None,
-         announce=None, handoff: str = 'intra') -> dict:
+         announce=None, handoff: str = 'intra', cycle_mode: str = 'chain') -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -107,6 +109,18 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             if self.running and (last_ns is None or last_ns < self.k * self.dt_ns):
                 self.late += 1
             super()._cycle()
+
+        # cycle 'chain': read -> update (the cycle's start) ... write (the command is late
+        # when the chain did not answer the sample just read before the write)
+        def _cycle_update(self, periods=1):
+            self.t_cycle.append(time.perf_counter())
+            super()._cycle_update(periods)
+
+        def _cycle_write(self):
+            last_ns = self.command_gate.last_ns
+            if self.running and (last_ns is None or last_ns < self.k * self.dt_ns):
+                self.late += 1
+            super()._cycle_write()
 
         def _publish(self, fb):
             super()._publish(fb)
@@ -159,6 +173,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             nodes.append(cls(parameter_overrides=common, **kw))
         driver = SoakDriver(**kw, parameter_overrides=common + bus + [
             Parameter('wait_for_graph', value='own'), Parameter('settle_s', value=0.5),
+            Parameter('cycle', value=cycle_mode if bus_ip is not None else 'thread'),
             Parameter('extra_subscribers', value=1 if record else 0)])
         nodes.append(driver)
         if record:
@@ -222,7 +237,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             'intervals': iv, 'jitter': np.abs(iv - period),
             'latency': latency, 'late_commands': late, 'faults': faults, 'error': error,
             'drives': drives, 'rt': grant.as_dict(), 'record': record or None,
-            'handoff': handoff,
+            'handoff': handoff, 'cycle': cycle_mode if bus_ip is not None else 'thread',
             'driver_cycle': diag,
             'drives_process': {k: drives_summary.get(k) for k in ('ticks', 'overruns',
                                                                   'syncs', 'rt')}
@@ -236,7 +251,7 @@ def _p(x, q, scale=1e6):
 def as_json(r: dict) -> dict:
     keys = ('rate_hz', 'allocator', 'duration_s', 'cycles', 'expected_cycles', 'missed_cycles',
             'late_cycles', 'late_commands', 'faults', 'error', 'drives', 'rt', 'record', 'handoff',
-            'driver_cycle', 'drives_process')
+            'cycle', 'driver_cycle', 'drives_process')
     out = {k: r[k] for k in keys}
     out.update(latency_p50_us=_p(r['latency'], 50), latency_p99_us=_p(r['latency'], 99),
                latency_max_us=_p(r['latency'], 100), jitter_p50_us=_p(r['jitter'], 50),
@@ -250,6 +265,7 @@ def report(r: dict) -> str:
     lines = [
         f'soak: graph through cia402_driver, drives {r["drives"]}, free-running at '
         f'{r["rate_hz"]:g} Hz, allocator {r["allocator"]}, handoff {r["handoff"]}, '
+        f'cycle {r["cycle"]}, '
         f'{r["duration_s"]:.1f} s'
         + (f', recording to {r["record"]}' if r['record'] else ', not recording'),
         f'  cycles {r["cycles"]} of {r["expected_cycles"]} periods: missed cycles '
@@ -285,7 +301,8 @@ def drill(args) -> dict:
         [sys.executable, os.path.abspath(__file__), '--duration', f'{args.kill_at + 30:g}',
          '--allocator', args.allocator, '--rate', f'{args.rate:g}', '--record', record,
          '--channel', str(port), '--announce', '--priority', str(args.priority),
-         '--gc', args.gc, '--handoff', args.handoff],
+         '--gc', args.gc, '--handoff', args.handoff, '--cycle', args.cycle]
+        + ([] if args.lock_memory else ['--no-lock-memory']),
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     t_enable = None
     lines = []
@@ -349,11 +366,19 @@ def main(argv=None) -> int:
                     help='simulated drives in their own process (default) or in this one')
     ap.add_argument('--channel', default='', help=argparse.SUPPRESS)   # drill: drives running
     ap.add_argument('--announce', action='store_true', help=argparse.SUPPRESS)
-    ap.add_argument('--priority', type=int, default=0,
-                    help='SCHED_FIFO priority for this process, all threads (default 0: off); '
-                    'the drives process gets one more')
+    ap.add_argument('--priority', type=int, default=DEFAULT_PRIORITY,
+                    help=f'SCHED_FIFO priority for this process, all threads (default '
+                    f'{DEFAULT_PRIORITY}; 0: off; tried, a refusal is reported and the run goes '
+                    f'on); the drives process gets one more')
     ap.add_argument('--cpus', default='', help='CPU affinity, e.g. 0 (default: any)')
-    ap.add_argument('--lock-memory', action='store_true', help='mlockall')
+    ap.add_argument('--lock-memory', action=argparse.BooleanOptionalAction, default=True,
+                    help='mlockall (default on; --no-lock-memory: off; tried, never required)')
+    ap.add_argument('--no-rt', action='store_true',
+                    help='no real-time settings: --priority 0 --no-lock-memory --gc auto')
+    ap.add_argument('--cycle', choices=('chain', 'thread'), default='chain',
+                    help='driver cycle: chain (default; read -> update of the co-located chain '
+                    '-> write on the cycle thread, docs/real_drives.md) or thread (the chain on '
+                    'the executor, the cycle waits for the TPDOs)')
     ap.add_argument('--gc', choices=[g.value for g in GcMode], default='freeze',
                     help='garbage collector: freeze after start-up (default), manual, auto')
     ap.add_argument('--handoff', choices=('intra', 'dds'), default='intra',
@@ -366,6 +391,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if not args.duration > 0:
         ap.error(f'--duration must be > 0 s, got {args.duration}')
+    if args.no_rt:
+        args.priority, args.lock_memory, args.gc = 0, False, 'auto'
     try:
         cpus = frozenset(int(c) for c in args.cpus.split(',') if c.strip())
         rt = RealtimeRequest(args.priority, cpus, args.lock_memory, GcMode(args.gc))
@@ -379,7 +406,7 @@ def main(argv=None) -> int:
     def announce():
         print('soak: enabled at', time.monotonic(), flush=True)
     r = soak(args.duration, args.allocator, args.rate, args.drives, args.record, args.channel,
-             rt, announce if args.announce else None, args.handoff)
+             rt, announce if args.announce else None, args.handoff, args.cycle)
     print(json.dumps(as_json(r)) if args.json else report(r))
     return 0
 
