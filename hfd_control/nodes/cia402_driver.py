@@ -73,8 +73,10 @@ WRITER_CHECK_TICKS = 5
 #: Watchdog ticks (10 ms) between two cycle diagnostics on /diagnostics (1 Hz).
 CYCLE_DIAGNOSTICS_TICKS = 100
 #: ``cycle: chain``: the longest wait for the drives' TPDOs at a cycle's start [periods]
-#: (they answered the previous SYNC; on time they are already in the socket buffer).
-READ_WAIT_PERIODS = 0.5
+#: (they answered the previous SYNC; on time they are already in the socket buffer; a
+#: drives process preempted on a loaded machine answers later: 0.3 lost feedback 3 times in
+#: a row within 30 s here, latching FEEDBACK_LOST).
+READ_WAIT_PERIODS = 0.8
 #: The standard aggregator topic (diagnostic_aggregator, rqt_robot_monitor read it).
 TOPIC_ROS_DIAGNOSTICS = '/diagnostics'
 
@@ -428,7 +430,11 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         intra-process bus, synchronously: its ``/hfd/force_cmd`` k is taken before the write."""
         if not self.running or not self.context.ok():
             return
-        fb = self.hardware.read(READ_WAIT_PERIODS / self.rate_hz, periods)
+        # the stamp follows the periods that passed, but never further ahead than the chain's
+        # StampGate takes (max_stamp_lead_s): a longer gap would make every later sample
+        # 'future' to the chain's nodes and leave it deaf for good
+        lead = max(1, int(self.values['max_stamp_lead_s'] * self.rate_hz))
+        fb = self.hardware.read(READ_WAIT_PERIODS / self.rate_hz, min(periods, lead))
         self._on_fault_change()
         self._publish(fb)
         self.intra_process.run_inline()
