@@ -30,7 +30,8 @@ drive is (per mille of the rated torque): that is the only difference from ``pla
 That is the ``DriveClock.SYNC`` clock, the lock-step mode of the in-process tests. With
 ``DriveClock.FREE`` the drives run as drives do (:mod:`hfd_control.cia402.sim_drives` runs
 them in their own process): the plant runs in real time, sample n over ``[t0 + n dt,
-t0 + (n + 1) dt)`` of CLOCK_MONOTONIC (t0: both drives enabled), with the torque *last* set,
+t0 + (n + 1) dt)`` of CLOCK_MONOTONIC (t0: the first SYNC that finds both drives enabled,
+i.e. the master's first cycle after the enabling one), with the torque *last* set,
 whether or not a SYNC came (:meth:`SimulatedDrivePair.tick`, called on the drives' own clock,
 integrates what is due). A SYNC first brings the plant up to its instant with the torque held,
 then latches the new controlword / target torque (acting from then on) and samples the
@@ -65,6 +66,10 @@ from .udp_bus import open_bus
 from .units import AxisUnits, Cia402Config
 
 INJECTED_ERROR_CODE = 0x2310        # CiA 402 EMCY code "continuous over-current", for tests
+
+
+#: DriveClock.FREE: each SYNC re-phases the drives' sample grid (a SYNC-locked drive)
+SYNC_LOCKED = True
 
 
 class DriveClock(enum.Enum):
@@ -342,7 +347,6 @@ class SimulatedDrivePair:
         with self.lock:
             self.ticks += 1
             self._watch_master(now)
-            self._start_run(now)
             self._advance(now)
 
     def _start_run(self, now: float) -> None:
@@ -413,12 +417,26 @@ class SimulatedDrivePair:
                 # the past sample ran with the torque held; the new target acts from now on
                 now = time.monotonic()
                 self._advance(now)
+                if self.running and SYNC_LOCKED:
+                    # the drive's sample grid locks to the SYNC (as a drive's PLL on SYNC
+                    # does): this SYNC is a sample boundary, so the torque latched now acts from
+                    # the next sample and the encoders are read at this instant. Without it
+                    # the grid is the drive's own and the SYNC falls anywhere in a sample:
+                    # sampling and actuation then shift by up to half a sample each
+                    self._t0 = now - self.n * self.plant.dt
+            # the run (the plant's clock, the scenario's cutting record) starts with the first
+            # SYNC that finds both drives already enabled: the master's first cycle. The one
+            # that enables them gives the master its sample 0, and the master's cycle may start
+            # long after it (it waits for the graph's first answer: 0.55 s measured); a clock
+            # started at enable would play the record that much ahead of the master's samples
+            was_enabled = all(dr.machine.torque_enabled for dr in self.drives)
             for drive in active:
                 if drive.pdo_dirty:
                     drive.parse_pdos()
                 drive.on_sync()
             if self.clock is DriveClock.FREE:
-                self._start_run(now)
+                if was_enabled:
+                    self._start_run(now)
                 z1, z2, dz1, dz2 = self._last_z
                 self.drives[0].measure(z1, dz1)
                 self.drives[1].measure(z2, dz2)

@@ -172,6 +172,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self._ros_diag_pub = self.create_publisher(DiagnosticArray, TOPIC_ROS_DIAGNOSTICS, 10)
         self._waiting_since = time.monotonic()
         self._cycle_timer = None
+        self._enabled_at = time.monotonic()
         self._chain = not self.lockstep and v['cycle'] == 'chain'
         if self._chain and self.intra_process is None:
             raise ValueError("cia402_driver: cycle 'chain' steps the co-located chain on the "
@@ -237,6 +238,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             self.driver.disable()
             return self._failed('activate', exc)
         self.running_from_here()
+        self._enabled_at = time.monotonic()
         self._publish(fb)
         if not self.lockstep and self.values['cycle'] == 'timer':
             if self._cycle_timer is None:
@@ -289,7 +291,8 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self.get_logger().info(
             f'cycle thread at {self.rate_hz:g} Hz'
             + (' (read -> update of the co-located chain -> write)' if self._chain else '')
-            + f'; real time granted: {grant.summary()}')
+            + f', started {(time.monotonic() - self._enabled_at) * 1e3:.0f} ms after enable; '
+            f'real time granted: {grant.summary()}')
 
     def _inline_off(self) -> None:
         if self._chain and self.intra_process is not None:
@@ -433,8 +436,8 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         # the stamp follows the periods that passed, but never further ahead than the chain's
         # StampGate takes (max_stamp_lead_s): a longer gap would make every later sample
         # 'future' to the chain's nodes and leave it deaf for good
-        lead = max(1, int(self.values['max_stamp_lead_s'] * self.rate_hz))
-        fb = self.hardware.read(READ_WAIT_PERIODS / self.rate_hz, min(periods, lead))
+        lead = int(self.values['max_stamp_lead_s'] * self.rate_hz) + self.k - self.driver.k
+        fb = self.hardware.read(READ_WAIT_PERIODS / self.rate_hz, max(1, min(periods, lead)))
         self._on_fault_change()
         self._publish(fb)
         self.intra_process.run_inline()
