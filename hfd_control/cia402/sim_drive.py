@@ -349,7 +349,9 @@ class SimulatedDrivePair:
             self._watch_master(now)
             self._advance(now)
 
-    def _start_run(self, now: float) -> None:
+    def start_run(self, now: float) -> None:
+        """Start the run's clock at ``now`` (t0) if both drives are enabled (FREE: the
+        master's first cycle SYNC calls it; a test may)."""
         if not self.running and all(dr.machine.torque_enabled for dr in self.drives):
             self.running = True
             self._t0 = now
@@ -436,7 +438,7 @@ class SimulatedDrivePair:
                 drive.on_sync()
             if self.clock is DriveClock.FREE:
                 if was_enabled:
-                    self._start_run(now)
+                    self.start_run(now)
                 z1, z2, dz1, dz2 = self._last_z
                 self.drives[0].measure(z1, dz1)
                 self.drives[1].measure(z2, dz2)

@@ -189,9 +189,13 @@ def test_no_heartbeat_seen_or_consumer_off_means_no_reaction():
 
 def test_free_plant_runs_in_real_time_with_the_held_torque():
     """Sample n spans [t0 + n dt, t0 + (n+1) dt): however the ticks fall, after T seconds the
-    plant has integrated round(T / dt) samples with the torque held (no SYNC needed)."""
+    plant has integrated round(T / dt) samples with the torque held (no SYNC needed after the
+    first cycle SYNC, which starts the run: docs/real_drives.md)."""
     pair = free_pair()
-    pair.tick(5.0)                                  # t0 = 5 s
+    pair.tick(4.0)                                  # enabled, but no cycle SYNC yet:
+    assert pair.n == 0 and not pair.running         # the run has not started
+    pair.start_run(5.0)                             # t0 = 5 s (the master's first cycle SYNC)
+    pair.tick(5.0)
     for t in (5.0004, 5.0031, 5.0032, 5.0103):      # irregular ticks
         pair.tick(t)
     assert pair.n == 10                             # samples ending by 5.0103 + dt/2
@@ -208,3 +212,35 @@ def test_default_units_file_watchdog_values():
     assert (bus.master_node_id, bus.master_heartbeat_ms, bus.consumer_heartbeat_ms,
             bus.abort_connection_option) == (127, 10, 25, od.ABORT_QUICK_STOP)
     assert dataclasses.asdict(BusConfig())['consumer_heartbeat_ms'] == 25
+
+
+def test_split_cycle_runs_update_then_is_late_then_write_with_the_periods_passed():
+    """cycle 'chain' (docs/real_drives.md): read -> update, then the late check, then the
+    write; the first cycle only writes (sample 0 was published at enable); a cycle that
+    starts more than a period late passes the periods since the last one (missed + 1)."""
+    import threading
+    import time as _time
+    from hfd_control.cia402.cycle import HardwareCycle
+    calls, done = [], threading.Event()
+
+    def update(periods):
+        calls.append(('update', periods))
+        if sum(1 for c in calls if c[0] == 'update') == 2:
+            _time.sleep(3.5 * PERIOD)               # this cycle overruns by > 2 periods
+
+    def step():
+        calls.append(('write',))
+        if sum(1 for c in calls if c[0] == 'write') >= 5:
+            done.set()
+    sup = SafetySupervisor(load_config().safety, (1000.0, 1000.0))
+    cyc = HardwareCycle(1.0 / PERIOD, step, lambda: calls.append(('late',)) and False,
+                        CyclePolicy(CycleConfig(), sup), lambda: 0, update=update)
+    cyc.start()
+    assert done.wait(5.0), 'the cycle did not run 5 times within 5 s'
+    cyc.stop()
+    assert calls[:2] == [('late',), ('write',)]                  # first cycle: write only
+    assert [c[0] for c in calls[2:5]] == ['update', 'late', 'write']
+    updates = [c[1] for c in calls if c[0] == 'update']
+    assert all(p >= 1 for p in updates)
+    assert updates[2] >= 3 and cyc.stats.missed >= 2           # 3.5 periods: >= 2 skipped
+    assert cyc.stats.as_dict()['cpu_time_mean_us'] >= 0.0
