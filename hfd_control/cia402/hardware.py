@@ -14,6 +14,7 @@ supervisor call holds :attr:`Cia402Driver.lock`.
 from __future__ import annotations
 
 import math
+import time
 from typing import Callable, List, Optional, Tuple
 
 from .cycle import CyclePolicy, HardwareCycle, Level
@@ -38,6 +39,7 @@ class Cia402Hardware:
         self._faults_seen = 0
         self._first_command_by: Optional[float] = None
         self._cycle_args: Optional[tuple] = None
+        self.start_requested_at: Optional[float] = None
 
     # ---- inputs (any thread) ----
     def submit_command(self, reason: Optional[str], u: Tuple[float, ...]) -> Optional[str]:
@@ -154,6 +156,8 @@ class Cia402Hardware:
             self.start_cycle()
 
     def start_cycle(self) -> None:
+        #: CLOCK_MONOTONIC when the cycle was started (first command, or the wait ran out)
+        self.start_requested_at = time.monotonic()
         self._first_command_by = None
         if self.cycle is not None or self._cycle_args is None:
             return

@@ -291,7 +291,9 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self.get_logger().info(
             f'cycle thread at {self.rate_hz:g} Hz'
             + (' (read -> update of the co-located chain -> write)' if self._chain else '')
-            + f', started {(time.monotonic() - self._enabled_at) * 1e3:.0f} ms after enable; '
+            + f', started {(time.monotonic() - self._enabled_at) * 1e3:.0f} ms after enable '
+            f'(asked to start {((self.hardware.start_requested_at or 0.0) - self._enabled_at) * 1e3:.0f} '
+            f'ms after it: the first command or the step_timeout_s wait); '
             f'real time granted: {grant.summary()}')
 
     def _inline_off(self) -> None:
