@@ -11,6 +11,7 @@ validation, and its message lists the allowed values from the table::
 * :class:`AllocatorKind` — ``allocator.kind``, the ``allocator`` parameter, ``--allocator``;
   :data:`NULL_SPACE_ALLOCATORS` the ones with a dynamic null space (the constraint handler can
   correct them);
+* :class:`ForecastKind` — ``allocator.optimal.forecast`` (:mod:`.optimal`);
 * :class:`SaturationObjective` — ``saturation.objective`` (:mod:`.saturation`);
 * :class:`FeedforwardKind`, :class:`FeedbackKind`, :class:`GainSet` — ``controller.feedforward``,
   ``controller.feedback``, ``controller.gains`` (thesis Ch. 2, :mod:`.nominal_ch2`);
@@ -56,6 +57,13 @@ class AllocatorKind(Choice):
 NULL_SPACE_ALLOCATORS: Tuple[AllocatorKind, ...] = (AllocatorKind.PB, AllocatorKind.OPTIMAL)
 #: the allocator values as a tuple (``Scenario.allocator``, ``--allocator``)
 ALLOCATORS: Tuple[str, ...] = AllocatorKind.values()
+
+
+class ForecastKind(Choice):
+    """How the optimal allocator forecasts u0 (``allocator.optimal.forecast``, :mod:`.optimal`)."""
+
+    AGNOSTIC = 'agnostic'  # the nominal controller identified from its data (any controller)
+    MODEL = 'model'        # a model of the Table 3.1 controller (the scenario's controller:)
 
 
 class SaturationObjective(Choice):

@@ -29,6 +29,7 @@ import numpy as np
 
 from .allocator_design import PbDesignResult, discrete_pb_blocks
 from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
+from .choices import ForecastKind
 from .disturbance import disturbance_sequence
 from .errors import ConfigError
 from .filters import lowpass_block
@@ -86,13 +87,20 @@ def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] 
     :func:`build_null_map`); ``design`` is PB's (K_AL, θ roots), else None."""
     if null is None:
         null = build_null_map(sc, model)
+    if sc.allocator == 'optimal' and sc.optimal.forecast == ForecastKind.AGNOSTIC:
+        # reads nothing of sc.controller / sc.nominal: the controller is identified from data
+        return OptimalAllocator.agnostic(null, sc.motors.R, model.model, planned_reference(sc),
+                                         sc.optimal,
+                                         model_recovery=sc.saturation.force_limit is not None
+                                         ), None
     if sc.allocator == 'optimal':
         if not sc.nominal.is_thesis_ch3:
             raise ConfigError(
                 'allocator optimal forecasts u0 with a model of the nominal loop and supports the '
-                'rigid-body FF + PID of Table 3.1 only, got controller.feedforward '
+                'rigid-body FF + PID of Table 3.1 only (allocator.optimal.forecast: model), got '
+                'controller.feedforward '
                 f'{sc.nominal.feedforward!r}, feedback {sc.nominal.feedback!r}; use controller '
-                'feedforward: rb, feedback: pid, or allocator pb')
+                'feedforward: rb, feedback: pid, or allocator.optimal.forecast: agnostic')
         ctrl = NominalController(sc.plant, sc.controller, sc.dt)
         return OptimalAllocator(null, sc.motors.R, NominalLoop.build(model.model, ctrl),
                                 planned_reference(sc), sc.optimal,

@@ -36,7 +36,8 @@ import numpy as np
 import scipy.linalg as sla
 from scipy import signal
 
-from .choices import AllocatorKind
+from .choices import AllocatorKind, ForecastKind
+from .controller_id import ROW, ArxEstimator, ArxLayout, arx_loop, check_order, hold_theta, stable
 from .errors import ConfigError, DesignError
 from .lti import DiscreteStateSpace
 
@@ -63,6 +64,12 @@ class OptimalDesign:
     harmonic_drift_hz: float = 0.5  # bandwidth allowed to each harmonic's amplitude/phase [Hz]
     u0_tolerance_N: float = 1e-3   # [N] |u0 received − u0 of the model| counted as a mismatch
     min_force_N: float = 1e-3      # [N] a window whose |d| stays below this is not identified
+    #: how u0's future is forecast: ``agnostic`` (the controller identified from the data,
+    #: :mod:`.controller_id`) or ``model`` (the scenario's Table 3.1 controller)
+    forecast: str = ForecastKind.AGNOSTIC.value
+    controller_order: int = 3      # ARX order of the identified controller [samples]
+    controller_memory_s: float = 1.0   # forgetting time of the controller identification [s]
+    controller_reidentify_s: float = 0.01  # time between two controller identifications [s]
 
     def __post_init__(self):
         def positive(name, lo=0.0):
@@ -70,8 +77,12 @@ class OptimalDesign:
             if not (np.isfinite(v) and v > lo):
                 raise ConfigError(f'allocator.optimal.{name} must be a finite number > {lo}, '
                                   f'got {v!r}')
+        object.__setattr__(self, 'forecast',
+                           ForecastKind.check(self.forecast, 'allocator.optimal.forecast'))
+        check_order(self.controller_order)
         for name in ('epsilon', 'window_s', 'reidentify_s', 'max_frequency_hz', 'dc_drift',
-                     'harmonic_drift_hz', 'u0_tolerance_N', 'min_force_N'):
+                     'harmonic_drift_hz', 'u0_tolerance_N', 'min_force_N',
+                     'controller_memory_s', 'controller_reidentify_s'):
             positive(name)
         positive('peak_ratio', 1.0)
         if not (isinstance(self.max_harmonics, int) and 0 <= self.max_harmonics <= 32):
@@ -102,6 +113,10 @@ class NominalLoop:
     A_p: np.ndarray        # plant: x⁺ = A_p x + B_u u + b_d d
     B_u: np.ndarray
     b_d: np.ndarray
+    #: how the allocator advances its copy of the controller state: None = by the model
+    #: (``A[4:], B_r[4:]``), or ``(A_x, B_x, E_u)`` with
+    #: ``x_c⁺ = A_x ξ + B_x r + E_u u0`` from the *measured* u0 (an identified register)
+    register: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray]] = None
 
     @classmethod
     def build(cls, plant_model: DiscreteStateSpace, controller) -> 'NominalLoop':
@@ -298,6 +313,24 @@ def stein(Ac: np.ndarray, A_e: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return np.linalg.solve(M, Q.reshape(-1, order='F')).reshape(nn, ne, order='F')
 
 
+def stein_doubling(Ac: np.ndarray, A_e: np.ndarray, Q: np.ndarray, steps: int = 18
+                   ) -> np.ndarray:
+    """``S = Σ_j (A_cᵀ)^j Q A_e^j`` by doubling (``S ← S + (A_cᵀ)^m S A_e^m``, ``m = 2^i``):
+    2·``steps`` small products instead of the Kronecker solve of :func:`stein` (n_n n_e
+    unknowns), for an allocator that re-designs while it runs; converges while
+    ``ρ(A_c) ρ(A_e) < 1`` (here ``ρ(A_c)^(2^18)`` is 0 to double precision)."""
+    S = Q.copy()
+    P, E = Ac.T.copy(), A_e.copy()
+    for _ in range(steps):
+        dS = P @ S @ E
+        S = S + dS
+        if np.max(np.abs(dS)) <= 1e-17 * np.max(np.abs(S)):
+            break
+        P = P @ P
+        E = E @ E
+    return S
+
+
 def backward_preview(Ac: np.ndarray, r: np.ndarray, W: np.ndarray) -> np.ndarray:
     """``c[k] = A_cᵀ c[k+1] + W r[k]`` backwards over the plan; after it, the rest value
     (``r`` held at ``r[-1]``); ``n + 3`` rows."""
@@ -347,7 +380,8 @@ class OptimalAllocator:
         self.K, self.Ac, self._g = null_space_lq(null, R, design.epsilon)
         self._CtR = null.C.T @ R                   # (n_n, 2)
         # Stein equation for the closed-loop part: S_cl = CᵀR C_e + A_cᵀ S_cl A_e
-        self._S_cl = stein(self.Ac, loop.A, self._CtR @ loop.C)
+        self._S_cl = (stein if loop.register is None else stein_doubling)(
+            self.Ac, loop.A, self._CtR @ loop.C)
         W = self._CtR @ loop.D_r + self.Ac.T @ self._S_cl @ loop.B_r      # (n_n, 3)
         self._c = backward_preview(self.Ac, np.asarray(reference, dtype=float), W)
         self._ref = np.asarray(reference, dtype=float)
@@ -361,8 +395,38 @@ class OptimalAllocator:
                               else default_pole)
         self._win = max(16, int(round(design.window_s / dt)))
         self._reid = max(1, int(round(design.reidentify_s / dt)))
+        #: the identified controller (forecast agnostic): its ARX layout, else None
+        self.layout: Optional[ArxLayout] = None
+        self._loop0 = loop
+        if loop.register is not None:
+            self.layout = ArxLayout(design.controller_order)
+            self._creid = max(1, int(round(design.controller_reidentify_s / dt)))
+            self._cwin = self._creid + self.layout.n        # a batch and its lags
+            self._est = ArxEstimator(self.layout, float(np.exp(
+                -self._creid * dt / design.controller_memory_s)))
+            su_, se_, sr_ = self.layout.slices()
+            #: register positions of u0[k], e[k], r[k] after the update of sample k
+            self._row_idx = self._An.shape[0] + 4 + np.r_[
+                su_.start:su_.start + 2, se_.start:se_.start + 4, sr_.start:sr_.start + 3]
+            r = np.asarray(R, dtype=float)
+            self._rw = np.sqrt(np.array([r[0, 0], r[1, 1]]))      # heat weight [1/√W ...]
         self.dmodel = None
         self.reset()
+
+    @classmethod
+    def agnostic(cls, null: DiscreteStateSpace, R: np.ndarray, plant_model: DiscreteStateSpace,
+                 reference: np.ndarray, design: OptimalDesign = OptimalDesign(),
+                 model_recovery: bool = False) -> 'OptimalAllocator':
+        """The allocator that knows the plant but not the nominal controller: it identifies the
+        controller from the measured ``u0``, state and reference (:mod:`.controller_id`), and
+        forecasts with the hold predictor ``u0[k] = u0[k−1]`` until the first fit."""
+        loop = cls._hold_loop(plant_model, ArxLayout(design.controller_order))
+        return cls(null, R, loop, reference, design, model_recovery=model_recovery)
+
+    @staticmethod
+    def _hold_loop(plant_model: DiscreteStateSpace, layout: ArxLayout) -> NominalLoop:
+        B = plant_model.B
+        return arx_loop(plant_model.A, B[:, :2], B[:, 2], hold_theta(layout), layout)
 
     # -- design helpers -------------------------------------------------------------------
     def _set_model(self, model: DisturbanceModel, xd: Optional[np.ndarray] = None) -> None:
@@ -380,7 +444,7 @@ class OptimalAllocator:
         A_e[nl:, nl:] = model.A
         Q = np.zeros((nn, ne))
         Q[:, :nl] = self._CtR @ loop.C
-        S = stein(self.Ac, A_e, Q)
+        S = (stein if self.layout is None else stein_doubling)(self.Ac, A_e, Q)
         Br = np.vstack([loop.B_r, np.zeros((nd, 3))])
         # state X = [x_n, x_null, x_pid, x_d, x_prev, u_prev]
         sn, snull = slice(0, nn), slice(nn, nn + 4)
@@ -427,8 +491,14 @@ class OptimalAllocator:
         xi_cl[:4, jz] = np.eye(4)
         xi_cl[:4, snull] = -np.eye(4)
         xi_cl[4:, sp] = np.eye(nc)
-        Mu[sp] = loop.A[4:] @ xi_cl                  # the PID copy
-        Mu[sp, jr[0]:jr[-1] + 1] += loop.B_r[4:]
+        if loop.register is None:
+            Mu[sp] = loop.A[4:] @ xi_cl              # the PID copy
+            Mu[sp, jr[0]:jr[-1] + 1] += loop.B_r[4:]
+        else:                                        # the register, from the measured u0
+            A_x, B_x, E_u = loop.register
+            Mu[sp] = A_x @ xi_cl
+            Mu[sp, jr[0]:jr[-1] + 1] += B_x
+            Mu[sp, ju0[0]:ju0[-1] + 1] += E_u
         Mu[sd, sd] = np.eye(nd)                      # x̂_d is output()'s
         Mu[sx, jz] = np.eye(4)
         Mu[su, ju] = np.eye(2)
@@ -473,6 +543,47 @@ class OptimalAllocator:
         self.redesigns += 1
         self._held[self._freq_key] = self._held.get(self._freq_key, 0) + self._k - self._since
         self._freq_key, self._since = tuple(round(f, 1) for f in found.frequencies), self._k
+
+    def _set_loop(self, loop: NominalLoop) -> None:
+        """Switch to the nominal loop ``loop`` (same controller layout): new preview sums
+        and per-sample maps, the states kept."""
+        self._preview(loop)
+        self._set_model(self.dmodel, self._X[self._sd].copy())
+
+    def _preview(self, loop: NominalLoop) -> None:
+        """``loop`` and its reference preview ``c`` (the per-sample maps not rebuilt)."""
+        self.loop = loop
+        self._S_cl = stein_doubling(self.Ac, loop.A, self._CtR @ loop.C)
+        W = self._CtR @ loop.D_r + self.Ac.T @ self._S_cl @ loop.B_r
+        n_ref = self._n_ref
+        k0 = min(self._k, n_ref - 1)            # the preview of the samples still to come
+        c = backward_preview(self.Ac, self._ref[k0:], W)
+        self._E[k0:, 3:] = c[1:n_ref - k0 + 2]
+
+    def _identify_controller(self) -> None:
+        """Add the newest batch to the controller's least squares; switch to the new fit if the
+        current one misses u0 (heat-weighted, over the data so far) by more than
+        ``u0_tolerance_N`` and the new fit at least halves that error."""
+        if self._c_count < self._cwin:
+            return
+        est = self._est
+        est.add(np.roll(self._cbuf, -self._c_pos, axis=0))
+        if est.weight < 4 * self.layout.n_regressors:
+            return
+        rw = self._rw
+        cur = float(np.linalg.norm(rw * est.rms(self._theta)))
+        if cur <= self.design.u0_tolerance_N * float(np.linalg.norm(rw)):
+            return
+        theta = est.fit()
+        self.controller_fits += 1
+        if float(np.linalg.norm(rw * est.rms(theta))) > 0.5 * cur:
+            return
+        loop = arx_loop(self.loop.A_p, self.loop.B_u, self.loop.b_d, theta, self.layout)
+        if not stable(loop):
+            return
+        self._theta = theta
+        self._set_loop(loop)
+        self.controller_switches += 1
 
     # -- per-sample interface ---------------------------------------------------------------
     @property
@@ -528,9 +639,17 @@ class OptimalAllocator:
         if r1 > tol or r1 < -tol or r2 > tol or r2 < -tol:
             self.mismatches += 1
         self._k = k + 1
+        if self.layout is not None:
+            self._cbuf[self._c_pos] = self._X[self._row_idx]
+            self._c_pos = (self._c_pos + 1) % self._cwin
+            self._c_count += 1
+            if self._c_count % self._creid == 0:
+                self._identify_controller()
 
     def reset(self) -> None:
         self._k = 0
+        if self.layout is not None and self.loop is not self._loop0:
+            self._preview(self._loop0)              # back to the hold predictor
         self._dbuf = np.zeros(self._win)
         self._pos = 0
         self._count = 0
@@ -546,3 +665,11 @@ class OptimalAllocator:
         self.proxy = (0.0, 0.0)
         self._v = 0.0
         self._z = (0.0, 0.0, 0.0, 0.0)
+        self.controller_fits = 0
+        self.controller_switches = 0
+        if self.layout is not None:
+            self._cbuf = np.zeros((self._cwin, ROW))
+            self._c_pos = 0
+            self._c_count = 0
+            self._theta = hold_theta(self.layout)
+            self._est.reset()

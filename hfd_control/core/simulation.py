@@ -170,11 +170,15 @@ def allocator_counters(alloc) -> Dict[str, object]:
     """What the optimal allocator reports (JSON keys; empty for the others): samples whose
     received ``u0`` differed from its model of the nominal loop by more than the tolerance
     (the allocator is configured for another controller or plant), and the harmonics it
-    identified last [Hz]."""
+    identified last [Hz]; with ``forecast: agnostic`` also how often it switched to a newly
+    identified controller."""
     if getattr(alloc, 'kind', None) != 'optimal':
         return {}
-    return {'u0_model_mismatches': int(alloc.mismatches),
-            'harmonics_hz': [round(float(f), 3) for f in alloc.last_frequencies]}
+    out = {'u0_model_mismatches': int(alloc.mismatches),
+           'harmonics_hz': [round(float(f), 3) for f in alloc.last_frequencies]}
+    if getattr(alloc, 'layout', None) is not None:      # forecast agnostic
+        out['controller_switches'] = int(alloc.controller_switches)
+    return out
 
 
 #: the saturation handler's counters a run reports (JSON keys, diagnostics values, bag run data)
