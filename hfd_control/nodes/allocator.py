@@ -24,6 +24,16 @@ SUBSCRIBES = m.topic_docs(m.TOPIC_NOMINAL_FORCE, m.TOPIC_FORCE_CMD, m.TOPIC_ALLO
 PUBLISHES = m.topic_docs(m.TOPIC_ALLOCATION, m.TOPIC_PROXY, m.TOPIC_DIAGNOSTICS)
 
 
+def describe_allocator(sc) -> str:
+    """What the allocator of ``sc`` is, for its start-up line (kind; optimal: its forecast)."""
+    if sc.allocator != 'optimal':
+        return sc.allocator
+    if sc.optimal.forecast == 'model':
+        return 'optimal (u0 forecast: model of the Table 3.1 controller)'
+    return (f'optimal (u0 forecast: agnostic, controller identified online, ARX order '
+            f'{sc.optimal.controller_order})')
+
+
 class AllocatorNode(HfdNode):
     """Moves values between the three inputs of sample k and ``allocator.update``."""
 
@@ -47,6 +57,7 @@ class AllocatorNode(HfdNode):
         if self._needs_state:
             self.sampled_input(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._on_joint_states)
         self.counters.state = 'running'
+        self.log_startup(f'allocator {describe_allocator(self.scenario)}')
 
     def diagnostic_values(self):
         """The optimal allocator's model mismatches and identified harmonics."""

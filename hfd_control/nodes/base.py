@@ -29,6 +29,8 @@ from hfd_control.nodes.params import scenario_from_params
 
 #: Diagnostics period [s] until a node's first input arrives (start-up handshake).
 STARTUP_DIAGNOSTICS_PERIOD_S = 0.1
+#: Period [s] of the INFO line naming the inputs a node still waits for (:meth:`log_startup`).
+WAIT_LOG_PERIOD_S = 3.0
 
 
 class HfdNode(Node):
@@ -202,7 +204,43 @@ class HfdNode(Node):
     def count(self, topic: str) -> None:
         """Count an accepted message."""
         acc = self.counters.accepted
-        acc[topic] = acc.get(topic, 0) + 1
+        n = acc[topic] = acc.get(topic, 0) + 1
+        if n == 1 and self._wait_timer is not None:
+            self.log_waiting(arrival=True)
+
+    _wait_timer: Any = None
+
+    def log_startup(self, what: str,
+                    waiting: Optional[Callable[[], List[str]]] = None) -> None:
+        """Log at INFO what the node is (``what``: its block; rate and topics are added), then
+        what it waits for — at once and every :data:`WAIT_LOG_PERIOD_S` (steady clock) while
+        it waits — and once that it runs. ``waiting()`` lists what is missing (default: the
+        sampled inputs that have had no message yet); call :meth:`log_waiting` with
+        ``arrival=True`` when that may have become empty."""
+        outs = ', '.join(t for t, _ in self._sampled_pubs) or 'none'
+        self.get_logger().info(
+            f'{what}; {1e9 / self.dt_ns:g} Hz, {"lock-step" if self.lockstep else "free-running"}'
+            f'; subscribes {", ".join(self._inputs) or "none"}; publishes {outs}')
+        self._waiting = waiting or (lambda: [
+            f'{t} ({sub.get_publisher_count()} publisher(s) matched, no message yet)'
+            for t, sub in self._inputs.items() if not self.counters.accepted.get(t)])
+        self._wait_timer = self.create_timer(WAIT_LOG_PERIOD_S, self.log_waiting,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.log_waiting()
+
+    def log_waiting(self, arrival: bool = False) -> None:
+        """Timer tick (and start): log what is missing; ``arrival``: log only that the node
+        runs, once nothing is missing."""
+        if self._wait_timer is None:
+            return
+        missing = self._waiting()
+        if missing:
+            if not arrival:
+                self.get_logger().info('waiting for ' + '; '.join(missing))
+            return
+        self.destroy_timer(self._wait_timer)
+        self._wait_timer = None
+        self.get_logger().info('running')
 
 
 def spin_until_done(executor: Any, future: Future, step_s: float = 0.5) -> None:

@@ -37,6 +37,9 @@ class ControllerNode(HfdNode):
         self.sampled_input(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._on_joint_states)
         self.sampled_input(m.TOPIC_REFERENCE, m.REFERENCE, self._on_reference)
         self.counters.state = 'running'
+        self.log_startup(f'nominal controller {type(self.controller).__name__} (feedforward '
+                         f'{self.scenario.nominal.feedforward}, feedback '
+                         f'{self.scenario.nominal.feedback})')
 
     def _on_joint_states(self, t_ns: int, z) -> None:
         if self._in.put('z', t_ns, z) or (not self.lockstep and self._in.has('ref')):

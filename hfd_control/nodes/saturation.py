@@ -42,6 +42,9 @@ class SaturationNode(HfdNode):
         self.sampled_input(m.TOPIC_NOMINAL_FORCE, m.FORCE, self._on_nominal)
         self.sampled_input(m.TOPIC_ALLOCATION, m.ALLOCATION, self._on_allocation)
         self.counters.state = 'running'
+        sat = self.scenario.saturation
+        self.log_startup(f'saturation handler for allocator {self.scenario.allocator} (force '
+                         f'limit {sat.force_limit} N low-passed, raw limits {sat.raw_limit} N)')
 
     def _on_nominal(self, t_ns: int, u0) -> None:
         inputs = self._in

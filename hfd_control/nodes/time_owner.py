@@ -123,6 +123,8 @@ class TimeOwnerNode(HfdNode):
         self._watchdog = self.create_timer(self.WATCHDOG_PERIOD_S, self._on_watchdog,
                                            clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.counters.state = 'waiting for the graph'
+        self.log_startup(f'{name}: owns time, {self.n_steps} samples',
+                         lambda: [] if self.running else self.graph_missing())
 
     # ---- start-up ----
     def graph_missing(self) -> List[str]:
@@ -182,6 +184,7 @@ class TimeOwnerNode(HfdNode):
         """Mark the start of the run: running, wall clock of sample 0."""
         self.running = True
         self.counters.state = 'running'
+        self.log_waiting(arrival=True)
         self.t_start = time.perf_counter()
         self._progress = time.monotonic()
 

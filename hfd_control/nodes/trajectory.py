@@ -40,6 +40,9 @@ class TrajectoryNode(HfdNode):
             self.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_joint_states,
                                      m.SAMPLED_QOS, raw=True)
         self.counters.state = 'running'
+        tr = self.scenario.trajectory
+        self.log_startup(f'trajectory: {tr.stroke * 1e3:g} mm move, {self.scenario.n_steps} samples, '
+                         f'trigger {self.values["trigger"]}')
 
     def _on_clock(self, data: bytes) -> None:
         reason, t_ns = m.ClockCodec.decode(data)
