@@ -402,8 +402,8 @@ class OptimalAllocator:
             self.layout = ArxLayout(design.controller_order)
             self._creid = max(1, int(round(design.controller_reidentify_s / dt)))
             self._cwin = self._creid + self.layout.n        # a batch and its lags
-            self._est = ArxEstimator(self.layout, float(np.exp(
-                -self._creid * dt / design.controller_memory_s)))
+            self._forget_per_sample = float(np.exp(-dt / design.controller_memory_s))
+            self._est = ArxEstimator(self.layout, 1.0)
             su_, se_, sr_ = self.layout.slices()
             #: register positions of u0[k], e[k], r[k] after the update of sample k
             self._row_idx = self._An.shape[0] + 4 + np.r_[
@@ -564,10 +564,13 @@ class OptimalAllocator:
         """Add the newest batch to the controller's least squares; switch to the new fit if the
         current one misses u0 (heat-weighted, over the data so far) by more than
         ``u0_tolerance_N`` and the new fit at least halves that error."""
-        if self._c_count < self._cwin:
+        new = self._c_new
+        if self._c_count < self._cwin or new == 0:
             return
+        self._c_new = 0
         est = self._est
-        est.add(np.roll(self._cbuf, -self._c_pos, axis=0))
+        est.forget = self._forget_per_sample ** new
+        est.add(np.roll(self._cbuf, -self._c_pos, axis=0)[-(new + self.layout.n):])
         if est.weight < 4 * self.layout.n_regressors:
             return
         rw = self._rw
@@ -643,7 +646,12 @@ class OptimalAllocator:
             self._cbuf[self._c_pos] = self._X[self._row_idx]
             self._c_pos = (self._c_pos + 1) % self._cwin
             self._c_count += 1
-            if self._c_count % self._creid == 0:
+            self._c_new += 1
+            # every controller_reidentify_s, and at once when u0 leaves the model's
+            # prediction for 3 samples in a row (a cut's onset excites new directions)
+            self._c_miss = self._c_miss + 1 if (r1 > tol or r1 < -tol or r2 > tol or
+                                                r2 < -tol) else 0
+            if self._c_new >= self._creid or (self._c_miss >= 3 and self._c_new >= 3):
                 self._identify_controller()
 
     def reset(self) -> None:
@@ -671,5 +679,7 @@ class OptimalAllocator:
             self._cbuf = np.zeros((self._cwin, ROW))
             self._c_pos = 0
             self._c_count = 0
+            self._c_new = 0
+            self._c_miss = 0
             self._theta = hold_theta(self.layout)
             self._est.reset()
