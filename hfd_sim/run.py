@@ -12,6 +12,7 @@ thesis §4.4) runs none, SMB and PB (:mod:`hfd_sim.lti_run`).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -19,7 +20,8 @@ from typing import Any, Dict, List, Optional, Tuple
 
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
-from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES, Backend, PlantKind
+from hfd_control.core.choices import (ALLOCATORS, CONTROLLER_CHOICES, Backend, ForecastKind,
+                                      PlantKind)
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
 from hfd_sim.signals import Interrupted, stop_on_signals
@@ -120,6 +122,10 @@ def main(argv=None) -> int:
     ap.add_argument('--controller', choices=CONTROLLER_CHOICES,
                     help='nominal feedback: the Table 3.1 PID or a Ch. 2 state feedback gain set '
                     '(overrides controller.feedback/gains of the scenario)')
+    ap.add_argument('--forecast', choices=ForecastKind.values(),
+                    help='optimal allocator: forecast u0 with a controller identified from the '
+                    'data (agnostic, the default) or with the model of the Table 3.1 controller '
+                    '(model); overrides allocator.optimal.forecast')
     ap.add_argument('--plant', choices=PlantKind.values(), default=PlantKind.SIM.value,
                     help='with --backend ros: plant_sim, or the cia402_driver node with '
                     'simulated CANopen CiA 402 drives (python-can virtual bus)')
@@ -167,6 +173,9 @@ def main(argv=None) -> int:
                 if args.controller:
                     from hfd_control.core.nominal_ch2 import with_controller
                     sc = with_controller(sc, args.controller)
+                if args.forecast:
+                    sc = sc.replace(optimal=dataclasses.replace(sc.optimal,
+                                                                forecast=args.forecast))
                 if args.no_raw_limit or not raw or args.raw_limit is not None:
                     lim = tuple(args.raw_limit) if args.raw_limit is not None and raw else None
                     sc = sc.with_raw_limit(lim)
