@@ -42,6 +42,11 @@ from .errors import ConfigError, DesignError
 from .lti import DiscreteStateSpace
 
 
+#: samples of vanished measured force (|d| < min_force_N) after which the agnostic allocator
+#: takes the cut as ended (the tool left the part) and forgets its cut model
+CUT_EXIT_SAMPLES = 3
+
+
 # ---------------------------------------------------------------------------------------------
 # configuration
 # ---------------------------------------------------------------------------------------------
@@ -616,12 +621,28 @@ class OptimalAllocator:
         self._v = float(out[nd])
         self._z = (z1, z2, dz1, dz2)
         if k > 0:
-            self._dbuf[self._pos] = out[nd + 1]
+            d_meas = out[nd + 1]
+            self._dbuf[self._pos] = d_meas
             self._pos = (self._pos + 1) % self._win
             self._count += 1
+            if self.layout is not None:          # agnostic: the cut may stop and start again
+                lo = self.design.min_force_N
+                self._quiet = self._quiet + 1 if -lo < d_meas < lo else 0
+                if self._quiet == CUT_EXIT_SAMPLES and self.dmodel.frequencies:
+                    self._cut_exit()
             if self._count % self._reid == 0:
                 self._identify()
         return self._v
+
+    def _cut_exit(self) -> None:
+        """The measured force has vanished (the tool left the part): forecast zero force and
+        identify the next cut afresh, as at the first onset."""
+        self._dbuf[:] = 0.0
+        self._pos = 0
+        self._count = 0
+        self._var = 1.0
+        self._set_model(disturbance_model((), self._default_pole, 1.0, (), self.dt, self.design))
+        self.cut_exits += 1
 
     def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
         """Advance with sample ``k`` (``z`` is the one :meth:`output` took; ignored here)."""
@@ -675,6 +696,8 @@ class OptimalAllocator:
         self._z = (0.0, 0.0, 0.0, 0.0)
         self.controller_fits = 0
         self.controller_switches = 0
+        self.cut_exits = 0
+        self._quiet = 0
         if self.layout is not None:
             self._cbuf = np.zeros((self._cwin, ROW))
             self._c_pos = 0

@@ -15,8 +15,11 @@ P_total, P_opt (the non-causal floor of the run's u0), × P_opt, the floor's raw
 the floor fits the 444 N raw limit) and raw |u1|; the issue's targets: beat SMB on every cut,
 and <= 3× the floor where the floor's forces fit the raw limits.
 
-Run: ``.venv/bin/python test/bench/bench_changing_cuts.py [cut ...]`` (~15 s per cut).
+Run: ``.venv/bin/python test/bench/bench_changing_cuts.py [cut ...]`` (~15 s per cut);
+``ALLOCATORS=optimal,optimal_model`` compares with the model-based forecast (Table 3.1 PID).
 """
+import dataclasses
+import os
 import sys
 
 import numpy as np
@@ -59,7 +62,12 @@ CUTS = ('speed_step', 'speed_ramp', 'leave_reenter', 'step_harmonics')
 
 
 def run(name: str, allocator: str):
+    forecast = None
+    if allocator == 'optimal_model':
+        allocator, forecast = 'optimal', 'model'
     sc = load_scenario(allocator=allocator)
+    if forecast:
+        sc = sc.replace(optimal=dataclasses.replace(sc.optimal, forecast=forecast))
     loop = offline_loop(sc)
     loop.disturbance = cut_force(name, loop.disturbance, sc.dt)
     log = run_loop(loop)
@@ -69,15 +77,18 @@ def run(name: str, allocator: str):
 def main(argv):
     cuts = argv or CUTS
     print(f'{"cut":15s} {"allocator":9s} {"P_total":>8s} {"P_opt":>7s} {"xP_opt":>7s} '
-          f'{"floor u1":>8s} {"raw u1":>7s} {"max err":>8s}')
+          f'{"floor u1":>8s} {"raw u1":>7s} {"max err":>8s} {"clamp":>5s}')
     for name in cuts:
         rows = {}
-        for allocator in ('optimal', 'smb', 'pb', 'none'):
+        for allocator in os.environ.get('ALLOCATORS', 'optimal,smb,pb,none').split(','):
             m = run(name, allocator)
             rows[allocator] = m
             print(f'{name:15s} {allocator:9s} {m["P_total_W"]:8.3f} {m["P_opt_W"]:7.3f} '
                   f'{m["P_total_W"] / m["P_opt_W"]:7.2f} {m["P_opt_max_raw_force_N"][0]:8.1f} '
-                  f'{m["max_raw_force_N"][0]:7.1f} {m["max_err_um"]:8.3f}', flush=True)
+                  f'{m["max_raw_force_N"][0]:7.1f} {m["max_err_um"]:8.3f} '
+                  f'{m["raw_clamped_samples"]:5d}', flush=True)
+        if 'optimal' not in rows or 'smb' not in rows:
+            continue
         o, s = rows['optimal'], rows['smb']
         fits = o['P_opt_max_raw_force_N'][0] <= 444.0
         print(f'{name:15s} optimal/SMB {o["P_total_W"] / s["P_total_W"]:.3f} (< 1: beats SMB); '
