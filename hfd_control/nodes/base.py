@@ -210,13 +210,14 @@ class HfdNode(Node):
 
     _wait_timer: Any = None
 
-    def log_startup(self, what: str,
-                    waiting: Optional[Callable[[], List[str]]] = None) -> None:
+    def log_startup(self, what: str, waiting: Optional[Callable[[], List[str]]] = None,
+                    immediately: bool = True) -> None:
         """Log at INFO what the node is (``what``: its block; rate and topics are added), then
         what it waits for — at once and every :data:`WAIT_LOG_PERIOD_S` (steady clock) while
         it waits — and once that it runs. ``waiting()`` lists what is missing (default: the
         sampled inputs that have had no message yet); call :meth:`log_waiting` with
-        ``arrival=True`` when that may have become empty."""
+        ``arrival=True`` when that may have become empty. ``immediately=False``: the first
+        "waiting for" line at the first tick (a subclass not yet constructed)."""
         outs = ', '.join(t for t, _ in self._sampled_pubs) or 'none'
         self.get_logger().info(
             f'{what}; {1e9 / self.dt_ns:g} Hz, {"lock-step" if self.lockstep else "free-running"}'
@@ -226,7 +227,8 @@ class HfdNode(Node):
             for t, sub in self._inputs.items() if not self.counters.accepted.get(t)])
         self._wait_timer = self.create_timer(WAIT_LOG_PERIOD_S, self.log_waiting,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.log_waiting()
+        if immediately:
+            self.log_waiting()
 
     def log_waiting(self, arrival: bool = False) -> None:
         """Timer tick (and start): log what is missing; ``arrival``: log only that the node

@@ -124,7 +124,8 @@ class TimeOwnerNode(HfdNode):
                                            clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.counters.state = 'waiting for the graph'
         self.log_startup(f'{name}: owns time, {self.n_steps} samples',
-                         lambda: [] if self.running else self.graph_missing())
+                         lambda: [] if self.running else self.graph_missing(),
+                         immediately=False)
 
     # ---- start-up ----
     def graph_missing(self) -> List[str]:

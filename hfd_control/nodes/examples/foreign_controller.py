@@ -26,7 +26,7 @@ discretised. Run it in place of the controller node::
 from __future__ import annotations
 
 import sys
-from typing import Dict, Optional, Tuple
+from typing import Dict, Tuple
 
 import numpy as np
 from scipy import signal
@@ -84,11 +84,10 @@ class SplitLoop:
         self.motor.reset()
 
 
-def main(args=None) -> int:
-    """The node: rclpy only (see the module docstring)."""
-    import rclpy
+def build_node(**kwargs):
+    """The node (an ``rclpy.node.Node`` named ``controller``; ``kwargs`` go to ``Node``, e.g.
+    ``context``, ``parameter_overrides``): rclpy only (see the module docstring)."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
@@ -146,10 +145,18 @@ def main(args=None) -> int:
             arr.header.stamp = self.get_clock().now().to_msg()
             self.diag.publish(arr)
 
+    return ForeignControllerNode(**kwargs)
+
+
+def main(args=None) -> int:
+    """Entry point: ``python -m hfd_control.nodes.examples.foreign_controller``."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
     rclpy.init(args=sys.argv if args is None else args)
-    node: Optional[Node] = None
+    node = None
     try:
-        node = ForeignControllerNode()
+        node = build_node()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
