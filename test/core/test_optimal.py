@@ -19,10 +19,17 @@ from hfd_control.core.simulation import run_offline
 RAW_U1 = 444.0          # N, the Roh'lix nut (thesis §2.3.1)
 
 
+def _model(sc):
+    """``sc`` with the model-based forecast (the Table 3.1 controller known): issue 9's design;
+    the controller-agnostic default is test_optimal_agnostic.py's."""
+    return sc.replace(optimal=dataclasses.replace(sc.optimal, forecast='model'))
+
+
 @pytest.fixture(scope='module')
 def reference():
     """Seed 0, 10 kHz, the default raw limits: optimal and none (same table motion)."""
-    return {a: run_offline(load_scenario(allocator=a)).metrics for a in ('optimal', 'none')}
+    return {a: run_offline(_model(load_scenario(allocator=a))).metrics
+            for a in ('optimal', 'none')}
 
 
 def test_reference_run_meets_the_issue(reference):
@@ -46,7 +53,7 @@ def test_the_identified_harmonic_is_the_cuts(reference):
 
 @pytest.mark.parametrize('seed', [1, 2])
 def test_other_seeds(seed):
-    m = run_offline(load_scenario(allocator='optimal', seed=seed)).metrics
+    m = run_offline(_model(load_scenario(allocator='optimal', seed=seed))).metrics
     assert m['P_total_W'] <= 0.25                            # issue 9: seeds 1 and 2 <= 0.25 W
     assert m['max_raw_force_N'][0] <= RAW_U1
 
@@ -55,14 +62,14 @@ def test_known_future_reaches_the_floor():
     # Without a cut, u0's whole future is the nominal loop's response to the planned move, so the
     # LQ preview is the non-causal optimum up to the penalty eps v^2 (with the true future the
     # same LQ gave 0.0808 W against the floor's 0.0806 W on the reference run: < 0.5 %).
-    sc = load_scenario(allocator='optimal').with_raw_limit(None)
+    sc = _model(load_scenario(allocator='optimal')).with_raw_limit(None)
     sc = sc.replace(disturbance=DisturbanceConfig(dc=0.0, harmonics=(), noise_sigma=0.0))
     m = run_offline(sc).metrics
     assert m['P_total_W'] == pytest.approx(m['P_opt_W'], rel=0.01)
 
 
 def test_lowpass_limit_is_held():
-    m = run_offline(load_scenario(allocator='optimal', force_limit=100.0)).metrics
+    m = run_offline(_model(load_scenario(allocator='optimal', force_limit=100.0))).metrics
     assert m['max_lowpass_force_N'] <= 102.0                 # issue 9: <= 102 N
     assert m['max_raw_force_N'][0] <= RAW_U1
     # issue 9 asks <= 0.8 W; measured 0.957 W (README): a regression bound, not the target
