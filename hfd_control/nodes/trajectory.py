@@ -41,8 +41,8 @@ class TrajectoryNode(HfdNode):
                                      m.SAMPLED_QOS, raw=True)
         self.counters.state = 'running'
         tr = self.scenario.trajectory
-        self.log_startup(f'trajectory: {tr.stroke * 1e3:g} mm move, {self.scenario.n_steps} samples, '
-                         f'trigger {self.values["trigger"]}')
+        self.log_startup(f'trajectory: {tr.stroke * 1e3:g} mm move, '
+                         f'{self.scenario.n_steps} samples, trigger {self.values["trigger"]}')
 
     def _on_clock(self, data: bytes) -> None:
         reason, t_ns = m.ClockCodec.decode(data)

@@ -6,7 +6,6 @@ reads nothing of the scenario's ``controller:`` section. Figures are the issue's
 show" on the reference cut (10 kHz, raw limit 444 N, seed 0); the Ch. 2 controllers' rows take a
 state-feedback design each (~30 s) and are in test/bench/bench_agnostic.py.
 """
-import dataclasses
 
 import numpy as np
 import pytest
