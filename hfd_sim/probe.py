@@ -110,6 +110,8 @@ class Probe:
                     self.allocator = {
                         'u0_model_mismatches': int(values['u0_model_mismatches']),
                         'harmonics_hz': found}
+                    if 'controller_switches' in values:      # forecast: agnostic
+                        self.allocator['controller_switches'] = values['controller_switches']
             if st.name == 'hfd/saturation':
                 values, _ = parse_counts(st)      # malformed values are left out
                 if self.t_last is not None:
