@@ -1,13 +1,16 @@
 """Benchmark: the optimal allocator's step, offline and inside the ROS graph (issue 9).
 
 Prints µs per sample of ``OptimalAllocator.output`` (disturbance measurement, Kalman step, LQ
-preview, and the identifications every 50 ms amortised) and ``update`` (the bookkeeping), and of
+preview, and the identifications every 50 ms amortised) and ``update`` (the bookkeeping; with
+``forecast: agnostic``, issue 19's default, also the controller identification and re-designs),
+agnostic next to ``forecast: model`` in the same run, and of
 the raw-force governor, timed around the calls themselves, offline and in the in-process
 lock-step graph, plus the whole offline loop's simulated/wall ratio (issue 9: >= 4) next to
 PB's in the same run. Figures, not assertions: machines are shared and noisy.
 
 Run: ``make bench`` (or ``.venv/bin/python test/bench/bench_optimal.py``).
 """
+import dataclasses
 import time
 
 from hfd_control.core.optimal import OptimalAllocator
@@ -57,10 +60,13 @@ def main():
                  _timed(OptimalAllocator, 'update', 'update'),
                  _timed(RawForceGovernor, 'govern', 'govern'))
     try:
-        run_offline(sc)
-        print(f'offline: OptimalAllocator.output + update {_per_sample("output"):.1f} + '
-              f'{_per_sample("update"):.1f} µs/sample, RawForceGovernor.govern '
-              f'{_per_sample("govern"):.1f} µs/sample')
+        for forecast in ('agnostic', 'model'):
+            _reset()
+            run_offline(sc.replace(optimal=dataclasses.replace(sc.optimal, forecast=forecast)))
+            print(f'offline, forecast {forecast:8s}: OptimalAllocator.output + update '
+                  f'{_per_sample("output"):.1f} + {_per_sample("update"):.1f} µs/sample '
+                  f'(agnostic: the controller identifications and re-designs amortised), '
+                  f'RawForceGovernor.govern {_per_sample("govern"):.1f} µs/sample')
         _reset()
         from hfd_sim.graph import run_inprocess
         out = run_inprocess(sc.replace(duration_s=2.0), domain_id=91)
