@@ -84,7 +84,7 @@ def main(argv):
             m = run(name, allocator)
             rows[allocator] = m
             print(f'{name:15s} {allocator:9s} {m["P_total_W"]:8.3f} {m["P_opt_W"]:7.3f} '
-                  f'{m["P_total_W"] / m["P_opt_W"]:7.2f} {m["P_opt_max_raw_force_N"][0]:8.1f} '
+                  f'{m["P_total_W"] / m["P_opt_W"]:7.3f} {m["P_opt_max_raw_force_N"][0]:8.1f} '
                   f'{m["max_raw_force_N"][0]:7.1f} {m["max_err_um"]:8.3f} '
                   f'{m["raw_clamped_samples"]:5d}', flush=True)
         if 'optimal' not in rows or 'smb' not in rows:
