@@ -565,33 +565,36 @@ class OptimalAllocator:
         c = backward_preview(self.Ac, self._ref[k0:], W)
         self._E[k0:, 3:] = c[1:n_ref - k0 + 2]
 
-    def _identify_controller(self) -> None:
+    def _identify_controller(self) -> bool:
         """Add the newest batch to the controller's least squares; switch to the new fit if the
         current one misses u0 (heat-weighted, over the data so far) by more than
-        ``u0_tolerance_N`` and the new fit at least halves that error."""
+        ``u0_tolerance_N`` and the new fit at least halves that error. True if it switched
+        (which arms the early batches again)."""
         new = self._c_new
         if self._c_count < self._cwin or new == 0:
-            return
+            return False
         self._c_new = 0
         est = self._est
         est.forget = self._forget_per_sample ** new
         est.add(np.roll(self._cbuf, -self._c_pos, axis=0)[-(new + self.layout.n):])
         if est.weight < 4 * self.layout.n_regressors:
-            return
+            return False
         rw = self._rw
         cur = float(np.linalg.norm(rw * est.rms(self._theta)))
         if cur <= self.design.u0_tolerance_N * float(np.linalg.norm(rw)):
-            return
+            return False
         theta = est.fit()
         self.controller_fits += 1
         if float(np.linalg.norm(rw * est.rms(theta))) > 0.5 * cur:
-            return
+            return False
         loop = arx_loop(self.loop.A_p, self.loop.B_u, self.loop.b_d, theta, self.layout)
         if not stable(loop):
-            return
+            return False
         self._theta = theta
         self._set_loop(loop)
         self.controller_switches += 1
+        self._c_armed = True
+        return True
 
     # -- per-sample interface ---------------------------------------------------------------
     @property
@@ -672,8 +675,12 @@ class OptimalAllocator:
             # prediction for 3 samples in a row (a cut's onset excites new directions)
             self._c_miss = self._c_miss + 1 if (r1 > tol or r1 < -tol or r2 > tol or
                                                 r2 < -tol) else 0
-            if self._c_new >= self._creid or (self._c_miss >= 3 and self._c_new >= 3):
+            if self._c_new >= self._creid:
                 self._identify_controller()
+            elif self._c_miss >= 3 and self._c_new >= 3 and self._c_armed:
+                # armed until an early batch finds nothing better: a model that misses by a
+                # few mN does not re-identify every 3 samples
+                self._c_armed = self._identify_controller()
 
     def reset(self) -> None:
         self._k = 0
@@ -704,5 +711,6 @@ class OptimalAllocator:
             self._c_count = 0
             self._c_new = 0
             self._c_miss = 0
+            self._c_armed = True
             self._theta = hold_theta(self.layout)
             self._est.reset()
