@@ -10,7 +10,7 @@ import tracemalloc
 import pytest
 
 from hfd_control.core import input_checks as ic
-from hfd_control.core.errors import ConfigError
+from hfd_control.core.errors import ConfigError, DesignError
 from hfd_control.core.scenario import load_scenario
 from hfd_sim import run
 
@@ -56,10 +56,10 @@ def scenario(tmp_path, text, name='s.yaml'):
     ('allocator: {pb: {h0_cutoff_hz: 6000.0}}\n',
      ['allocator.pb.h0_cutoff_hz = 6000 Hz', 'Nyquist frequency 5000 Hz', '< 5000 Hz']),
     ('disturbance: {noise_cutoff_hz: 5000.0}\n', ['disturbance.noise_cutoff_hz', '5000']),
-    # Table 3.1 PID at 1 kHz: unstable (SPEC §3)
+    # Table 3.1 PID at 1 kHz: unstable (docs/design_basis.md §3)
     ('rate_hz: 1000.0\nallocator: {pb: {h0_cutoff_hz: 60.0}}\n',
      ['controller:', 'unstable at rate_hz 1000 Hz', 'spectral radius', 'allowed < 1']),
-    # K_AL = 270 (thesis) puts a root of θ at +0.48 ± 55j (SPEC §3)
+    # K_AL = 270 (thesis) puts a root of θ at +0.48 ± 55j (docs/design_basis.md §3)
     ('allocator: {pb: {k_al: 270.0}}\n', ['K_AL = 270', 'θ(s) unstable', 'allocator.pb.k_al <']),
     ('allocator: {kind: smb, smb: {kz: 1.0e+8}}\n',
      ['allocator.smb', 'unstable', 'lower allocator.smb.kz']),
@@ -70,6 +70,21 @@ def test_bad_scenario_is_one_line_rc_2(tmp_path, capsys, text, fragments):
     assert rc == 2
     for f in fragments:
         assert f in line, line
+
+
+def test_loading_is_data_only_and_the_design_check_is_its_own_step(tmp_path):
+    # K_AL = 270 (thesis) puts a root of θ at +0.48 ± 55j (docs/design_basis.md §3): the file
+    # loads (no design is built while loading, issue 20); check_design, the step every entry
+    # point runs before it builds (hfd_sim.run, the nodes' scenario_from_params), refuses it
+    sc = load_scenario(scenario(tmp_path, 'allocator: {pb: {k_al: 270.0}}\n'), allocator='pb')
+    assert sc.pb.k_al == 270.0
+    with pytest.raises(DesignError, match='θ\\(s\\) unstable'):
+        ic.check_design(sc)
+    from hfd_control.nodes.params import scenario_from_params
+    values = {'scenario_file': str(sc.source), 'allocator': 'pb', 'force_limit_N': 0.0,
+              'duration_s': 0.0}
+    with pytest.raises(DesignError, match='θ\\(s\\) unstable'):
+        scenario_from_params(values)
 
 
 def test_binary_file_and_directory(tmp_path, capsys):
@@ -150,7 +165,8 @@ def test_memory_estimate_matches_a_measured_run():
 
 def test_loop_radius_agrees_with_python_control():
     """The controller check against an independent computation: python-control's closed loop
-    of the same ZOH plant and Tustin PID (hfd_control.cia402.pid_design, SPEC §3)."""
+    of the same ZOH plant and Tustin PID (hfd_control.cia402.pid_design,
+    docs/design_basis.md §3)."""
     import control as ct
     from hfd_control.cia402.pid_design import PRESETS, loop
     for rate, gains in ((1000.0, PRESETS[10000.0]), (2000.0, PRESETS[10000.0]),
