@@ -127,13 +127,19 @@ class ArxEstimator:
         M = np.hstack([Phi, U])
         if self.R is not None:
             M = np.vstack([np.sqrt(self.forget) * self.R, M])
-        self.R = np.linalg.qr(M, mode='r')
+        self.R = np.asarray(np.linalg.qr(M, mode='r'))
         self.weight = self.forget * self.weight + len(U)
+
+    def _information(self) -> np.ndarray:
+        if self.R is None:
+            raise ConfigError('controller identification: no data added yet')
+        return self.R
 
     def fit(self) -> np.ndarray:
         """``theta`` (2 × n_regressors) of the data so far."""
         p = self.layout.n_regressors
-        Rp, Ry = self.R[:p, :p], self.R[:p, p:]
+        R = self._information()
+        Rp, Ry = R[:p, :p], R[:p, p:]
         s = np.sqrt(np.sum(Rp ** 2, axis=0))
         s[s == 0.0] = 1.0
         coef, *_ = np.linalg.lstsq(Rp / s, Ry, rcond=self.rcond)
@@ -142,7 +148,7 @@ class ArxEstimator:
     def rms(self, theta: np.ndarray) -> np.ndarray:
         """RMS one-step error [N] per channel of ``theta`` over the (weighted) data so far."""
         p = self.layout.n_regressors
-        R = self.R
+        R = self._information()
         E = R[:, :p] @ theta.T - R[:, p:]
         return np.sqrt(np.sum(E ** 2, axis=0) / max(self.weight, 1.0))
 
