@@ -73,6 +73,13 @@ allocator:
     harmonic_drift_hz: 0.5   # amplitude/phase bandwidth allowed to each harmonic
     u0_tolerance_N: 1.0e-3   # |u0 received - u0 of the model| counted as a mismatch
     min_force_N: 1.0e-3 # a window whose |d| stays below this is not identified (before the cut)
+    forecast: agnostic  # u0's future: agnostic = the controller identified from its data (any
+                        # controller; docs/optimal_allocator_agnostic.md), model = the Table 3.1
+                        # controller's model (controller: rb + pid only)
+    controller_order: 3 # ARX order of the identified controller (1 .. 8)
+    controller_memory_s: 1.0      # forgetting time of the controller identification (> 0)
+    controller_reidentify_s: 0.05 # time between two controller batches (> 0); an early batch
+                        # follows 3 samples of u0 off the model's prediction
 
 saturation:             # constraint handler (§3.3.3): pb and optimal; raw limits for every allocator
   force_limit_N: null   # symmetric bound on |u1| and |u2|; null = none (--force-limit overrides)

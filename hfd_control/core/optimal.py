@@ -74,7 +74,7 @@ class OptimalDesign:
     forecast: str = ForecastKind.AGNOSTIC.value
     controller_order: int = 3      # ARX order of the identified controller [samples]
     controller_memory_s: float = 1.0   # forgetting time of the controller identification [s]
-    controller_reidentify_s: float = 0.01  # time between two controller identifications [s]
+    controller_reidentify_s: float = 0.05  # time between two controller identifications [s]
 
     def __post_init__(self):
         def positive(name, lo=0.0):

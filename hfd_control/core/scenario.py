@@ -216,7 +216,7 @@ _OPT = {'epsilon': ('epsilon', 1.0), 'window_s': ('window_s', 1.0),
         'dc_drift': ('dc_drift', 1.0), 'harmonic_drift_hz': ('harmonic_drift_hz', 1.0),
         'u0_tolerance_N': ('u0_tolerance_N', 1.0), 'min_force_N': ('min_force_N', 1.0),
         'forecast': ('forecast', str), 'controller_order': ('controller_order', None),
-        'controller_window_s': ('controller_window_s', 1.0),
+        'controller_memory_s': ('controller_memory_s', 1.0),
         'controller_reidentify_s': ('controller_reidentify_s', 1.0)}
 
 
