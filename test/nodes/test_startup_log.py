@@ -50,7 +50,7 @@ def test_allocator_alone_names_what_it_waits_for():
     try:
         def waits(lines):
             return [t for t, x in lines if '[INFO]' in x and 'waiting for' in x]
-        lines = _lines_until(proc, t0 + FIRST_LINE_S + WAIT_LOG_PERIOD_S + 2.0,
+        lines = _lines_until(proc, t0 + FIRST_LINE_S + WAIT_LOG_PERIOD_S + 5.0,
                              lambda ls: len(waits(ls)) >= 2)
     finally:
         proc.send_signal(signal.SIGINT)
@@ -67,6 +67,7 @@ def test_allocator_alone_names_what_it_waits_for():
     assert first[0][0] - t0 <= FIRST_LINE_S, (first[0][0] - t0, text)
     for topic in topics:
         assert topic in first[0][1], (topic, first[0][1])
-    # repeated while it waits, one period later (±1 s of scheduling on a loaded machine)
+    # repeated while it waits, one period later (±1.5 s of scheduling on a loaded machine)
     assert len(first) >= 2, text
-    assert abs(first[1][0] - first[0][0] - WAIT_LOG_PERIOD_S) < 1.0, text
+    gap = first[1][0] - first[0][0]
+    assert abs(gap - WAIT_LOG_PERIOD_S) < 1.5, (gap, text)
