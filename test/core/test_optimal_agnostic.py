@@ -132,7 +132,7 @@ def test_a_foreign_controller_structure():
     none_loop = offline_loop(load_scenario(allocator='none'))
     none_loop.controller = SplitLoop(sc.dt)
     none = loop_metrics(none_loop, run_loop(none_loop), None)
-    # measured 0.193 W, 2.28x its floor 0.085 W; SMB 17.7 W, PB 11.5 W (bench_agnostic.py)
+    # measured 0.181 W, 2.14x its floor 0.085 W; SMB 17.7 W, PB 11.5 W (bench_agnostic.py)
     assert opt['P_total_W'] <= 2.5 * opt['P_opt_W']
     assert opt['max_raw_force_N'][0] <= RAW_U1
     for key in ('max_err_um', 'rms_err_um'):
