@@ -288,13 +288,13 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         published on this thread are delivered on it."""
         if self._chain:
             self.intra_process.inline_here()
+        asked_ms = ((self.hardware.start_requested_at or 0.0) - self._enabled_at) * 1e3
         self.get_logger().info(
             f'cycle thread at {self.rate_hz:g} Hz'
             + (' (read -> update of the co-located chain -> write)' if self._chain else '')
             + f', started {(time.monotonic() - self._enabled_at) * 1e3:.0f} ms after enable '
-            f'(asked to start {((self.hardware.start_requested_at or 0.0) - self._enabled_at) * 1e3:.0f} '
-            f'ms after it: the first command or the step_timeout_s wait); '
-            f'real time granted: {grant.summary()}')
+            f'(asked to start {asked_ms:.0f} ms after it: the first command or the '
+            f'step_timeout_s wait); real time granted: {grant.summary()}')
 
     def _inline_off(self) -> None:
         if self._chain and self.intra_process is not None:
