@@ -152,18 +152,10 @@ class Cia402Driver:
         return self.feedback
 
     # ---- the free-running cycle split in its halves (ros2_control's read -> update -> write) ----
-    def sync(self) -> None:
-        """The SYNC alone (:meth:`Cia402Master.send_sync`): the drives latch the RPDOs of the
-        last :meth:`write` and sample; :meth:`read` takes their answer."""
-        try:
-            self.master.send_sync()
-        except BUS_EXCEPTIONS as exc:
-            self._on_bus_error(exc)
-
-    def write(self, sync: bool = True) -> None:
+    def write(self) -> None:
         """The write half: decide on sample ``k`` (the feedback :meth:`read` took) and the
-        newest command, send the RPDOs (and, if ``sync``, the SYNC of sample ``k + 1``)
-        without waiting for the drives' answer (:meth:`Cia402Master.send`)."""
+        newest command, send the RPDOs and the SYNC of sample ``k + 1`` without waiting for the
+        drives' answer (:meth:`Cia402Master.send`)."""
         fb = self.feedback
         z2 = fb.position_m[1] if fb is not None else None
         with self.lock:
@@ -174,7 +166,7 @@ class Cia402Driver:
         torques = [axis.force_to_drive(f) for axis, f in zip(self.config.axes, out.force_N)]
         self.last_controlwords, self.last_torques = tuple(cws), tuple(torques)
         try:
-            self.master.send(cws, torques, sync)
+            self.master.send(cws, torques)
         except BUS_EXCEPTIONS as exc:
             self._on_bus_error(exc)
 

@@ -132,13 +132,9 @@ class Cia402Hardware:
         """One bus cycle (lock-step: called per command; free-running: by the thread)."""
         return self.driver.step(timeout_s)
 
-    def sync(self) -> None:
-        """The SYNC of a split cycle (:meth:`Cia402Driver.sync`)."""
-        self.driver.sync()
-
-    def write(self, sync: bool = True) -> None:
+    def write(self) -> None:
         """The write half of a split cycle (:meth:`Cia402Driver.write`)."""
-        self.driver.write(sync)
+        self.driver.write()
 
     def read(self, timeout_s: float, periods: int = 1) -> Optional[Feedback]:
         """The read half of a split cycle (:meth:`Cia402Driver.read`)."""

@@ -272,14 +272,7 @@ class Cia402Master:
                 notify(msg.arbitration_id, msg.data, msg.timestamp)
         return self._decode(pending)
 
-    def send_sync(self) -> None:
-        """The SYNC alone (``cycle: chain`` sends it at the cycle's start, on the period's
-        grid: the drives sample at the SYNC, so its instant must not move with the chain's
-        execution time; the RPDOs it latches went out at the end of the previous cycle)."""
-        self.network.bus.send(self._sync_msg)
-
-    def send(self, controlwords: Sequence[int], torques: Sequence[int],
-             sync: bool = True) -> None:
+    def send(self, controlwords: Sequence[int], torques: Sequence[int]) -> None:
         """The write half of a cycle (free-running, :meth:`receive_in_cycle`): RPDO1 to every
         drive and the SYNC, without waiting. The drives answer that SYNC with their TPDOs
         while the cycle sleeps; :meth:`collect` at the next cycle's start takes them (a
@@ -288,11 +281,10 @@ class Cia402Master:
             data = msg.data
             data[0:2] = (int(cw) & 0xFFFF).to_bytes(2, 'little')
             data[2:4] = int(torque).to_bytes(2, 'little', signed=True)
-        msgs = self._cycle_msgs if sync else self._rpdo_msgs
         if self._batch is not None:
-            self._batch(msgs)
+            self._batch(self._cycle_msgs)
         else:
-            for msg in msgs:
+            for msg in self._cycle_msgs:
                 self.network.bus.send(msg)
 
     def collect(self, timeout_s: float) -> Optional[List[DriveFeedback]]:

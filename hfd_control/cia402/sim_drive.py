@@ -68,6 +68,10 @@ from .units import AxisUnits, Cia402Config
 INJECTED_ERROR_CODE = 0x2310        # CiA 402 EMCY code "continuous over-current", for tests
 
 
+#: DriveClock.FREE: each SYNC re-phases the drives' sample grid (a SYNC-locked drive)
+SYNC_LOCKED = True
+
+
 class DriveClock(enum.Enum):
     """What advances the simulated plant."""
 
@@ -415,6 +419,13 @@ class SimulatedDrivePair:
                 # the past sample ran with the torque held; the new target acts from now on
                 now = time.monotonic()
                 self._advance(now)
+                if self.running and SYNC_LOCKED:
+                    # the drive's sample grid locks to the SYNC (as a drive's PLL on SYNC
+                    # does): this SYNC is a sample boundary, so the torque latched now acts from
+                    # the next sample and the encoders are read at this instant. Without it
+                    # the grid is the drive's own and the SYNC falls anywhere in a sample:
+                    # sampling and actuation then shift by up to half a sample each
+                    self._t0 = now - self.n * self.plant.dt
             # the run (the plant's clock, the scenario's cutting record) starts with the first
             # SYNC that finds both drives already enabled: the master's first cycle. The one
             # that enables them gives the master its sample 0, and the master's cycle may start

@@ -429,29 +429,27 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self._publish(fb)
 
     def _cycle_update(self, periods: int = 1) -> None:
-        """``cycle: chain``, on the cycle thread, at the period's start: the SYNC (the drives
-        latch the RPDOs of the last write and sample), read their answer (sample k, waited for
-        at most :data:`READ_WAIT_PERIODS`), publish it and step the co-located chain through
-        the intra-process bus, synchronously: its ``/hfd/force_cmd`` k is taken before the
-        write, whose RPDOs the next SYNC latches."""
+        """``cycle: chain``, on the cycle thread: read the drives' answer to the last SYNC
+        (sample k; already received when they answer within the period, else waited for at
+        most :data:`READ_WAIT_PERIODS`), publish it and step the co-located chain through the
+        intra-process bus, synchronously: its ``/hfd/force_cmd`` k is taken before the write."""
         if not self.running or not self.context.ok():
             return
         # the stamp follows the periods that passed, but never further ahead than the chain's
         # StampGate takes (max_stamp_lead_s): a longer gap would make every later sample
         # 'future' to the chain's nodes and leave it deaf for good
         lead = int(self.values['max_stamp_lead_s'] * self.rate_hz) + self.k - self.driver.k
-        self.hardware.sync()
         fb = self.hardware.read(READ_WAIT_PERIODS / self.rate_hz, max(1, min(periods, lead)))
         self._on_fault_change()
         self._publish(fb)
         self.intra_process.run_inline()
 
     def _cycle_write(self) -> None:
-        """``cycle: chain``: the write half (supervisor on sample k and command k, the RPDOs;
-        the drives latch them at the next period's SYNC)."""
+        """``cycle: chain``: the write half (supervisor on sample k and command k, RPDOs and
+        the SYNC of sample k + 1; the drives latch the command at that SYNC)."""
         if not self.running or not self.context.ok():
             return
-        self.hardware.write(sync=False)
+        self.hardware.write()
         self._on_fault_change()
 
     def _on_fault_change(self) -> None:
