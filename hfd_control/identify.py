@@ -106,6 +106,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{args.bag}: two-mass model identified ({ident.fit["segments"]} Welch segments, '
               f'fit band {ident.band_hz[0]:g}-{ident.band_hz[1]:g} Hz)')
         print('  ' + ', '.join(f'{k} {v:.5g}' for k, v in keys.items()))
+        se = ident.fit['standard_error']
+        print('  standard errors: ' + ', '.join(
+            f'{n} ±{se[n] / (1e6 if n == "k" else 1):.2g}' + (' N/um' if n == 'k' else '')
+            for n in se))
         fb = ident.fit['force_balance']
         print(f'  two-mass mode {ident.fit["mode_hz"]:.2f} Hz; rotary-side Coulomb friction '
               f'{fb["coulomb_N"]:.3g} N; mean table force (cut) {fb["table_force_dc_N"]:.4g} N')

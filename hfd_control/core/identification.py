@@ -165,8 +165,13 @@ def fit_two_mass(frf: FrfEstimate, band_hz: Tuple[float, float] = FIT_BAND_HZ,
     fb, Gb = f[sel], G[sel]
     if start is None:
         theta0 = _linear_start(fb, Gb, dt)
-        fallback = np.array([getattr(PlantParams(), n) for n in PARAMS])
-        theta0 = np.where(theta0 > 0, theta0, fallback)
+        bad = [n for n, x in zip(PARAMS, theta0) if not x > 0]
+        if bad:
+            raise IdentificationError(
+                'the linear fit of the FRF gives ' + ', '.join(
+                    f'{n} = {theta0[PARAMS.index(n)]:.4g}' for n in bad)
+                + ' (<= 0): the FRF cannot start the fit; pass start= (e.g. the force '
+                'balances, identify_log) instead of defaulting to a model')
     else:
         theta0 = np.array([getattr(start, n) for n in PARAMS])
     idx = [PARAMS.index(n) for n in free]
@@ -174,7 +179,7 @@ def fit_two_mass(frf: FrfEstimate, band_hz: Tuple[float, float] = FIT_BAND_HZ,
     def params(x):
         th = theta0.copy()
         th[idx] = np.exp(x)
-        return PlantParams(*th)
+        return PlantParams(**dict(zip(PARAMS, th)))
 
     def res(x):
         e = _residual(Gb, zoh_response(params(x), fb, dt))
@@ -183,8 +188,17 @@ def fit_two_mass(frf: FrfEstimate, band_hz: Tuple[float, float] = FIT_BAND_HZ,
     sol = optimize.least_squares(res, np.log(theta0[idx]), method='lm', xtol=1e-12,
                                  ftol=1e-12)
     plant = params(sol.x)
+    # standard errors of the moved parameters: s² (JᵀJ)⁻¹ of the log-parameters (relative
+    # errors), treating the FRF points as independent (Welch's Hann overlap correlates
+    # neighbours: an underestimate by up to ~sqrt(2))
+    J = sol.jac
+    dof = max(1, len(sol.fun) - len(idx))
+    s2 = float(sol.fun @ sol.fun) / dof
+    cov = s2 * np.linalg.pinv(J.T @ J)
+    se = {n: float(np.sqrt(cov[i, i]) * getattr(plant, n)) for i, n in enumerate(free)}
     fit: Dict[str, object] = {'band_hz': [lo, hi], 'check_hz': check_hz,
                               'segments': frf.segments, 'frf_fitted': list(free),
+                              'frf_standard_error': se,
                               'resolution_hz': float(f[1] - f[0]) if len(f) > 1 else None}
     fit.update(fit_quality(frf, plant, band_hz, check_hz))
     fit['mode_hz'] = plant.mode_hz()
@@ -220,8 +234,13 @@ def _lowpass(x: np.ndarray, cutoff_hz: float, dt: float) -> np.ndarray:
     return signal.sosfiltfilt(sos, x, axis=0)
 
 
+#: [s] block length of the force balances' standard errors (:func:`_sandwich_se`): 10x the
+#: correlation time of the cut's noise (5.3 ms at 30 Hz, eq. 3.35) and of the 100 Hz low-pass
+SE_BLOCK_S = 0.05
+
+
 def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float,
-                  cutoff_hz: float = 100.0) -> Dict[str, float]:
+                  cutoff_hz: float = 100.0, block_s: float = SE_BLOCK_S) -> Dict[str, object]:
     """Time-domain estimates from the two force balances of eq. (2.9), sample interval by
     sample interval (trapezoid positions and velocities, velocity differences for the
     accelerations). Each regressor is formed from the raw samples and then low-passed (4th-order
@@ -238,6 +257,10 @@ def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float
       of the dynamic stiffness above 1 Hz, but carry the force at the move's speed.
 
     ``z`` (n×4: z1, z2, ż1, ż2) [m, m/s], ``u`` (n×2) [N], ``reference`` (n×3: y_d, v_d, a_d).
+    ``standard_error``: of every estimate (:func:`_sandwich_se`). ``b2``'s is set by the cut's
+    noise against the move's ``∫v_d²``: σ_d √(2τ) / √(∫v_d² dt) ≈ 9.7 N · 0.10 √s / 0.14 m/√s
+    ≈ 7 kg/s on identify_excitation.yaml whatever ``b2`` is (a variance, not a bias: without
+    the cut's noise the estimate is exact to 0.02 %); it falls as 1/√(number of moves).
     """
     v1 = (z[1:, 2] + z[:-1, 2]) / 2
     v2 = (z[1:, 3] + z[:-1, 3]) / 2
@@ -248,15 +271,36 @@ def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float
     X = lp(np.column_stack([a1, v1, v1 - v2, dx, np.sign(v1)]))
     scale = np.std(X, axis=0)
     scale[scale == 0] = 1.0
-    m1, b1, c, k, fc = np.linalg.lstsq(X / scale, lp(u[:-1, 0]), rcond=None)[0] / scale
+    y1 = lp(u[:-1, 0])
+    theta1 = np.linalg.lstsq(X / scale, y1, rcond=None)[0] / scale
+    m1, b1, c, k, fc = theta1
+    se1 = _sandwich_se(X, X, y1 - X @ theta1, int(round(block_s / dt)))
     y = lp(u[:-1, 1] - c * (v2 - v1) + k * dx)
     one = np.ones_like(y)
     X2 = np.column_stack([lp(np.column_stack([a2, v2])), one])
     ref = lp(reference[:-1])
     Z2 = np.column_stack([ref[:, 2], ref[:, 1], one])
-    m2, b2, dc = np.linalg.solve(Z2.T @ X2, Z2.T @ y)
+    theta2 = np.linalg.solve(Z2.T @ X2, Z2.T @ y)
+    m2, b2, dc = theta2
+    se2 = _sandwich_se(Z2, X2, y - X2 @ theta2, int(round(block_s / dt)))
+    se = dict(zip(('m1', 'b1', 'c', 'k', 'coulomb_N'), se1))
+    se.update(zip(('m2', 'b2', 'table_force_dc_N'), se2))
     return {'m1': float(m1), 'm2': float(m2), 'b1': float(b1), 'b2': float(b2), 'c': float(c),
-            'k': float(k), 'coulomb_N': float(fc), 'table_force_dc_N': float(-dc)}
+            'k': float(k), 'coulomb_N': float(fc), 'table_force_dc_N': float(-dc),
+            'standard_error': {n: float(v) for n, v in se.items()}}
+
+
+def _sandwich_se(Z: np.ndarray, X: np.ndarray, e: np.ndarray, block: int) -> np.ndarray:
+    """Standard errors of the instrumental-variable estimate ``(ZᵀX)⁻¹ Zᵀy`` (least squares:
+    ``Z = X``) with residual ``e``: ``(ZᵀX)⁻¹ S (XᵀZ)⁻¹``, ``S`` the sum over consecutive blocks
+    of ``block`` samples of ``(Z_bᵀe_b)(Z_bᵀe_b)ᵀ`` (batch means: robust to the residual's
+    colour, the cut's noise and the low-pass, when the block is much longer than its
+    correlation time; heteroscedasticity- and autocorrelation-consistent)."""
+    n = len(e) - len(e) % block
+    g = (Z[:n] * e[:n, None]).reshape(-1, block, Z.shape[1]).sum(axis=1)
+    S = g.T @ g
+    A = np.linalg.inv(Z.T @ X)
+    return np.sqrt(np.maximum(np.diag(A @ S @ A.T), 0.0))
 
 
 def excited_window(r: np.ndarray) -> slice:
@@ -291,9 +335,20 @@ def identify_log(sc, log, nperseg: int = 1 << 14, band_hz: Tuple[float, float] =
     z = log.z[win, :2] - np.asarray(log.y_d)[win, None]   # the planned move: known, r-free
     frf = estimate_frf(u, z, r[win], sc.dt, nperseg)
     balance = force_balance(log.z, log.u, planned_reference(sc)[:n], sc.dt, band_hz[1])
-    start = PlantParams(**{p: balance[p] if balance[p] > 0 else getattr(sc.plant, p)
-                           for p in PARAMS})
+    bad = [p for p in PARAMS if not balance[p] > 0]
+    if bad:
+        se = balance['standard_error']
+        raise IdentificationError(
+            'the force balances give ' + ', '.join(
+                f'{p} = {balance[p]:.4g} ± {se[p]:.2g}' for p in bad)
+            + ' (<= 0, not physical): the record does not determine '
+            + ('it' if len(bad) == 1 else 'them')
+            + ' (a longer or faster move in the scenario\'s trajectory:, more excitation)')
+    start = PlantParams(**{p: balance[p] for p in PARAMS})
     ident = fit_two_mass(frf, band_hz, check_hz, start=start, free=FRF_FREE)
+    se = {p: balance['standard_error'][p] for p in PARAMS}
+    se.update(ident.fit['frf_standard_error'])
+    ident.fit['standard_error'] = se
     ident.fit['method'] = ('m1, b1, c, k: rotary force balance (least squares, free of the cut); '
                            'b2: table force balance (instrumental variables: the planned move); '
                            'm2: FRF fit (joint input-output S_zr S_ur^-1, the excitation as '

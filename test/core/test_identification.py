@@ -11,8 +11,9 @@ from hfd_control.core.simulation import run_offline
 
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 #: a machine that is not the model: the fit must find the machine's figures, not Table 2.1's
-MACHINE = {'m1_kg': 520.0, 'm2_kg': 58.0, 'b1_kg_per_s': 70.0, 'c_kg_per_s': 4500.0,
-           'k_N_per_um': 2.6}
+#: (every parameter differs from Table 2.1, b2 = 40 against the model's 83.3 kg/s)
+MACHINE = {'m1_kg': 520.0, 'm2_kg': 58.0, 'b1_kg_per_s': 70.0, 'b2_kg_per_s': 40.0,
+           'c_kg_per_s': 4500.0, 'k_N_per_um': 2.6}
 NPERSEG = 8192          # 0.82 s segments: 7 s of excitation give 16 of them
 
 
@@ -37,12 +38,21 @@ def test_identifies_the_machine_with_the_cut_running_and_raw_limits_held(identif
     assert res.metrics['raw_clamped_samples'] == 0          # raw limits 444 / 1000 N held
     assert res.metrics['max_raw_force_N'][0] <= 444.0
     truth, got = sc.machine.plant, ident.plant
-    # issue 18: m1, m2, k within 3 %, b1, b2, c within 25 %. Measured over seeds 0-3: m1, c,
-    # k, b1 < 0.01 % (the cut-free rotary balance), m2 -2.1 ... +1.3 % (FRF), b2 -20 ... +9 %
-    # (table balance: the cut's noise against b2 v; seed 0: -8.5 %)
+    # issue 18: m1, m2, k within 3 %, b1, b2, c within 25 %. Measured: m1, c, k, b1 < 0.01 %
+    # (the cut-free rotary balance), m2 within 2 % (FRF), b2 32.9 (-17.7 %, seed 0: the table
+    # balance, the cut's noise against b2 v; standard error ~7 kg/s whatever b2 is)
     for name, tol in (('m1', 0.03), ('m2', 0.03), ('k', 0.03), ('b1', 0.25), ('b2', 0.25),
                       ('c', 0.25)):
         assert getattr(got, name) == pytest.approx(getattr(truth, name), rel=tol), name
+    assert got.b2 != pytest.approx(sc.plant.b2, rel=0.25)      # not the model's 83.3 kg/s
+    # every estimate comes with its standard error, and the error is within 3 of them; b2's
+    # is the cut's noise against the move, sigma_d sqrt(2 tau) / sqrt(int v_d^2) ~ 7 kg/s
+    se = ident.fit['standard_error']
+    assert set(se) == {'m1', 'm2', 'b1', 'b2', 'c', 'k'}
+    for name in se:
+        assert abs(getattr(got, name) - getattr(truth, name)) <= 3 * se[name] + \
+            1e-4 * getattr(truth, name), name
+    assert 4.0 < se['b2'] < 12.0
     assert ident.fit['unmodelled_dynamics_above_band'] is False
     assert abs(ident.fit['force_balance']['coulomb_N']) < 0.1           # it has none [N]
 
@@ -53,6 +63,16 @@ def test_a_further_mode_shows_as_residual_above_100_hz():
     assert ident.fit['unmodelled_dynamics_above_band'] is True
     # the direct FRFs around the 487 Hz mode leave > 0.2 (1.7 dB / 11 deg) unexplained
     assert ident.fit['max_rms_log_error_above'] > 0.2
+
+
+def test_an_unphysical_force_balance_estimate_is_refused_not_replaced_by_the_model():
+    # forces of the wrong sign (a wiring or sign-convention error): every mass comes out
+    # negative; it must be refused, not silently replaced by the model's Table 2.1 value
+    sc = _short(MACHINE)
+    log = run_offline(sc).log
+    log.u[:] = -log.u
+    with pytest.raises(IdentificationError, match=r'force balances give m1 = -.*not physical'):
+        identify_log(sc, log, nperseg=NPERSEG)
 
 
 def test_written_plant_section_loads_as_a_scenario(identified, tmp_path):
