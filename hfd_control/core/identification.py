@@ -312,6 +312,35 @@ def excited_window(r: np.ndarray) -> slice:
     return slice(int(on[0]), int(on[-1]) + 1)
 
 
+#: the recorded u0 must carry the regenerated excitation: normalised correlation of their sample
+#: differences at lag 0 at least this (measured ~1.0: the PID's own steps are ~1e-3 of a bit's)
+ALIGNMENT_MIN = 0.5
+
+
+def check_alignment(r: np.ndarray, u0: np.ndarray) -> None:
+    """Refuse unless the recorded nominal forces ``u0`` (n×2; the excitation is added to them,
+    :class:`~.excitation.ExcitedController`) carry ``r`` (n×2) from sample 0: per motor the
+    normalised correlation of the sample differences ``Δu0`` and ``Δr`` must peak at lag 0 and
+    reach :data:`ALIGNMENT_MIN` there. A bag whose excitation: does not match its forces (another
+    seed, rate, start, a dropped or shifted sample) would give a biased FRF without this."""
+    du, dr = np.diff(u0, axis=0), np.diff(r, axis=0)
+    for i in range(2):
+        energy = float(dr[:, i] @ dr[:, i])
+        if energy == 0:
+            continue
+        c = signal.correlate(du[:, i], dr[:, i], mode='full', method='fft') / energy
+        lags = signal.correlation_lags(len(du), len(dr), mode='full')
+        best = int(lags[int(np.argmax(np.abs(c)))])
+        c0 = float(c[lags == 0][0])
+        if best != 0 or c0 < ALIGNMENT_MIN:
+            raise IdentificationError(
+                f'the recorded u0 does not carry the excitation on u{i + 1} regenerated from the '
+                f'run description at sample 0 (correlation {c0:.2f} at lag 0, need >= '
+                f'{ALIGNMENT_MIN}; best match at a shift of {best} samples): the bag\'s '
+                'excitation: (seed, clock_samples, t_on_s, rate) does not match its forces, or '
+                'samples are missing')
+
+
 def identify_log(sc, log, nperseg: int = 1 << 14, band_hz: Tuple[float, float] = FIT_BAND_HZ,
                  check_hz: float = 1000.0) -> Identification:
     """Identify the two-mass model from a run ``log`` (:class:`~.simulation.SampleLog`) of
@@ -331,6 +360,18 @@ def identify_log(sc, log, nperseg: int = 1 << 14, band_hz: Tuple[float, float] =
     win = excited_window(r)
     if not (np.all(np.isfinite(log.u)) and np.all(np.isfinite(log.z))):
         raise IdentificationError('the record has missing or non-finite forces or positions')
+    check_alignment(r, np.asarray(log.u0))
+    raw = getattr(sc.saturation, 'raw_limit', None)
+    if raw is not None:
+        applied = np.abs(log.u[win])
+        hit = applied >= np.asarray(raw) * (1 - 1e-9)
+        if hit.any():
+            i = int(np.argmax(hit.sum(axis=0)))
+            raise IdentificationError(
+                f'the excited window hit the raw limit on u{i + 1} in {int(hit[:, i].sum())} '
+                f'samples (|u{i + 1}| up to {applied[:, i].max():.4g} N of {raw[i]:g} N): the '
+                'applied force is clamped, not the excited one; lower excitation.amplitude_N or '
+                'start it (t_on_s) after the move')
     u = log.u[win]
     z = log.z[win, :2] - np.asarray(log.y_d)[win, None]   # the planned move: known, r-free
     frf = estimate_frf(u, z, r[win], sc.dt, nperseg)

@@ -147,6 +147,16 @@ class Scenario:
                 'move force into, and the SMB allocator integrates the applied forces (eq. '
                 '1.15), so it would wind up against the correction; use allocator pb or '
                 'optimal, or force_limit_N: null')
+        raw = self.saturation.raw_limit
+        if self.excitation is not None and raw is not None:
+            over = [i for i in range(2) if self.excitation.amplitude[i] >= raw[i]]
+            if over:
+                raise ConfigError(
+                    'excitation.amplitude_N ' + ', '.join(
+                        f'{self.excitation.amplitude[i]:g} N on u{i + 1}' for i in over)
+                    + ' cannot fit under the raw limits saturation.raw_limit_N '
+                    f'[{raw[0]:g}, {raw[1]:g}] N: the excited force would be clamped; use '
+                    'amplitudes below the raw limits less the move\'s feed-forward')
         check_finite_fields(self)
         check_sampling(self)
 

@@ -1,9 +1,11 @@
 """Identification of the two-mass model from a short closed-loop record (core.identification)."""
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from hfd_control.core.errors import ConfigError
 from hfd_control.core.identification import (IdentificationError, estimate_frf, identify_log,
                                              plant_yaml)
 from hfd_control.core.scenario import _read_with_base, load_scenario, scenario_from_dict
@@ -65,14 +67,47 @@ def test_a_further_mode_shows_as_residual_above_100_hz():
     assert ident.fit['max_rms_log_error_above'] > 0.2
 
 
-def test_an_unphysical_force_balance_estimate_is_refused_not_replaced_by_the_model():
+@pytest.fixture(scope='module')
+def short_run():
+    sc = _short(MACHINE)
+    return sc, run_offline(sc).log
+
+
+def test_an_unphysical_force_balance_estimate_is_refused_not_replaced_by_the_model(short_run):
     # forces of the wrong sign (a wiring or sign-convention error): every mass comes out
     # negative; it must be refused, not silently replaced by the model's Table 2.1 value
-    sc = _short(MACHINE)
-    log = run_offline(sc).log
-    log.u[:] = -log.u
+    sc, log = short_run
+    log = dataclasses.replace(log, u=-log.u)
     with pytest.raises(IdentificationError, match=r'force balances give m1 = -.*not physical'):
         identify_log(sc, log, nperseg=NPERSEG)
+
+
+def test_an_excitation_that_does_not_match_the_recorded_forces_is_refused(short_run):
+    sc, log = short_run
+    identify_log(sc, log, nperseg=NPERSEG)                      # as recorded: accepted
+    shifted = dataclasses.replace(log, u0=np.roll(log.u0, 1, axis=0))   # one sample late
+    with pytest.raises(IdentificationError, match='shift of 1 samples'):
+        identify_log(sc, shifted, nperseg=NPERSEG)
+    other = sc.replace(excitation=dataclasses.replace(sc.excitation, seed=8))
+    with pytest.raises(IdentificationError, match='does not carry the excitation on u1'):
+        identify_log(other, log, nperseg=NPERSEG)
+
+
+def test_excitations_over_the_raw_limits_are_refused():
+    data = _read_with_base(SCENARIOS / 'identify_excitation.yaml', ())
+    data['excitation'] = dict(data['excitation'], amplitude_N=[5000.0, 60.0])
+    with pytest.raises(ConfigError, match=r'5000 N on u1 cannot fit under the raw limits'):
+        scenario_from_dict(data, 'too strong')
+    # 300 N during the move (m1 a = 246 N of feed-forward): the raw limit 444 N clamps it
+    data = _read_with_base(SCENARIOS / 'identify_excitation.yaml', ())
+    data.update(duration_s=8.0)
+    data['excitation'] = dict(data['excitation'], amplitude_N=[300.0, 250.0], t_on_s=0.5,
+                              t_off_s=8.0)
+    sc = scenario_from_dict(data, 'clamped')
+    res = run_offline(sc)
+    assert res.metrics['raw_clamped_samples'] > 0
+    with pytest.raises(IdentificationError, match=r'hit the raw limit on u1 in \d+ samples'):
+        identify_log(sc, res.log, nperseg=NPERSEG)
 
 
 def test_written_plant_section_loads_as_a_scenario(identified, tmp_path):
