@@ -93,10 +93,15 @@ def build_null_map(sc, model: TwoMassPlant) -> DiscreteStateSpace:
     return zero_map(sc.dt)
 
 
-def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] = None
-                    ) -> Tuple[Allocator, Optional[PbDesignResult]]:
+def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] = None,
+                    check: bool = True) -> Tuple[Allocator, Optional[PbDesignResult]]:
     """``(allocator, design)`` for ``sc.allocator`` around the null-space map ``null`` (default
-    :func:`build_null_map`); ``design`` is PB's (K_AL, θ roots), else None."""
+    :func:`build_null_map`); ``design`` is PB's (K_AL, θ roots), else None. ``check``: refuse
+    an unstable design first (:func:`~.input_checks.check_design`; False only for searches
+    that need unstable loops, core.robust.stability_margin)."""
+    if check:
+        from .input_checks import check_design
+        check_design(sc)
     if null is None:
         null = build_null_map(sc, model)
     if sc.allocator == 'optimal':
@@ -135,10 +140,12 @@ class Calibration:
 def calibration_scenario(sc):
     """The scenario of ``sc``'s calibration run: ``sc`` without limits (low-passed and raw:
     the allocators recover from every correction, so their wish is the unconstrained one),
-    with the independent noise seed ``seed + calibration_seed_offset`` and at least the whole
-    move (so a cut run forecasts like the full one)."""
+    with the independent noise seed ``seed + calibration_seed_offset``, at least the whole
+    move (so a cut run forecasts like the full one), and on the model (``machine`` dropped: the
+    forecast is part of the design, which only knows ``plant:``)."""
     full = sc.replace(duration_s=None).duration
     return sc.with_force_limit(None).replace(
+        machine=None,                   # on the model: no design may know the machine
         saturation=dataclasses.replace(sc.saturation, force_limit=None, raw_limit=None),
         seed=sc.seed + sc.saturation.calibration_seed_offset,
         duration_s=max(sc.duration, full))       # a cut run is calibrated like the whole one
@@ -193,8 +200,13 @@ class Loop:
     build runs it. A block may be replaced by assignment (a recording or test wrapper).
     """
 
-    def __init__(self, scenario, calibration: Optional[Calibration] = None) -> None:
+    #: run :func:`~.input_checks.check_design` when the allocator is built
+    check_design = True
+
+    def __init__(self, scenario, calibration: Optional[Calibration] = None,
+                 check_design: bool = True) -> None:
         self.scenario = scenario
+        self.check_design = check_design
         if calibration is not None:
             self.calibration = calibration
 
@@ -225,7 +237,7 @@ class Loop:
 
     @functools.cached_property
     def _allocation(self) -> Tuple[Allocator, Optional[PbDesignResult]]:
-        return build_allocator(self.scenario, self.model, self.null_map)
+        return build_allocator(self.scenario, self.model, self.null_map, self.check_design)
 
     @functools.cached_property
     def allocator(self) -> Allocator:
@@ -263,6 +275,8 @@ class Loop:
 BLOCKS = ('plant', 'trajectory', 'controller', 'allocator', 'saturation', 'disturbance')
 
 
-def build_loop(sc, calibration: Optional[Calibration] = None) -> Loop:
-    """The :class:`Loop` of ``sc`` (its blocks are built on first use)."""
-    return Loop(sc, calibration)
+def build_loop(sc, calibration: Optional[Calibration] = None, check_design: bool = True
+               ) -> Loop:
+    """The :class:`Loop` of ``sc`` (its blocks are built on first use; ``check_design``: see
+    :func:`build_allocator`)."""
+    return Loop(sc, calibration, check_design)

@@ -255,7 +255,7 @@ def allocator_loop_radius(sc) -> float:
     model = build_plant(sc)
     null = build_null_map(sc, model)
     # the concrete SmbAllocator / ProxyAllocator's matrices, not the per-sample Protocol
-    alloc: Any = build_allocator(sc, model, null)[0]
+    alloc: Any = build_allocator(sc, model, null, check=False)[0]
     if sc.allocator == AllocatorKind.SMB:
         # w[k+1] = w - (g1, g2) . B_perp w, B_perp = [1, -1]/sqrt(2) (static null space)
         return abs(1.0 - (alloc._g1 - alloc._g2) / math.sqrt(2.0))
@@ -265,9 +265,27 @@ def allocator_loop_radius(sc) -> float:
     return spectral_radius(Acl)
 
 
+#: repr of the scenarios :func:`check_design` passed (most recent last; a design check is one
+#: allocator build: an entry point checks, then builds, and the build's own check is free)
+_PASSED: Dict[str, None] = {}
+_PASSED_MAX = 64
+
+
 def check_design(sc) -> None:
     """Refuse an unstable nominal loop or allocator loop at the scenario's rate (the continuous
-    θ(s) check of :func:`~.allocator_design.design_pb` runs inside the allocator build)."""
+    θ(s) check of :func:`~.allocator_design.design_pb` runs inside the allocator build).
+    :func:`~.factory.build_allocator` runs it on every design it builds (library callers
+    included); a scenario that passed once is not checked again."""
+    key = repr(sc)
+    if key in _PASSED:
+        return
+    _check_design(sc)
+    _PASSED[key] = None
+    while len(_PASSED) > _PASSED_MAX:
+        del _PASSED[next(iter(_PASSED))]
+
+
+def _check_design(sc) -> None:
     check_sampling(sc)
     r = controller_loop_radius(sc)
     if not r < 1.0:

@@ -148,7 +148,7 @@ def diverges(sc) -> bool:
     from .simulation import run_loop
     with np.errstate(all='ignore'):
         try:
-            log = run_loop(build_loop(sc.with_raw_limit(None)))
+            log = run_loop(build_loop(sc.with_raw_limit(None), check_design=False))
         except (FloatingPointError, OverflowError, ValueError, np.linalg.LinAlgError):
             return True
         e = log.y_d - log.z[:, 1]
