@@ -21,7 +21,10 @@ unknown cut). :data:`LEAK_TOL_M`: samples whose leak exceeds it are counted
 
 **Stability margin** (:func:`stability_margin`): per plant parameter, the smallest relative
 change of the machine's parameter (model kept) that destabilises the closed loop of an allocator,
-found by bisection on runs of the loop (divergence: a non-finite or growing error).
+found by bisection on runs of the loop. Divergence is judged by fixed thresholds, not by a growth
+rate: a non-finite value, a tracking error above :data:`DIVERGED_M` or a force above
+:data:`DIVERGED_N` within the run (:func:`diverges`); a loop that grows too slowly to cross them
+within the run counts as stable. The reported margin is the stable end of the bisection.
 """
 from __future__ import annotations
 
@@ -159,10 +162,12 @@ def diverges(sc) -> bool:
 
 def stability_margin(sc, names: Sequence[str] = MARGIN_PARAMS, lo: float = 0.02,
                      hi: float = 50.0, steps: int = 7) -> Dict[str, Dict[str, Optional[float]]]:
-    """Per parameter: the smallest relative decrease and increase of the machine's parameter
-    that makes the loop of ``sc`` diverge (:func:`diverges`), by bisection on the log of the
-    scale between 1 and ``lo`` (``hi``); None where the bound itself is stable (the margin is
-    larger than the range, reported as ``'> x'`` by callers)."""
+    """Per parameter and side (``decrease``, ``increase``): the largest relative change of the
+    machine's parameter seen stable, by bisection on the log of the scale between 1 and ``lo``
+    (``hi``) for the change that makes the loop of ``sc`` diverge (:func:`diverges`); the
+    bisection's unstable end under ``decrease_diverges`` / ``increase_diverges`` (the true
+    margin lies between the two). None where the bound itself is stable (the margin is larger
+    than the range, reported as ``'> x'`` by callers; no ``*_diverges`` key then)."""
     out: Dict[str, Dict[str, Optional[float]]] = {}
     for name in names:
         res: Dict[str, Optional[float]] = {}
@@ -177,6 +182,8 @@ def stability_margin(sc, names: Sequence[str] = MARGIN_PARAMS, lo: float = 0.02,
                     b = mid
                 else:
                     a = mid
-            res[side] = float(abs(np.exp(b) - 1.0))
+            # the margin is what was seen stable; the divergence lies within one step beyond
+            res[side] = float(abs(np.exp(a) - 1.0))
+            res[side + '_diverges'] = float(abs(np.exp(b) - 1.0))
         out[name] = res
     return out

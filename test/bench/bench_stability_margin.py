@@ -6,7 +6,8 @@ Table 2.1) and per plant parameter: the smallest relative decrease and increase 
 *machine's* parameter that makes the loop diverge (core.robust.stability_margin: bisection on
 the log of the scale, 5 steps, runs of the reference scenario cut to 2.5 s, cut on, raw limits
 off (a clamped unstable loop only rings); divergence: |e| > 0.25 mm or |u| > 1e5 N). ``>``
-marks a margin beyond the range searched (-98 % / x50).
+marks a margin beyond the range searched (-98 % / x50). A figure is the largest change seen
+stable; in brackets the change at which the bisection saw it diverge.
 
 Run: ``.venv/bin/python test/bench/bench_stability_margin.py [ALLOCATOR ...]`` (~2-4 min each).
 """
@@ -20,7 +21,7 @@ LO, HI, STEPS, SECONDS = 0.02, 50.0, 5, 2.5
 
 
 def main(allocators) -> None:
-    print(f'{"allocator":9s} ' + ' '.join(f'{p:>17s}' for p in MARGIN_PARAMS))
+    print(f'{"allocator":9s} ' + ' '.join(f'{p:>25s}' for p in MARGIN_PARAMS))
     for alloc in allocators:
         t0 = time.perf_counter()
         sc = load_scenario(allocator=alloc, duration_s=SECONDS)
@@ -28,9 +29,12 @@ def main(allocators) -> None:
         cells = []
         for p in MARGIN_PARAMS:
             dec, inc = res[p]['decrease'], res[p]['increase']
-            d = f'>-{(1 - LO) * 100:.0f}%' if dec is None else f'-{dec * 100:.0f}%'
-            i = f'>+{(HI - 1) * 100:.0f}%' if inc is None else f'+{inc * 100:.0f}%'
-            cells.append(f'{d:>8s}/{i:>8s}')
+            # stable to the figure shown; [..] where it diverged (the bisection's other end)
+            d = f'>-{(1 - LO) * 100:.0f}%' if dec is None else \
+                f'-{dec * 100:.0f}%[{res[p]["decrease_diverges"] * 100:.0f}]'
+            i = f'>+{(HI - 1) * 100:.0f}%' if inc is None else \
+                f'+{inc * 100:.0f}%[{res[p]["increase_diverges"] * 100:.0f}]'
+            cells.append(f'{d:>12s}/{i:>12s}')
         print(f'{alloc:9s} ' + ' '.join(cells) + f'   ({time.perf_counter() - t0:.0f} s)',
               flush=True)
 

@@ -39,3 +39,20 @@ def test_table_side_errors_do_not_leak():
     m = _run('optimal', {'m2': 1.3 * 46.3})
     assert m['null_space_leak_samples'] == 0 and m['accuracy_promise_kept'] is True
     assert m['null_space_leak_max_um'] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_stability_margin_reports_the_stable_end_of_the_bisection(monkeypatch):
+    # a stand-in for the loop runs: diverges exactly below 0.6x m1 (a margin of -40 %) and
+    # never on increase; the margin reported must be one seen stable (<= 40 %), the divergent
+    # end (>= 40 %) reported beside it, within one bisection step (log(0.02) / 2^7)
+    import numpy as np
+
+    from hfd_control.core import robust
+    sc = load_scenario(allocator='pb')
+    monkeypatch.setattr(robust, 'diverges',
+                        lambda s: s.machine.plant.m1 < 0.6 * sc.plant.m1)
+    res = robust.stability_margin(sc, names=('m1',), steps=7)['m1']
+    assert res['decrease'] <= 0.4 <= res['decrease_diverges']
+    assert np.log((1 - res['decrease']) / (1 - res['decrease_diverges'])) == pytest.approx(
+        -np.log(0.02) / 2 ** 7, rel=1e-9)
+    assert res['increase'] is None and 'increase_diverges' not in res
