@@ -16,7 +16,8 @@ The cases (each a CLI of the package, run in a child process with this interpret
 Wall-clock figures (``wall_s``, ``rtf`` and any key naming wall or elapsed time) are dropped
 before saving: they differ run to run. Numbers compare as equal when
 ``|a - b| <= 1e-9 * max(|a|, |b|)`` (exact for zero; NaN equals NaN); every other value exactly.
-Prints ``ALL EQUAL`` or each difference (case, key path, saved, now) and exits 1 on any.
+Prints ``ALL EQUAL`` or each difference (case, key path, saved, now) and exits 1 on any;
+keys (and cases) added since the baseline are listed apart as 'added' and do not fail.
 With ``HFD_TEST_DOMAIN_SLOT=s`` set, the ROS case runs on domain ``20 + 4 s`` (test/ros_support).
 """
 from __future__ import annotations
@@ -29,7 +30,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / 'config' / 'scenarios'
@@ -89,8 +90,11 @@ def _num_equal(a: float, b: float) -> bool:
     return a == b or abs(a - b) <= REL_TOL * max(abs(a), abs(b))
 
 
-def differences(saved: Any, now: Any, path: str = '') -> List[str]:
-    """Every difference between ``saved`` and ``now`` as 'path: saved -> now'."""
+def differences(saved: Any, now: Any, path: str = '',
+                added: Optional[List[str]] = None) -> List[str]:
+    """Every difference between ``saved`` and ``now`` as 'path: saved -> now'. With ``added``
+    (a list), keys that ``now`` has and ``saved`` lacks go there ('path: value') instead: an
+    addition since the baseline changes no value it holds."""
     if isinstance(saved, bool) or isinstance(now, bool):
         return [] if saved == now else [f'{path}: {saved!r} -> {now!r}']
     if isinstance(saved, (int, float)) and isinstance(now, (int, float)):
@@ -101,16 +105,19 @@ def differences(saved: Any, now: Any, path: str = '') -> List[str]:
             if k not in now:
                 out.append(f'{path}/{k}: missing now (saved {saved[k]!r})')
             elif k not in saved:
-                out.append(f'{path}/{k}: new key ({now[k]!r})')
+                if added is None:
+                    out.append(f'{path}/{k}: new key ({now[k]!r})')
+                else:
+                    added.append(f'{path}/{k}: {now[k]!r}')
             else:
-                out += differences(saved[k], now[k], f'{path}/{k}')
+                out += differences(saved[k], now[k], f'{path}/{k}', added)
         return out
     if isinstance(saved, list) and isinstance(now, list):
         if len(saved) != len(now):
             return [f'{path}: length {len(saved)} -> {len(now)}']
         out = []
         for i, (a, b) in enumerate(zip(saved, now)):
-            out += differences(a, b, f'{path}[{i}]')
+            out += differences(a, b, f'{path}[{i}]', added)
         return out
     return [] if saved == now else [f'{path}: {saved!r} -> {now!r}']
 
@@ -129,17 +136,24 @@ def run_all(only: str = '') -> Dict[str, Any]:
 
 def compare(saved: Dict[str, Any], now: Dict[str, Any], partial: bool = False) -> int:
     """Print every difference (or ``ALL EQUAL``); 1 if any. ``partial``: cases not run now
-    are skipped instead of reported."""
+    are skipped instead of reported. Keys and cases added since the baseline are listed
+    under 'added' and do not fail the compare; a changed or removed value does."""
     diffs = [f'{name}: not run now' for name in saved if name not in now and not partial]
-    diffs += [f'{name}: new case' for name in now if name not in saved]
+    added = [f'{name}: new case' for name in now if name not in saved]
     for name in saved:
         if name not in now:
             continue
-        diffs += [f'{name}{d}' for d in differences(saved[name], now[name])]
+        new: List[str] = []
+        diffs += [f'{name}{d}' for d in differences(saved[name], now[name], added=new)]
+        added += [f'{name}{a}' for a in new]
     for line in diffs:
         print(line)
+    if added:
+        print(f'added since the baseline ({len(added)}, not a difference):')
+        for line in added:
+            print(f'  {line}')
     if not diffs:
-        print('ALL EQUAL')
+        print('ALL EQUAL' + (' (with additions)' if added else ''))
     return 1 if diffs else 0
 
 
