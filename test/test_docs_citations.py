@@ -30,4 +30,21 @@ def test_every_cited_docs_page_and_section_exists():
                if not (ROOT / 'docs' / f'{page}.md').is_file()
                or (sec is not None and sec not in sections)]
     assert not missing, missing
-    assert sum(1 for _ in _cited()) >= 40        # the citations moved from SPEC §N (issue 20)
+    assert sum(1 for _ in _cited()) >= 40        # the citations moved from the spec (issue 20)
+
+
+#: files other helpers were editing when the spec citations were replaced (issue 18 review):
+#: their remaining spec citations go with their own branches
+SPEC_CITATIONS_LEFT = {'hfd_control/nodes/time_owner.py', 'hfd_control/nodes/cia402_driver.py',
+                       'hfd_control/cia402/safety.py'}
+
+
+def test_no_citation_of_the_spec_outside_the_repository():
+    # /work/shared/SPEC.md is not in the repository: code, tests and docs cite
+    # docs/design_basis.md §N instead
+    needle = 'SPEC' + ' §'
+    found = sorted(str(p.relative_to(ROOT))
+                   for d in ('hfd_control', 'hfd_sim', 'test', 'docs')
+                   for p in (ROOT / d).rglob('*') if p.suffix in ('.py', '.md', '.yaml')
+                   and needle in p.read_text(encoding='utf-8'))
+    assert set(found) <= SPEC_CITATIONS_LEFT, sorted(set(found) - SPEC_CITATIONS_LEFT)

@@ -25,7 +25,7 @@ trajectory:             # a faster, longer move than the reference: the viscous 
 allocator:
   kind: none            # the nominal loop alone; raw limits still held
 
-disturbance:            # the reference cut, running from 1 s to the end of the record
+disturbance:            # the reference cut, running from 0 s to the end of the record
   t_on_s: 0.0
   t_off_s: 22.0
 

@@ -69,6 +69,10 @@ class ExcitedController:
         self._k = 0
 
     def __getattr__(self, name):
+        # only called for names not found normally; 'inner' itself missing (copy, pickle
+        # build the object without __init__) must not recurse
+        if name == 'inner' or (name.startswith('__') and name.endswith('__')):
+            raise AttributeError(name)
         return getattr(self.inner, name)
 
     def _add(self, u):

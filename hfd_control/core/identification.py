@@ -9,7 +9,7 @@ description) is independent of ``d``, so with Welch cross-spectra
 .. math:: \\hat G(\\omega) = S_{zr}(\\omega)\\, S_{ur}(\\omega)^{-1}
 
 (``z = [z1, z2]``, ``u = [u1, u2]`` the applied forces, ``r`` the two excitations; a 2×2
-solve per frequency) converges to the plant whatever the controller and the noise are (SPEC §7;
+solve per frequency) converges to the plant whatever the controller and the noise are (docs/design_basis.md §7;
 Ljung, *System Identification*, §13.5). ``r`` must excite both motors independently (two
 independent PRBS), else ``S_ur`` is singular. Below ~5 Hz the PID cancels the excitation's
 total force and the estimate falls apart (:data:`FIT_BAND_HZ`).

@@ -216,6 +216,19 @@ def check_sampling(sc) -> None:
                 f'{name} = {f:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz of '
                 f'rate_hz {sc.rate_hz:g} Hz; a sampled block cannot realise it (allowed: < '
                 f'{nyquist:g} Hz, or raise rate_hz)')
+    machine = getattr(sc, 'machine', None)
+    if machine is not None:
+        # a mode's resonance peak (not its anti-resonance frequency_hz) must be sampled; the
+        # current loop has no such bound: its first-order lag is sampled exactly (ZOH) however
+        # fast, and a drive's current loop runs faster than the position loop's rate
+        for i, (mode, peak) in enumerate(zip(machine.modes, machine.mode_peaks_hz())):
+            if peak >= nyquist:
+                raise ConfigError(
+                    f'machine.modes[{i}]: frequency_hz {mode.frequency_hz:g} Hz puts the '
+                    f'resonance peak at {peak:g} Hz (frequency_hz sqrt(1 + m_r/m_host)), at or '
+                    f'above the Nyquist frequency {nyquist:g} Hz of rate_hz {sc.rate_hz:g} Hz: '
+                    'the sampled positions would show it at an alias; allowed: a peak below '
+                    f'{nyquist:g} Hz, or raise rate_hz')
     if sc.n_steps < 1:
         raise ConfigError(f'duration {sc.duration:g} s is shorter than one sample (dt = '
                           f'{sc.dt:g} s at {sc.rate_hz:g} Hz); allowed: duration_s >= {sc.dt:g} s')

@@ -5,11 +5,19 @@ A scenario's ``plant:`` is the two-mass *model* (thesis §2.3.2, Table 2.1); its
 simulated CiA 402 drives. Without ``machine:`` the simulated plant is the model itself
 (:class:`~.plant.TwoMassPlant`, bit for bit). A machine adds what the two-mass model leaves out
 (thesis Fig. 2.3: further resonances at ~400, 487 and 847 Hz; Coulomb friction on the rotary
-side; SPEC §7):
+side; docs/design_basis.md §7):
 
-* **modes** — each a further body of mass ``m_r`` tied to the table ``m2`` by a spring
-  ``k_r = m_r ω_r²`` and a damper ``c_r = 2 ζ_r m_r ω_r`` (``ω_r = 2π frequency_hz``: the body's
-  natural frequency against a table held still);
+* **modes** — each a further body of mass ``m_r`` tied to the table ``m2`` (``body: table``,
+  the default) or to the rotating mass ``m1`` (``body: rotary``: a screw-side mode, which the
+  rotary force balance and so the null space sees) by a spring ``k_r = m_r ω_r²`` and a damper
+  ``c_r = 2 ζ_r m_r ω_r`` (``ω_r = 2π frequency_hz``). ``frequency_hz`` is the body's natural
+  frequency against its host held still: the *anti-resonance* of the host's FRF; the resonance
+  peak lies ``√(1 + m_r/m_host)`` higher (``m_host`` = m2 or m1; 1.049x for the default 10 %
+  body on the table). Below the mode the body moves with its host: it adds ``m_r`` to the
+  low-frequency table (rotary) mass, which an identification then sees as ``m2 + m_r``
+  (``m1 + m_r``). The peak must lie below the Nyquist frequency (``rate_hz / 2``,
+  :func:`~.input_checks.check_sampling`): above it the sampled positions show the mode at an
+  alias frequency, which no sampled machine would present to its controller;
 * **current loop** — each motor's force lags its command, ``τ Ḟ_i = u_i − F_i``,
   ``τ = 1/(2π current_loop_hz)`` (first order);
 * **Coulomb friction** ``F_c`` on the rotating mass ``m1``, simulated *implicitly* at the plant
@@ -21,7 +29,7 @@ side; SPEC §7):
 
 The linear part is built as physical state-space matrices (states ``z1, z2, ż1, ż2``, then
 ``z_r, ż_r`` per mode, then ``F1, F2`` with a current loop) and sampled exactly (ZOH); no
-transfer-function products (SPEC §1, §7).
+transfer-function products (docs/design_basis.md §1, §7).
 """
 from __future__ import annotations
 
@@ -36,8 +44,10 @@ from .errors import ConfigError
 from .lti import DiscreteStateSpace
 from .plant import PlantParams, TwoMassPlant
 
-#: a mode's body mass when none is given: this share of the table mass m2
+#: a mode's body mass when none is given: this share of its host's mass (m2 on the table)
 DEFAULT_MODE_MASS_SHARE = 0.10
+#: where a mode's body hangs: the table m2 or the rotating mass m1
+MODE_BODIES = ('table', 'rotary')
 
 
 @dataclass(frozen=True)
@@ -46,9 +56,19 @@ class Mode:
 
     frequency_hz: float                 # [Hz] natural frequency against a still table
     damping_ratio: float                # [-] of the body's spring-damper
-    mass_kg: Optional[float] = None     # [kg]; None: DEFAULT_MODE_MASS_SHARE of m2
+    mass_kg: Optional[float] = None     # [kg]; None: DEFAULT_MODE_MASS_SHARE of its host
+    body: str = 'table'                 # the host: 'table' (m2) or 'rotary' (m1)
+
+    def __repr__(self) -> str:
+        # body shown only when not the default: the scenario_repr of older bags still matches
+        return (f'Mode(frequency_hz={self.frequency_hz!r}, damping_ratio={self.damping_ratio!r}'
+                f', mass_kg={self.mass_kg!r}'
+                + (f', body={self.body!r})' if self.body != 'table' else ')'))
 
     def __post_init__(self):
+        if self.body not in MODE_BODIES:
+            raise ConfigError(f'body must be one of {", ".join(MODE_BODIES)}, '
+                              f'got {self.body!r}')
         if not (math.isfinite(self.frequency_hz) and 0 < self.frequency_hz):
             raise ConfigError(f'frequency_hz must be > 0 Hz, '
                               f'got {self.frequency_hz!r}')
@@ -84,8 +104,16 @@ class MachineParams:
         return not self.modes and self.coulomb == 0.0 and self.current_loop_hz is None
 
     def mode_masses(self) -> Tuple[float, ...]:
-        return tuple(DEFAULT_MODE_MASS_SHARE * self.plant.m2 if m.mass_kg is None
+        return tuple(DEFAULT_MODE_MASS_SHARE * self.host_mass(m) if m.mass_kg is None
                      else m.mass_kg for m in self.modes)
+
+    def host_mass(self, mode: Mode) -> float:
+        return self.plant.m1 if mode.body == 'rotary' else self.plant.m2
+
+    def mode_peaks_hz(self) -> Tuple[float, ...]:
+        """Each mode's resonance peak ``frequency_hz √(1 + m_r/m_host)`` [Hz]."""
+        return tuple(m.frequency_hz * math.sqrt(1.0 + mr / self.host_mass(m))
+                     for m, mr in zip(self.modes, self.mode_masses()))
 
     def state_space(self):
         """Continuous physical matrices ``(A, B)``; inputs ``[u1, u2, d, f]``: the force
@@ -112,8 +140,9 @@ class MachineParams:
         couple(K, 0, 1, p.k)
         for r, (mode, m_r) in enumerate(zip(self.modes, masses)):
             w = 2 * np.pi * mode.frequency_hz
-            couple(K, 1, 2 + r, m_r * w * w)
-            couple(Cm, 1, 2 + r, 2 * mode.damping_ratio * m_r * w)
+            host = 0 if mode.body == 'rotary' else 1
+            couple(K, host, 2 + r, m_r * w * w)
+            couple(Cm, host, 2 + r, 2 * mode.damping_ratio * m_r * w)
         Mi = np.diag(1.0 / np.diag(M))
         # states [q positions..., q velocities...] then reorder to z1, z2, ż1, ż2, z_r, ż_r ...
         A2 = np.zeros((2 * nb, 2 * nb))

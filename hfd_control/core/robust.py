@@ -9,7 +9,7 @@ machine that differs it does, and the nominal loop sees that leak as a disturban
 balance closes exactly on the model whatever the cut does (eq. 2.9, first row):
 ``f1 = m1 z̈1 + b1 ż1 + c (ż1 − ż2) + k (z1 − z2) − u1`` computed from the measured ``z1, z2,
 ż1, ż2`` and the applied ``u1`` with the *model's* parameters is zero on the model (to the
-sampling: < 1e-3 N here) and on a machine is the force by which its rotary side departs from the
+sampling: < 3e-3 N here, 1.7e-3 N measured on the optimal reference run) and on a machine is the force by which its rotary side departs from the
 model — Coulomb friction, a lagging current loop, wrong ``m1, b1, c, k``. The leak is that
 force's table motion through the model's nominal loop (plant + PID, ``f1`` on ``m1``):
 ``ẑ2 = T_f1→z2 f1``. An allocator moves hundreds of newtons onto the screw drive, so ``f1`` and

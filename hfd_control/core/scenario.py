@@ -234,7 +234,7 @@ _OPT = {'epsilon': ('epsilon', 1.0), 'window_s': ('window_s', 1.0),
 
 
 _MODE = {'frequency_hz': ('frequency_hz', 1.0), 'damping_ratio': ('damping_ratio', 1.0),
-         'mass_kg': ('mass_kg', 1.0)}
+         'mass_kg': ('mass_kg', 1.0), 'body': ('body', str)}
 _EXCITATION = {'amplitude_N': ('amplitude', 'pair'), 'clock_samples': ('clock_samples', None),
                't_on_s': ('t_on', 1.0), 't_off_s': ('t_off', 1.0), 'seed': ('seed', None)}
 #: machine: any of plant's keys (missing = the model's value) plus these
@@ -264,7 +264,7 @@ def _machine(data: Any, model: PlantParams) -> Optional[MachineParams]:
         modes = []
     if not isinstance(modes, list):
         raise ConfigError('machine.modes must be a list of {frequency_hz, damping_ratio, '
-                          f'mass_kg}}, got {modes!r:.60}')
+                          f'mass_kg, body}}, got {modes!r:.60}')
     for i, mode in enumerate(modes):
         missing = [k for k in ('frequency_hz', 'damping_ratio')
                    if not isinstance(mode, dict) or k not in mode]

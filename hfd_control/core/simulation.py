@@ -1,6 +1,6 @@
 """Offline closed loop: the reference ordering that the ROS node graph reproduces bit for bit.
 
-One sample ``k`` (SPEC §4)::
+One sample ``k`` (docs/design_basis.md §4)::
 
     z = plant.output()                       # z[k]
     y_d, v_d, a_d = trajectory.sample(k)

@@ -29,6 +29,11 @@ def test_absent_machine_is_the_model_and_missing_keys_are_the_models():
     ({'coulomb_N': -3.0}, ('machine.coulomb_N', '>= 0')),
     ({'current_loop_hz': 'fast'}, ('machine.current_loop_hz', 'number')),
     ([1, 2], ('machine must be a mapping',)),
+    ({'modes': [{'frequency_hz': 400.0, 'damping_ratio': 0.02, 'body': 'screw'}]},
+     ('body must be one of table, rotary', "'screw'")),
+    # 4900 Hz with the default 10 % body peaks at 4900 sqrt(1.1) = 5139 Hz > 5 kHz Nyquist
+    ({'modes': [{'frequency_hz': 4900.0, 'damping_ratio': 0.02}]},
+     ('machine.modes[0]', 'resonance peak at 5139', 'Nyquist frequency 5000 Hz')),
 ])
 def test_bad_machine_refused_with_what_is_allowed(machine, words):
     with pytest.raises(ConfigError) as err:
@@ -49,6 +54,37 @@ def test_an_undamped_mode_is_a_vibration_absorber_zero_at_its_frequency():
     A0, B0 = PlantParams().state_space()[:2]
     g22_two_mass = np.linalg.solve(s * np.eye(4) - A0, B0[:, 1])[1]
     assert abs(g22) < 1e-9 * abs(g22_two_mass)                 # round-off of a 6x6 solve
+
+
+def test_a_rotary_mode_pins_the_rotating_mass_and_a_fast_current_loop_is_allowed():
+    # body: rotary hangs the body on m1: z1/u1 has the absorber zero at w_r, z2/u2 none there
+    f_r = 400.0
+    mp = MachineParams(modes=(Mode(f_r, 0.0, 30.0, body='rotary'),))
+    A, B = mp.state_space()
+    s = 2j * np.pi * f_r
+    g = np.linalg.solve(s * np.eye(len(A)) - A, B[:, :2])
+    A0, B0 = PlantParams().state_space()[:2]
+    g0 = np.linalg.solve(s * np.eye(4) - A0, B0[:, :2])
+    assert abs(g[0, 0]) < 1e-9 * abs(g0[0, 0])
+    assert abs(g[1, 1]) > 0.5 * abs(g0[1, 1])
+    # the peak sqrt(1 + m_r/m1) above frequency_hz (30 kg on 616.2 kg: 1.0241x)
+    assert mp.mode_peaks_hz() == pytest.approx((f_r * np.sqrt(1 + 30.0 / 616.2),), rel=1e-12)
+    # a current loop faster than the rate: its lag is sampled exactly, a real drive's is
+    sc = scenario_from_dict({'rate_hz': 1000.0, 'machine': {'current_loop_hz': 2000.0}})
+    assert sc.machine.current_loop_hz == 2000.0
+    assert 'body' not in repr(Mode(f_r, 0.0)) and "body='rotary'" in repr(mp.modes[0])
+
+
+def test_the_leak_counter_sees_a_rotary_mode_not_a_table_mode():
+    # the rotary force balance (core.robust) holds m1's bodies, not the table's
+    def leak(body):
+        sc = scenario_from_dict({'duration_s': 1.5, 'allocator': {'kind': 'optimal'},
+                                 'machine': {'modes': [{'frequency_hz': 300.0,
+                                                        'damping_ratio': 0.05,
+                                                        'mass_kg': 60.0, 'body': body}]}})
+        from hfd_control.core.simulation import run_offline
+        return run_offline(sc).metrics['null_space_leak_max_um']
+    assert leak('table') < 1e-3 < leak('rotary')
 
 
 def test_coulomb_friction_sticks_below_and_slides_at_the_closed_form_speed():
@@ -101,3 +137,32 @@ def test_an_empty_machine_runs_bit_for_bit_as_the_model():
     a = run_loop(build_loop(sc))
     b = run_loop(build_loop(sc.replace(machine=MachineParams(plant=sc.plant))))
     assert np.array_equal(a.z, b.z) and np.array_equal(a.u, b.u)
+    # and the general machine with nothing added integrates the model's trajectory (the 4x4
+    # ZOH of the same matrices: equal to round-off), so the shortcut above hides no error
+    p = PlantParams(m1=500.0, k=2.0e6)
+    two, gen = TwoMassPlant(p, DT), MachinePlant(MachineParams(plant=p), DT)
+    rng = np.random.default_rng(0)
+    za, zb = [], []
+    for u1, u2, d in rng.normal(0.0, 100.0, (2000, 3)):
+        two.update(u1, u2, d)
+        gen.update(u1, u2, d)
+        za.append(two.output())
+        zb.append(gen.output())
+    za, zb = np.array(za), np.array(zb)
+    assert np.all(np.max(np.abs(za - zb), axis=0) <= 1e-9 * np.max(np.abs(za), axis=0))
+
+
+def test_an_excited_controller_copies_and_pickles():
+    # copy/pickle build the object without __init__: __getattr__('inner') must not recurse
+    import copy
+    import pickle
+
+    from hfd_control.core.excitation import ExcitedController
+    from hfd_control.core.factory import build_controller
+    sc = scenario_from_dict({'duration_s': 0.01, 'excitation': {'amplitude_N': [10.0, 5.0],
+                                                                't_on_s': 0.0}})
+    ctrl = build_controller(sc)
+    assert isinstance(ctrl, ExcitedController)
+    for other in (copy.copy(ctrl), copy.deepcopy(ctrl), pickle.loads(pickle.dumps(ctrl))):
+        assert other.step(0.0, 0.0, 0.0, 0.0) == ctrl.step(0.0, 0.0, 0.0, 0.0)
+        ctrl.reset()
