@@ -249,7 +249,9 @@ def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float
     further modes) barely enter.
 
     * rotary side, free of the cut force: ``u1 = m1 z̈1 + b1 ż1 + c (ż1 − ż2) + k (z1 − z2)
-      + F_c sign(ż1)`` by least squares (``F_c``: Coulomb friction, reported);
+      + F_c sign(ż1) + τ u̇1`` by least squares (``F_c``: Coulomb friction; ``τ``: a first-order
+      current loop applies ``u1 − τ u̇1``; both reported, ``current_loop_hz = 1/(2π τ)`` when
+      ``τ`` exceeds 3 standard errors);
     * table side, ``u2 + d = m2 z̈2 + b2 ż2 + c (ż2 − ż1) + k (z2 − z1)`` with ``c, k`` from the
       rotary side and the unknown cut ``d`` = constant + zero-mean rest: instrumental variables
       with the planned move (``a_d, v_d``, known before the run, independent of the cut's noise)
@@ -268,12 +270,13 @@ def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float
     a2 = np.diff(z[:, 3]) / dt
     dx = (z[1:, 0] + z[:-1, 0] - z[1:, 1] - z[:-1, 1]) / 2
     lp = lambda x: _lowpass(x, cutoff_hz, dt)  # noqa: E731
-    X = lp(np.column_stack([a1, v1, v1 - v2, dx, np.sign(v1)]))
+    du1 = np.diff(u[:, 0], prepend=u[0, 0])[:-1] / dt      # backward difference of u1
+    X = lp(np.column_stack([a1, v1, v1 - v2, dx, np.sign(v1), du1]))
     scale = np.std(X, axis=0)
     scale[scale == 0] = 1.0
     y1 = lp(u[:-1, 0])
     theta1 = np.linalg.lstsq(X / scale, y1, rcond=None)[0] / scale
-    m1, b1, c, k, fc = theta1
+    m1, b1, c, k, fc, tau = theta1
     se1 = _sandwich_se(X, X, y1 - X @ theta1, int(round(block_s / dt)))
     y = lp(u[:-1, 1] - c * (v2 - v1) + k * dx)
     one = np.ones_like(y)
@@ -283,10 +286,14 @@ def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float
     theta2 = np.linalg.solve(Z2.T @ X2, Z2.T @ y)
     m2, b2, dc = theta2
     se2 = _sandwich_se(Z2, X2, y - X2 @ theta2, int(round(block_s / dt)))
-    se = dict(zip(('m1', 'b1', 'c', 'k', 'coulomb_N'), se1))
+    se = dict(zip(('m1', 'b1', 'c', 'k', 'coulomb_N', 'current_loop_tau_s'), se1))
     se.update(zip(('m2', 'b2', 'table_force_dc_N'), se2))
     return {'m1': float(m1), 'm2': float(m2), 'b1': float(b1), 'b2': float(b2), 'c': float(c),
             'k': float(k), 'coulomb_N': float(fc), 'table_force_dc_N': float(-dc),
+            'current_loop_tau_s': float(tau),
+            # a lag seen (τ > 3 standard errors and > 0): its bandwidth, else None
+            'current_loop_hz': float(1.0 / (2 * np.pi * tau))
+            if tau > 3 * se['current_loop_tau_s'] and tau > 0 else None,
             'standard_error': {n: float(v) for n, v in se.items()}}
 
 

@@ -9,13 +9,14 @@ machine that differs it does, and the nominal loop sees that leak as a disturban
 balance closes exactly on the model whatever the cut does (eq. 2.9, first row):
 ``f1 = m1 z̈1 + b1 ż1 + c (ż1 − ż2) + k (z1 − z2) − u1`` computed from the measured ``z1, z2,
 ż1, ż2`` and the applied ``u1`` with the *model's* parameters is zero on the model (to the
-sampling: < 3e-3 N here, 1.7e-3 N measured on the optimal reference run) and on a machine is the force by which its rotary side departs from the
-model — Coulomb friction, a lagging current loop, wrong ``m1, b1, c, k``. The leak is that
+sampling: < 3e-3 N here, 1.7e-3 N measured on the optimal reference run) and on a machine is
+the force by which its rotary side departs from the model — Coulomb friction, a lagging current loop, wrong ``m1, b1, c, k``. The leak is that
 force's table motion through the model's nominal loop (plant + PID, ``f1`` on ``m1``):
 ``ẑ2 = T_f1→z2 f1``. An allocator moves hundreds of newtons onto the screw drive, so ``f1`` and
 the leak grow with what it moves (without an allocator ``u1`` is the feed-forward alone). What it
 cannot see: table-side errors (``m2, b2``, modes on the table: the table's balance holds the
-unknown cut). :data:`LEAK_TOL_M`: samples whose leak exceeds it are counted
+unknown cut). :func:`leak_tolerance` (3 % of the run's RMS error): samples whose leak exceeds it
+are counted
 (``null_space_leak_samples``), and ``accuracy_promise_kept`` is false when the leak's RMS exceeds
 :data:`LEAK_SHARE` of the run's RMS error (the 3 % the allocators promise to keep).
 
@@ -38,12 +39,23 @@ from .nominal import NominalController
 from .optimal import NominalLoop
 from .plant import TwoMassPlant
 
-#: [m] a sample whose estimated leak exceeds this is counted (0.25 µm: 3 % of the reference
-#: run's 8.9 µm RMS error)
-LEAK_TOL_M = 0.25e-6
 #: the allocators keep RMS and max error within 3 % of the nominal loop: a leak whose RMS exceeds
 #: this share of the run's RMS error breaks that promise
 LEAK_SHARE = 0.03
+#: a sample whose estimated leak exceeds this share of the run's RMS tracking error is counted:
+#: the same 3 % (a sample whose leak alone would use the whole budget the promise allows the
+#: RMS); on the reference run (8.896 µm RMS) 0.267 µm, what the earlier absolute 0.25 µm was
+#: fitted to, and on a 1 kHz or a cut run it scales with that run's own error
+LEAK_TOL_SHARE = 0.03
+#: [m] the tolerance's floor (an error-free run would count round-off)
+LEAK_TOL_FLOOR_M = 1e-9
+#: fewer samples than this: no fit of the rotary error (6 regressors) and no figures (None)
+LEAK_MIN_SAMPLES = 16
+
+
+def leak_tolerance(rms_error_m: float) -> float:
+    """[m] the per-sample leak tolerance of a run with RMS tracking error ``rms_error_m``."""
+    return max(LEAK_TOL_SHARE * float(rms_error_m), LEAK_TOL_FLOOR_M)
 
 
 def rotary_residual(sc, z: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -61,15 +73,17 @@ def rotary_residual(sc, z: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 def rotary_error_fit(sc, z: np.ndarray, u: np.ndarray) -> np.ndarray:
     """The machine's rotary-side departure from the model, fitted to ``f1``
-    (:func:`rotary_residual`) by least squares: ``θ = (Δm1, Δb1, Δc, Δk, F_c)`` (model minus
-    machine [kg, kg/s, kg/s, N/m], Coulomb friction [N]) with
-    ``f1 ≈ Δm1 z̈1 + Δb1 ż1 + Δc (ż1 − ż2) + Δk (z1 − z2) + F_c sign(ż1)``."""
+    (:func:`rotary_residual`) by least squares: ``θ = (Δm1, Δb1, Δc, Δk, F_c, τ)`` (model minus
+    machine [kg, kg/s, kg/s, N/m], Coulomb friction [N], current-loop lag [s]) with
+    ``f1 ≈ Δm1 z̈1 + Δb1 ż1 + Δc (ż1 − ż2) + Δk (z1 − z2) + F_c sign(ż1) + τ u̇1``: a first-order
+    current loop applies ``u1 − τ u̇1`` (``u̇1`` the backward difference of the command)."""
     dt = sc.dt
     v1 = (z[1:, 2] + z[:-1, 2]) / 2
     v2 = (z[1:, 3] + z[:-1, 3]) / 2
     a1 = np.diff(z[:, 2]) / dt
     dx = (z[1:, 0] + z[:-1, 0] - z[1:, 1] - z[:-1, 1]) / 2
-    X = np.column_stack([a1, v1, v1 - v2, dx, np.sign(v1)])
+    du1 = np.diff(np.asarray(u, dtype=float)[:, 0], prepend=u[0, 0])[:-1] / dt
+    X = np.column_stack([a1, v1, v1 - v2, dx, np.sign(v1), du1])
     scale = np.std(X, axis=0)
     scale[scale == 0] = 1.0
     return np.linalg.lstsq(X / scale, rotary_residual(sc, z, u)[:-1], rcond=None)[0] / scale
@@ -82,12 +96,15 @@ def null_space_leak(sc, z: np.ndarray, u: np.ndarray, u0: np.ndarray) -> np.ndar
     forces ``F1 = Δm1 z̈1a + (Δb1 + Δc) ż1a + Δk z1a`` on ``m1`` and ``F2 = −Δc ż1a − Δk z1a``
     on the table, whose table motion through the model's nominal loop is the leak (first order
     in the error). Table-side errors (``m2, b2``, table modes) do not enter at first order:
-    the allocation does not move the model's table."""
+    the allocation does not move the model's table. Nor does a current loop: it lags both
+    motors' forces alike, ``L(s) (u0 + N v)``, and ``G L N v = L G N v = 0`` keeps the lagged
+    allocation in the null space; its term ``τ u̇1`` is fitted (so it is not taken for a wrong
+    ``m1``) and left out of the leak. None below :data:`LEAK_MIN_SAMPLES` samples."""
     z = np.asarray(z, dtype=float)
     u = np.asarray(u, dtype=float)
-    if len(z) < 16:
-        return np.zeros(len(z))
-    dm1, db1, dc, dk, _ = rotary_error_fit(sc, z, u)
+    if len(z) < LEAK_MIN_SAMPLES:
+        return None
+    dm1, db1, dc, dk = rotary_error_fit(sc, z, u)[:4]
     model = TwoMassPlant(sc.plant, sc.dt)
     du = u - np.asarray(u0, dtype=float)
     m = model.model
@@ -108,18 +125,20 @@ def null_space_leak(sc, z: np.ndarray, u: np.ndarray, u0: np.ndarray) -> np.ndar
 def leak_metrics(sc, z: np.ndarray, u: np.ndarray, u0: np.ndarray, y_d: np.ndarray
                  ) -> Dict[str, object]:
     """The run's leak figures (JSON keys): RMS and max of the estimated leak [µm], the samples
-    above :data:`LEAK_TOL_M`, and whether the leak stays within :data:`LEAK_SHARE` of the RMS
-    error."""
+    above :func:`leak_tolerance` of the run's RMS error, and whether the leak's RMS stays within
+    :data:`LEAK_SHARE` of the RMS error; all None (undefined) on fewer than
+    :data:`LEAK_MIN_SAMPLES` samples or a non-finite leak."""
     leak = null_space_leak(sc, z, u, u0)
-    if not np.all(np.isfinite(leak)):
+    if leak is None or not np.all(np.isfinite(leak)):
         return {'null_space_leak_rms_um': None, 'null_space_leak_max_um': None,
                 'null_space_leak_samples': None, 'accuracy_promise_kept': None}
     e = np.asarray(y_d) - np.asarray(z)[:, 1]
-    rms_e = float(np.sqrt(np.mean(e ** 2))) if len(e) else 0.0
-    rms = float(np.sqrt(np.mean(leak ** 2))) if len(leak) else 0.0
+    rms_e = float(np.sqrt(np.mean(e ** 2)))
+    rms = float(np.sqrt(np.mean(leak ** 2)))
     return {'null_space_leak_rms_um': rms * 1e6,
-            'null_space_leak_max_um': float(np.max(np.abs(leak))) * 1e6 if len(leak) else 0.0,
-            'null_space_leak_samples': int(np.count_nonzero(np.abs(leak) > LEAK_TOL_M)),
+            'null_space_leak_max_um': float(np.max(np.abs(leak))) * 1e6,
+            'null_space_leak_samples': int(np.count_nonzero(np.abs(leak)
+                                                            > leak_tolerance(rms_e))),
             'accuracy_promise_kept': bool(rms <= LEAK_SHARE * rms_e)}
 
 

@@ -1,7 +1,7 @@
 """The measured null-space leak and its counter (core.robust)."""
 import pytest
 
-from hfd_control.core.robust import LEAK_TOL_M
+from hfd_control.core.robust import leak_tolerance
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import run_offline
 
@@ -28,7 +28,7 @@ def test_no_leak_on_the_model():
 def test_leak_counted_where_the_model_is_wrong_and_not_without_allocator():
     m = _run('optimal', {'m1': 0.7 * 616.2})
     # issue 18's yardstick: optimal's RMS on m1 -30 % is 1.36x the nominal loop's on 5.62 s
-    assert m['null_space_leak_samples'] > 0 and m['null_space_leak_max_um'] > LEAK_TOL_M * 1e6
+    assert m['null_space_leak_samples'] > 0 and m['null_space_leak_max_um'] > 0.03 * 8.9
     assert m['accuracy_promise_kept'] is False
     assert 'null_space_leak_samples' not in _run('none', {'m1': 0.7 * 616.2})
 
@@ -56,3 +56,31 @@ def test_stability_margin_reports_the_stable_end_of_the_bisection(monkeypatch):
     assert np.log((1 - res['decrease']) / (1 - res['decrease_diverges'])) == pytest.approx(
         -np.log(0.02) / 2 ** 7, rel=1e-9)
     assert res['increase'] is None and 'increase_diverges' not in res
+
+
+def test_a_fast_current_loop_is_not_counted_as_leak():
+    # a 1 kHz current loop lags both motors alike: L (u0 + N v) keeps the lagged allocation in
+    # the null space (G L N v = L G N v = 0). Without the tau*du1 regressor its term was taken
+    # for a wrong m1: 3963 samples counted, max 0.31 um (2.5 s run); with it 0, max 0.10 um
+    m = _run_machine('optimal', {'current_loop_hz': 1000.0})
+    assert m['null_space_leak_samples'] == 0 and m['null_space_leak_max_um'] < 0.2
+    assert m['accuracy_promise_kept'] is True
+
+
+def test_the_tolerance_is_a_share_of_the_runs_error_and_short_runs_are_undefined():
+    from hfd_control.core.robust import leak_metrics
+    # 3 % of the run's RMS error: the reference run's 8.896 um gives 0.267 um
+    assert leak_tolerance(8.896e-6) == pytest.approx(0.2669e-6, rel=1e-3)
+    assert leak_tolerance(1.0e-6) == pytest.approx(0.03e-6, rel=1e-12)
+    sc = load_scenario(allocator='optimal', duration_s=0.001)            # 10 samples
+    log = run_offline(sc).log
+    m = leak_metrics(sc, log.z, log.u, log.u0, log.y_d)
+    assert m == {'null_space_leak_rms_um': None, 'null_space_leak_max_um': None,
+                 'null_space_leak_samples': None, 'accuracy_promise_kept': None}
+
+
+def _run_machine(allocator, machine):
+    from hfd_control.core.scenario import scenario_from_dict
+    return run_offline(scenario_from_dict({'duration_s': SHORT,
+                                           'allocator': {'kind': allocator},
+                                           'machine': machine})).metrics
