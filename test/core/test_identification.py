@@ -141,3 +141,20 @@ def test_cli_names_what_a_bag_lacks(tmp_path, capsys):
     assert len(err) == 1 and 'no excitation' in err[0] and 'excitation' in err[0]
     assert main([str(tmp_path / 'absent')]) == 1
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_quantised_positions_and_differenced_velocities_the_cia402_path(identified):
+    # a CiA 402 drive reports encoder counts (here 10 nm) and no velocity: the bag's velocities
+    # are backward differences of the quantised positions (hfd_control.cia402). Measured: m1,
+    # k, b1 < 0.05 %, m2 -1.7 %, c -2.9 % (the differenced velocity lags half a sample), b2 as
+    # with exact data: issue 18's tolerances still hold
+    sc, res, _ = identified
+    q = 1e-8
+    zq = np.round(res.log.z[:, :2] / q) * q
+    v = np.vstack([np.zeros((1, 2)), np.diff(zq, axis=0) / sc.dt])
+    ident = identify_log(sc, dataclasses.replace(res.log, z=np.column_stack([zq, v])))
+    truth, got = sc.machine.plant, ident.plant
+    for name, tol in (('m1', 0.03), ('m2', 0.03), ('k', 0.03), ('b1', 0.25), ('b2', 0.25),
+                      ('c', 0.25)):
+        assert getattr(got, name) == pytest.approx(getattr(truth, name), rel=tol), name
+    assert ident.fit['unmodelled_dynamics_above_band'] is False
