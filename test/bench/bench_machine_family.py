@@ -48,6 +48,11 @@ FAMILY = {
            'b2_kg_per_s': 1.4 * B2, 'c_kg_per_s': 1.4 * C, 'k_N_per_um': 1.4 * K,
            'coulomb_N': 15.0, 'current_loop_hz': 1200.0,
            'modes': [{'frequency_hz': 400.0, 'damping_ratio': 0.02}]},
+    # a screw-side mode (body: rotary, the leak counter's rotary balance sees it), fixed
+    # before its first run: 60 kg at 600 Hz on m1 (peak 600 sqrt(1 + 60/739) = 624 Hz)
+    'H7 rotary mode': {'m1_kg': 1.2 * M1, 'k_N_per_um': 0.85 * K,
+                       'modes': [{'frequency_hz': 600.0, 'damping_ratio': 0.02,
+                                  'mass_kg': 60.0, 'body': 'rotary'}]},
 }
 
 
