@@ -1,6 +1,7 @@
 """Run the reference scenario: ``python -m hfd_sim.run [--scenario FILE]
 [--allocator none|smb|pb|optimal] [--force-limit N] [--seed N] [--json] [--backend offline|ros]
-[--processes] [--record DIR] [--plant sim|cia402] [--rate 1000|2000|10000]
+[--processes] [--handoff intra|dds] [--record DIR] [--plant sim|cia402]
+[--rate 1000|2000|10000]
 [--controller pid|full|ee_direct|ee_indirect]``.
 
 Without ``--allocator`` the four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N),
@@ -12,6 +13,7 @@ thesis §4.4) runs none, SMB and PB (:mod:`hfd_sim.lti_run`).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -19,7 +21,8 @@ from typing import Any, Dict, List, Optional, Tuple
 
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
-from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES, Backend, PlantKind
+from hfd_control.core.choices import (ALLOCATORS, CONTROLLER_CHOICES, Backend, ForecastKind,
+                                      Handoff, PlantKind)
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
 from hfd_control.core.input_checks import check_design
@@ -113,6 +116,10 @@ def main(argv=None) -> int:
                     help='offline core loop, or the ROS 2 node graph (lock-step)')
     ap.add_argument('--processes', action='store_true',
                     help='with --backend ros: one process per node')
+    ap.add_argument('--handoff', choices=Handoff.values(), default=Handoff.INTRA.value,
+                    help='with --backend ros in one process: intra (the nodes pass samples on '
+                    'an intra-process bus, DDS only for readers elsewhere) or dds (every hop '
+                    'over DDS); docs/realtime_chain.md')
     ap.add_argument('--record', metavar='DIR', help='with --backend ros: record an MCAP bag')
     ap.add_argument('--domain-id', type=int, metavar='N',
                     help='with --backend ros: ROS domain of the graph, 0..101 (default: '
@@ -121,6 +128,10 @@ def main(argv=None) -> int:
     ap.add_argument('--controller', choices=CONTROLLER_CHOICES,
                     help='nominal feedback: the Table 3.1 PID or a Ch. 2 state feedback gain set '
                     '(overrides controller.feedback/gains of the scenario)')
+    ap.add_argument('--forecast', choices=ForecastKind.values(),
+                    help='optimal allocator: forecast u0 with a controller identified from the '
+                    'data (agnostic, the default) or with the model of the Table 3.1 controller '
+                    '(model); overrides allocator.optimal.forecast')
     ap.add_argument('--plant', choices=PlantKind.values(), default=PlantKind.SIM.value,
                     help='with --backend ros: plant_sim, or the cia402_driver node with '
                     'simulated CANopen CiA 402 drives (python-can virtual bus)')
@@ -143,6 +154,8 @@ def main(argv=None) -> int:
     if args.backend == Backend.OFFLINE and (args.processes or args.record
                                             or args.domain_id is not None):
         ap.error('--processes, --record and --domain-id need --backend ros')
+    if args.handoff != Handoff.INTRA and (args.backend != Backend.ROS or args.processes):
+        ap.error('--handoff dds needs --backend ros in one process (--processes is always DDS)')
     if args.seed is not None and args.seed < 0:
         ap.error(f'--seed must be an integer >= 0, got {args.seed}')
     if args.domain_id is not None and not 0 <= args.domain_id <= 101:
@@ -172,6 +185,9 @@ def main(argv=None) -> int:
                 if args.controller:
                     from hfd_control.core.nominal_ch2 import with_controller
                     sc = with_controller(sc, args.controller)
+                if args.forecast:
+                    sc = sc.replace(optimal=dataclasses.replace(sc.optimal,
+                                                                forecast=args.forecast))
                 if args.no_raw_limit or not raw or args.raw_limit is not None:
                     lim = tuple(args.raw_limit) if args.raw_limit is not None and raw else None
                     sc = sc.with_raw_limit(lim)
@@ -194,7 +210,7 @@ def main(argv=None) -> int:
                             f'{args.record.rstrip("/")}/{allocator}{suffix}'
                         _check_new_bag(record)
                     m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
-                                domain_id=args.domain_id)
+                                domain_id=args.domain_id, handoff=args.handoff)
                 m['backend'] = args.backend
                 results.append(m)
                 record = None

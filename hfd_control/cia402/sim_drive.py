@@ -26,20 +26,67 @@ margins with it (see ``config/scenarios/cia402_*.yaml``).
 
 Measurements are quantised as the encoders are (floor of position / resolution), forces as the
 drive is (per mille of the rated torque): that is the only difference from ``plant_sim``.
+
+That is the ``DriveClock.SYNC`` clock, the lock-step mode of the in-process tests. With
+``DriveClock.FREE`` the drives run as drives do (:mod:`hfd_control.cia402.sim_drives` runs
+them in their own process): the plant runs in real time, sample n over ``[t0 + n dt,
+t0 + (n + 1) dt)`` of CLOCK_MONOTONIC (t0: both drives enabled), with the torque *last* set,
+whether or not a SYNC came (:meth:`SimulatedDrivePair.tick`, called on the drives' own clock,
+integrates what is due). A SYNC first brings the plant up to its instant with the torque held,
+then latches the new controlword / target torque (acting from then on) and samples the
+encoders for the TPDOs: the torque computed from SYNC n's feedback acts from SYNC n + 1, one
+sample of computation delay as on a real drive, and a late command leaves the old torque on.
+The cutting disturbance acts only while both drives are in *operation enabled* (the cut needs
+the feed): a quick-stopped table is not pushed on by the record.
+
+**Master-loss watchdog** (CiA 301 0x1016, CiA 402 0x6007): each drive consumes the heartbeat
+of the producer named in its 0x1016 sub 1 (``producer id << 16 | time [ms]``). Monitoring
+starts with the first heartbeat received; when none came for the consumer time, a drive in
+*operation enabled* reacts as its abort connection option code 0x6007 says (1 fault, 2 disable
+voltage, 3 quick stop; 0 nothing), sets 0x603F = 0x8130 (heartbeat error) and applies torque
+0 from that instant. The check runs on every :meth:`SimulatedDrivePair.tick` (free clock only:
+in SYNC mode nothing moves without the master anyway).
 """
 from __future__ import annotations
 
+import enum
+import struct
 import threading
-from typing import Dict, List, Optional, Sequence, Tuple
+import time
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import canopen
 import numpy as np
 
 from . import od as objects
-from .state_machine import DriveStateMachine
+from .state_machine import (CW_DISABLE_VOLTAGE, CW_QUICK_STOP, DriveState,
+                            DriveStateMachine)
+from .udp_bus import open_bus
 from .units import AxisUnits, Cia402Config
 
 INJECTED_ERROR_CODE = 0x2310        # CiA 402 EMCY code "continuous over-current", for tests
+
+
+class DriveClock(enum.Enum):
+    """What advances the simulated plant."""
+
+    SYNC = 'sync'       # one sample per SYNC (lock-step: the master steps the drives)
+    FREE = 'free'       # the drives' own clock (tick): the last torque holds between SYNCs
+
+
+class DriveEvent(NamedTuple):
+    """Something a drive did on its own (for the fault drill's timing)."""
+
+    t_monotonic: float          # [s] CLOCK_MONOTONIC (the same clock in every process)
+    drive: str                  # axis name
+    what: str                   # e.g. 'heartbeat lost: quick stop, torque 0'
+    velocity_m_s: float         # [m/s] ż of that drive's mass at that instant
+
+
+_EMPTY: Dict[int, bytes] = {}
+#: struct codes of the live objects a TPDO maps (CiA 402 data types)
+_LIVE_CODES = {objects.STATUSWORD: 'H', objects.POSITION_ACTUAL: 'i',
+               objects.VELOCITY_ACTUAL: 'i', objects.TORQUE_ACTUAL: 'h'}
 
 _LIVE = (objects.STATUSWORD, objects.POSITION_ACTUAL, objects.VELOCITY_ACTUAL,
          objects.TORQUE_ACTUAL, objects.MODES_OF_OPERATION_DISPLAY, objects.ERROR_CODE)
@@ -60,7 +107,8 @@ class SimulatedDrive:
         self.pdo_dirty = True
         self.rpdo: Dict[int, List[Tuple[int, int, int]]] = {}
         self.tpdo: List[Tuple[int, int, List[Tuple[int, int, int]]]] = []
-        store = self.node.data_store
+        self._packers: List[Optional[struct.Struct]] = []
+        store = self._store = self.node.data_store
         store.setdefault(objects.MOTOR_RATED_TORQUE, {})[0] = \
             axis.rated_drive_units.to_bytes(4, 'little')
         self.node.add_read_callback(self._on_read)
@@ -82,7 +130,12 @@ class SimulatedDrive:
             self.pdo_dirty = True
 
     def _int(self, index: int, subindex: int = 0, signed: bool = False) -> int:
-        return int.from_bytes(self.node.get_data(index, subindex), 'little', signed=signed)
+        # what SDO and RPDO wrote is in the data store (no callback, no OD lookup: the per-SYNC
+        # path); what was never written comes from the object dictionary's default
+        raw = self._store.get(index, _EMPTY).get(subindex)
+        if raw is None:
+            raw = self.node.get_data(index, subindex)
+        return int.from_bytes(raw, 'little', signed=signed)
 
     @property
     def mode(self) -> int:
@@ -109,6 +162,7 @@ class SimulatedDrive:
             if not cob & 0x80000000:
                 self.tpdo.append((cob & 0x7FF, self._int(objects.TPDO_COMM + n, 2),
                                   entries(objects.TPDO_MAP + n)))
+        self._packers = [self._packer(mapped) for _c, _t, mapped in self.tpdo]
         self.pdo_dirty = False
 
     def receive_rpdo(self, cob_id: int, data: bytes) -> None:
@@ -120,12 +174,35 @@ class SimulatedDrive:
 
     def tpdo_frames(self, sync_count: int) -> List[Tuple[int, bytes]]:
         frames = []
-        for cob_id, trans_type, mapped in self.tpdo:
+        for (cob_id, trans_type, mapped), packer in zip(self.tpdo, self._packers):
             if not 1 <= trans_type <= 240 or sync_count % trans_type:
                 continue
-            data = b''.join(self.node.get_data(i, s)[:bits // 8] for i, s, bits in mapped)
+            if packer is not None:       # live objects only: packed from the drive's state
+                data = packer.pack(*[self._live(i) for i, _s, _b in mapped])
+            else:
+                data = b''.join(self.node.get_data(i, s)[:bits // 8] for i, s, bits in mapped)
             frames.append((cob_id, data))
         return frames
+
+    def _live(self, index: int) -> int:
+        if index == objects.STATUSWORD:
+            return self.machine.statusword
+        if index == objects.POSITION_ACTUAL:
+            return self.position_counts
+        if index == objects.VELOCITY_ACTUAL:
+            return self.velocity_counts
+        return self.torque_per_mille
+
+    @staticmethod
+    def _packer(mapped) -> Optional[struct.Struct]:
+        """``struct`` of a TPDO that maps only live objects at their natural size, else None."""
+        codes = []
+        for index, subindex, bits in mapped:
+            code = _LIVE_CODES.get(index)
+            if code is None or subindex or struct.calcsize(code) * 8 != bits:
+                return None
+            codes.append(code)
+        return struct.Struct('<' + ''.join(codes))
 
     # -- one SYNC -------------------------------------------------------------------------
     def on_sync(self) -> None:
@@ -152,6 +229,34 @@ class SimulatedDrive:
         self.error_code = error_code
         self.machine.raise_fault()
 
+    # -- master-loss watchdog (0x1016 / 0x6007) ------------------------------------------------
+    def consumer_heartbeat(self) -> Tuple[int, float]:
+        """``(producer node id, consumer time [s])`` from 0x1016 sub 1; time 0 = off."""
+        raw = self._int(objects.CONSUMER_HEARTBEAT, 1)
+        return (raw >> 16) & 0x7F, (raw & 0xFFFF) * 1e-3
+
+    def on_connection_lost(self) -> Optional[str]:
+        """React to a lost master as 0x6007 says; returns what was done (None: nothing)."""
+        if self.machine.state is not DriveState.OPERATION_ENABLED:
+            return None
+        option = self._int(objects.ABORT_CONNECTION_OPTION, signed=True)
+        if option == objects.ABORT_NO_ACTION:
+            return None
+        self.error_code = objects.HEARTBEAT_ERROR_CODE
+        if option == objects.ABORT_FAULT:
+            self.machine.raise_fault()
+            what = 'fault'
+        elif option == objects.ABORT_DISABLE_VOLTAGE:
+            self.machine.apply(CW_DISABLE_VOLTAGE)
+            what = 'disable voltage'
+        else:
+            self.machine.apply(CW_QUICK_STOP)
+            what = 'quick stop'
+        # the master is gone: what it last wrote must not re-enable the drive
+        self.node.set_data(objects.CONTROLWORD, 0, CW_QUICK_STOP.to_bytes(2, 'little'))
+        self.torque_per_mille = 0
+        return what + ', torque 0'
+
 
 class SimulatedDrivePair:
     """Screw drive + linear motor slaves on one bus, moving one :class:`TwoMassPlant`.
@@ -163,8 +268,10 @@ class SimulatedDrivePair:
 
     def __init__(self, config: Cia402Config, plant, disturbance: Optional[Sequence[float]] = None,
                  interface: str = 'virtual', channel: Optional[str] = None,
-                 initial_counts: Tuple[int, int] = (123456, -654321)):
+                 initial_counts: Tuple[int, int] = (123456, -654321),
+                 clock: DriveClock = DriveClock.SYNC):
         self.config = config
+        self.clock = DriveClock(clock)
         self.plant = plant
         self.disturbance = None if disturbance is None else np.asarray(disturbance, float)
         self.interface = interface
@@ -180,9 +287,22 @@ class SimulatedDrivePair:
         self.lock = threading.Lock()
         self.record = True
         self._last_z = (0.0, 0.0, 0.0, 0.0)
+        self.heartbeats: Dict[int, float] = {}      # producer id -> last heartbeat [s]
+        self._lost: Dict[str, bool] = {}             # drive name -> reacted to this loss
+        self.events: List[DriveEvent] = []
+        self.ticks = 0
+        self._t0 = 0.0                  # [s] CLOCK_MONOTONIC of sample 0 (DriveClock.FREE)
 
-    def start(self) -> 'SimulatedDrivePair':
-        self.network.connect(interface=self.interface, channel=self.channel)
+    def start(self, notifier: bool = True) -> 'SimulatedDrivePair':
+        """Open the bus and boot the drives. ``notifier`` False: no python-can notifier
+        thread; the caller feeds received frames to :meth:`dispatch` (one thread)."""
+        self.network.bus = open_bus(self.interface, self.channel, self.config.bus.bitrate)
+        if notifier:
+            self.network.connect()
+        own = {d.node.id for d in self.drives}
+        for node_id in range(1, 128):
+            if node_id not in own:
+                self.network.subscribe(0x700 + node_id, self._on_heartbeat)
         for drive in self.drives:
             self.network.add_node(drive.node)
             drive.node.nmt.send_command(0x81)     # boot-up message (0x700 + id)
@@ -195,6 +315,10 @@ class SimulatedDrivePair:
 
     def stop(self) -> None:
         self.network.disconnect()
+
+    def dispatch(self, msg) -> None:
+        """Hand one received frame to the CANopen stack (``start(notifier=False)``)."""
+        self.network.notify(msg.arbitration_id, msg.data, msg.timestamp)
 
     def __enter__(self):
         return self.start()
@@ -209,6 +333,65 @@ class SimulatedDrivePair:
         """Make drive ``name`` enter its fault reaction at the next SYNC (as an over-current)."""
         with self.lock:
             self.drive(name).inject_fault(error_code)
+
+    # -- the drives' own clock (DriveClock.FREE) -----------------------------------------------
+    def tick(self, now: Optional[float] = None) -> None:
+        """The drives' own clock: the master-loss watchdog, then the plant up to ``now``
+        with the torque last set (ZOH), as a drive that keeps its target between SYNCs."""
+        now = time.monotonic() if now is None else now
+        with self.lock:
+            self.ticks += 1
+            self._watch_master(now)
+            self._start_run(now)
+            self._advance(now)
+
+    def _start_run(self, now: float) -> None:
+        if not self.running and all(dr.machine.torque_enabled for dr in self.drives):
+            self.running = True
+            self._t0 = now
+
+    def _advance(self, now: float) -> None:
+        """Integrate every sample due by ``now`` (sample n spans ``[t0 + n dt, t0 + (n+1) dt)``
+        of CLOCK_MONOTONIC, integrated once its end is within half a sample): the plant runs
+        in real time whether or not SYNCs come, and a SYNC on time finds it at its instant."""
+        if not self.running:
+            return
+        d = self.disturbance
+        dt = self.plant.dt
+        f1, f2 = self.drives[0].force_N, self.drives[1].force_N
+        # the cut needs the feed: with a drive out of operation (quick stop, fault) the
+        # cutting force ends (else the record would push the stopped table on)
+        cutting = d is not None and all(dr.machine.torque_enabled for dr in self.drives)
+        while self._t0 + (self.n + 1) * dt <= now + 0.5 * dt and (d is None or self.n < len(d)):
+            self.plant.update(f1, f2, float(d[self.n]) if cutting else 0.0)
+            if self.record:
+                self.forces_N.append((f1, f2))
+            self.n += 1
+        if d is None or self.n < len(d):
+            self._last_z = self.plant.output()
+
+    def _on_heartbeat(self, can_id, data, timestamp) -> None:
+        self.heartbeats[can_id & 0x7F] = time.monotonic()
+
+    def _watch_master(self, now: float) -> None:
+        for drive in self.drives:
+            producer, timeout_s = drive.consumer_heartbeat()
+            last = self.heartbeats.get(producer)
+            if timeout_s <= 0 or last is None:
+                continue                        # off, or monitoring not started yet
+            name = drive.axis.name
+            if now - last <= timeout_s:
+                self._lost[name] = False
+                continue
+            if self._lost.get(name):
+                continue
+            self._lost[name] = True
+            what = drive.on_connection_lost()
+            if what is not None:
+                v = self._last_z[2] if drive is self.drives[0] else self._last_z[3]
+                self.events.append(DriveEvent(
+                    now, name, f'heartbeat of node {producer} lost for {timeout_s * 1e3:g} ms: '
+                    f'{what}', v))
 
     # -- bus callbacks (canopen notifier thread) ---------------------------------------------
     def _on_rpdo(self, can_id, data, timestamp) -> None:
@@ -226,10 +409,22 @@ class SimulatedDrivePair:
             if not active:
                 return
             self.sync_count += 1
+            if self.clock is DriveClock.FREE:
+                # the past sample ran with the torque held; the new target acts from now on
+                now = time.monotonic()
+                self._advance(now)
             for drive in active:
                 if drive.pdo_dirty:
                     drive.parse_pdos()
                 drive.on_sync()
+            if self.clock is DriveClock.FREE:
+                self._start_run(now)
+                z1, z2, dz1, dz2 = self._last_z
+                self.drives[0].measure(z1, dz1)
+                self.drives[1].measure(z2, dz2)
+                frames = [f for drive in active for f in drive.tpdo_frames(self.sync_count)]
+                self._send(frames)
+                return
             f1, f2 = self.drives[0].force_N, self.drives[1].force_N
             d = self.disturbance
             if self.running and (d is None or self.n < len(d)):
@@ -246,5 +441,13 @@ class SimulatedDrivePair:
             self.drives[0].measure(z1, dz1)
             self.drives[1].measure(z2, dz2)
             frames = [f for drive in active for f in drive.tpdo_frames(self.sync_count)]
+        self._send(frames)
+
+    def _send(self, frames) -> None:
+        """The TPDOs answering one SYNC: one datagram where the bus batches (hfd_udp)."""
+        bus = self.network.bus
+        if hasattr(bus, 'send_frames'):
+            bus.send_frames(frames)
+            return
         for cob_id, payload in frames:
             self.network.send_message(cob_id, payload)

@@ -145,6 +145,26 @@ class BusConfig:
     sdo_timeout_s: float = 0.5      # [s] per SDO transfer during start-up
     tpdo_timeout_s: float = 0.05    # [s] wall time to wait for the TPDOs after a SYNC
     heartbeat_ms: int = 0           # drive producer heartbeat 0x1017 [ms], 0 = off
+    master_node_id: int = 127       # node id of this master's heartbeat (COB-ID 0x700 + id)
+    master_heartbeat_ms: int = 10   # [ms] period of the master's heartbeat; 0 = no watchdog
+    consumer_heartbeat_ms: int = 25  # [ms] 0x1016: a drive reacts when none came for this long
+    abort_connection_option: int = 3  # 0x6007: 0 none, 1 fault, 2 disable voltage, 3 quick stop
+
+    def __post_init__(self):
+        def whole(name, lo, hi):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
+                raise UnitsConfigError(f'bus.{name} must be an integer {lo}..{hi}, got {v!r}')
+        whole('master_node_id', 1, 127)
+        whole('master_heartbeat_ms', 0, 65535)
+        whole('consumer_heartbeat_ms', 0, 65535)
+        whole('abort_connection_option', 0, 3)
+        if self.master_heartbeat_ms and not \
+                self.consumer_heartbeat_ms > self.master_heartbeat_ms:
+            raise UnitsConfigError(
+                f'bus.consumer_heartbeat_ms ({self.consumer_heartbeat_ms}) must be greater than '
+                f'bus.master_heartbeat_ms ({self.master_heartbeat_ms}): a drive would stop '
+                f'between two heartbeats of a live master')
 
 
 @dataclass(frozen=True)
@@ -169,6 +189,37 @@ class SafetyConfig:
 
 
 @dataclass(frozen=True)
+class CycleConfig:
+    """The free-running cycle's fault policy and diagnostic thresholds
+    (:mod:`hfd_control.cia402.cycle`; thresholds in per cent of the period, as
+    controller_manager's ``diagnostics.threshold`` parameters)."""
+
+    max_consecutive_late: int = 0       # late commands in a row -> CYCLE_TIMING fault; 0 = off
+    max_consecutive_missed: int = 0     # missed periods in a row -> CYCLE_TIMING fault; 0 = off
+    periodicity_mean_error_warn_pct: float = 5.0    # |mean interval - period| / period
+    periodicity_mean_error_error_pct: float = 10.0
+    periodicity_std_warn_pct: float = 10.0          # std dev of the interval / period
+    periodicity_std_error_pct: float = 25.0
+    execution_time_mean_warn_pct: float = 50.0      # mean execution time / period
+    execution_time_mean_error_pct: float = 80.0
+
+    def __post_init__(self):
+        for name in ('max_consecutive_late', 'max_consecutive_missed'):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 100000):
+                raise UnitsConfigError(f'cycle.{name} must be an integer 0..100000 (0 = off), '
+                                       f'got {v!r}')
+        for what in ('periodicity_mean_error', 'periodicity_std', 'execution_time_mean'):
+            warn = getattr(self, what + '_warn_pct')
+            err = getattr(self, what + '_error_pct')
+            _finite_positive(f'cycle.{what}_warn_pct', warn)
+            _finite_positive(f'cycle.{what}_error_pct', err)
+            if not warn <= err:
+                raise UnitsConfigError(f'cycle.{what}_warn_pct ({warn}) must be <= '
+                                       f'cycle.{what}_error_pct ({err})')
+
+
+@dataclass(frozen=True)
 class Cia402Config:
     """Everything in ``config/cia402.yaml``: bus, the two axes, safety limits."""
 
@@ -176,6 +227,7 @@ class Cia402Config:
     linear_motor: AxisUnits
     bus: BusConfig = field(default_factory=BusConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    cycle: CycleConfig = field(default_factory=CycleConfig)
 
     def __post_init__(self):
         if self.screw_drive.node_id == self.linear_motor.node_id:
@@ -255,7 +307,8 @@ def config_from_dict(raw: Mapping[str, Any]) -> Cia402Config:
     return Cia402Config(screw_drive=_axis('screw_drive', axes['screw_drive']),
                         linear_motor=_axis('linear_motor', axes['linear_motor']),
                         bus=_section(BusConfig, 'bus', raw.get('bus')),
-                        safety=_section(SafetyConfig, 'safety', raw.get('safety')))
+                        safety=_section(SafetyConfig, 'safety', raw.get('safety')),
+                        cycle=_section(CycleConfig, 'cycle', raw.get('cycle')))
 
 
 def load_config(path: Optional[str] = None) -> Cia402Config:

@@ -11,12 +11,14 @@ validation, and its message lists the allowed values from the table::
 * :class:`AllocatorKind` — ``allocator.kind``, the ``allocator`` parameter, ``--allocator``;
   :data:`NULL_SPACE_ALLOCATORS` the ones with a dynamic null space (the constraint handler can
   correct them);
+* :class:`ForecastKind` — ``allocator.optimal.forecast`` (:mod:`.optimal`);
 * :class:`SaturationObjective` — ``saturation.objective`` (:mod:`.saturation`);
 * :class:`FeedforwardKind`, :class:`FeedbackKind`, :class:`GainSet` — ``controller.feedforward``,
   ``controller.feedback``, ``controller.gains`` (thesis Ch. 2, :mod:`.nominal_ch2`);
   :data:`CONTROLLER_CHOICES` the ``--controller`` / ``controller`` parameter values (the PID or a
   state-feedback gain set);
-* :class:`PlantKind`, :class:`Backend` — ``--plant`` and ``--backend`` of ``hfd_sim.run``.
+* :class:`PlantKind`, :class:`Backend`, :class:`Handoff` — ``--plant``, ``--backend`` and
+  ``--handoff`` of ``hfd_sim.run``.
 """
 from __future__ import annotations
 
@@ -56,6 +58,13 @@ class AllocatorKind(Choice):
 NULL_SPACE_ALLOCATORS: Tuple[AllocatorKind, ...] = (AllocatorKind.PB, AllocatorKind.OPTIMAL)
 #: the allocator values as a tuple (``Scenario.allocator``, ``--allocator``)
 ALLOCATORS: Tuple[str, ...] = AllocatorKind.values()
+
+
+class ForecastKind(Choice):
+    """How the optimal allocator forecasts u0 (``allocator.optimal.forecast``, :mod:`.optimal`)."""
+
+    AGNOSTIC = 'agnostic'  # the nominal controller identified from its data (any controller)
+    MODEL = 'model'        # a model of the Table 3.1 controller (the scenario's controller:)
 
 
 class SaturationObjective(Choice):
@@ -103,3 +112,11 @@ class Backend(Choice):
 
     OFFLINE = 'offline'    # the core loop (core.simulation)
     ROS = 'ros'            # the ROS 2 node graph, lock-step
+
+
+class Handoff(Choice):
+    """How the nodes of one process pass samples (``hfd_sim.run --handoff``,
+    docs/realtime_chain.md)."""
+
+    INTRA = 'intra'        # intra-process bus (nodes.intra_process); DDS for other readers
+    DDS = 'dds'            # every hop over DDS (as between processes)

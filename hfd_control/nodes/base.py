@@ -29,6 +29,8 @@ from hfd_control.nodes.params import scenario_from_params
 
 #: Diagnostics period [s] until a node's first input arrives (start-up handshake).
 STARTUP_DIAGNOSTICS_PERIOD_S = 0.1
+#: Period [s] of the INFO line naming the inputs a node still waits for (:meth:`log_startup`).
+WAIT_LOG_PERIOD_S = 3.0
 
 
 class HfdNode(Node):
@@ -41,6 +43,11 @@ class HfdNode(Node):
     ``loop.scenario`` is the scenario and the scenario parameters only document it. Without
     it the node makes the Loop of the scenario its parameters select.
 
+    ``intra_process`` (optional): the :class:`~hfd_control.nodes.intra_process.IntraProcessBus`
+    of the nodes this one shares an executor with; its sampled topics (publishers with
+    ``WRITER_QOS``, raw subscriptions with ``SAMPLED_QOS``) then go from node to node on it, and
+    to DDS only for readers elsewhere (docs/realtime_chain.md).
+
     Parameters: a set request is validated in the on-set callback (ranges, choices,
     read-only; a refused value leaves the old one in effect) and applied in the post-set
     callback (:meth:`apply_parameters`), once rclpy has stored the values.
@@ -48,7 +55,11 @@ class HfdNode(Node):
 
     PARAMS: List[Param] = []
 
-    def __init__(self, name: str, *, loop: Any = None, **kwargs: Any) -> None:
+    def __init__(self, name: str, *, loop: Any = None, intra_process: Any = None,
+                 **kwargs: Any) -> None:
+        #: the :class:`~hfd_control.nodes.intra_process.IntraProcessBus` of the co-located nodes
+        #: (None: every sample over DDS)
+        self.intra_process = intra_process
         super().__init__(name, **kwargs)
         self._params: Dict[str, Param] = {}
         for p in COMMON + self.PARAMS:
@@ -74,6 +85,9 @@ class HfdNode(Node):
                                                m.DIAGNOSTICS_QOS)
         self._sampled_pubs: List[Tuple[str, Any]] = []
         self._inputs: Dict[str, Any] = {}       # sampled topic -> its subscription
+        # sampled topic -> its subscription's matched-writer count (the handle's method: the
+        # rclpy wrapper's ``with handle`` costs 0.8 µs of the 1 µs, on every sample)
+        self._writer_count: Dict[str, Callable[[], int]] = {}
         # fast diagnostics until the first input arrives: plant_sim waits for every node to
         # report its publishers matched (matched/<topic>) before it starts sample 0
         self._diag_fast = self.values['diagnostics_period_s'] > STARTUP_DIAGNOSTICS_PERIOD_S
@@ -156,11 +170,35 @@ class HfdNode(Node):
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
         """``Node.create_subscription``; a sampled-topic subscription is remembered for the
-        one-writer check of :meth:`receive`."""
+        one-writer check of :meth:`receive`, and (raw, with a bus) joins the intra-process
+        hand-off: ``callback`` then gets each co-located writer's sample from the bus once,
+        and DDS samples of other writers as before."""
+        bus = self.intra_process
+        entry = None
+        if bus is not None and qos_profile is m.SAMPLED_QOS and kwargs.get('raw'):
+            entry = bus.subscription(self, callback)
+            callback = entry.on_dds
         sub = super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        if entry is not None:
+            bus.register(entry, sub)
         if qos_profile is m.SAMPLED_QOS:
             self._inputs[topic] = sub
+            self._writer_count[topic] = sub.handle.get_publisher_count
         return sub
+
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        """``Node.create_publisher``; with a bus, a sampled-topic writer (``WRITER_QOS``) is a
+        :class:`~hfd_control.nodes.intra_process.BusPublisher`."""
+        pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        if self.intra_process is not None and qos_profile is m.WRITER_QOS:
+            return self.intra_process.publisher(self, pub)
+        return pub
+
+    def destroy_node(self) -> None:
+        """Leave the intra-process bus, then ``Node.destroy_node``."""
+        if self.intra_process is not None:
+            self.intra_process.leave(self)
+        super().destroy_node()
 
     def sampled_input(self, topic: str, codec: Any,
                       on_sample: Callable[[int, Tuple[float, ...]], None]) -> Any:
@@ -181,8 +219,9 @@ class HfdNode(Node):
         (logged, counted) for its content, its stamp, or because its topic has more than one
         writer (``foreign_writer``: every sampled topic of the contract has exactly one; a
         sample of a second writer is seen while both are matched, 0.7 µs per check)."""
-        sub = self._inputs.get(topic)
-        if sub is not None and sub.get_publisher_count() > 1:
+        writers = self._writer_count.get(topic)
+        if writers is not None and writers() > 1:
+            sub = self._inputs[topic]
             self.reject(topic, 'foreign_writer')
             if not self.counters.state.startswith('refusing'):
                 self.counters.state = (f'refusing {topic}: {sub.get_publisher_count()} writers '
@@ -202,7 +241,45 @@ class HfdNode(Node):
     def count(self, topic: str) -> None:
         """Count an accepted message."""
         acc = self.counters.accepted
-        acc[topic] = acc.get(topic, 0) + 1
+        n = acc[topic] = acc.get(topic, 0) + 1
+        if n == 1 and self._wait_timer is not None:
+            self.log_waiting(arrival=True)
+
+    _wait_timer: Any = None
+
+    def log_startup(self, what: str, waiting: Optional[Callable[[], List[str]]] = None,
+                    immediately: bool = True) -> None:
+        """Log at INFO what the node is (``what``: its block; rate and topics are added), then
+        what it waits for — at once and every :data:`WAIT_LOG_PERIOD_S` (steady clock) while
+        it waits — and once that it runs. ``waiting()`` lists what is missing (default: the
+        sampled inputs that have had no message yet); call :meth:`log_waiting` with
+        ``arrival=True`` when that may have become empty. ``immediately=False``: the first
+        "waiting for" line at the first tick (a subclass not yet constructed)."""
+        outs = ', '.join(t for t, _ in self._sampled_pubs) or 'none'
+        self.get_logger().info(
+            f'{what}; {1e9 / self.dt_ns:g} Hz, {"lock-step" if self.lockstep else "free-running"}'
+            f'; subscribes {", ".join(self._inputs) or "none"}; publishes {outs}')
+        self._waiting = waiting or (lambda: [
+            f'{t} ({sub.get_publisher_count()} publisher(s) matched, no message yet)'
+            for t, sub in self._inputs.items() if not self.counters.accepted.get(t)])
+        self._wait_timer = self.create_timer(WAIT_LOG_PERIOD_S, self.log_waiting,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if immediately:
+            self.log_waiting()
+
+    def log_waiting(self, arrival: bool = False) -> None:
+        """Timer tick (and start): log what is missing; ``arrival``: log only that the node
+        runs, once nothing is missing."""
+        if self._wait_timer is None:
+            return
+        missing = self._waiting()
+        if missing:
+            if not arrival:
+                self.get_logger().info('waiting for ' + '; '.join(missing))
+            return
+        self.destroy_timer(self._wait_timer)
+        self._wait_timer = None
+        self.get_logger().info('running')
 
 
 def spin_until_done(executor: Any, future: Future, step_s: float = 0.5) -> None:
