@@ -35,8 +35,8 @@ def test_every_cited_docs_page_and_section_exists():
 
 #: files other helpers were editing when the spec citations were replaced (issue 18 review):
 #: their remaining spec citations go with their own branches
-SPEC_CITATIONS_LEFT = {'hfd_control/nodes/time_owner.py', 'hfd_control/nodes/cia402_driver.py',
-                       'hfd_control/cia402/safety.py'}
+SPEC_CITATIONS_LEFT = {'hfd_control/nodes/time_owner.py', 'hfd_control/nodes/intra_process.py',
+                       'docs/realtime_chain.md'}
 
 
 def test_no_citation_of_the_spec_outside_the_repository():
