@@ -69,10 +69,15 @@ def build_trajectory(sc) -> TrajectoryGenerator:
     return TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps)
 
 
-def build_controller(sc) -> Controller:
+def build_controller(sc, check: bool = True) -> Controller:
     """The nominal controller: :class:`~.nominal.NominalController` (Table 3.1) or a Ch. 2
     :class:`~.nominal_ch2.Ch2Controller` (a state feedback is designed here, ~30 s); with an
-    ``excitation:`` its known signal is added to ``u0`` (:mod:`.excitation`)."""
+    ``excitation:`` its known signal is added to ``u0`` (:mod:`.excitation`). ``check``: refuse
+    a PID that makes the nominal loop unstable (:func:`~.input_checks.check_controller_design`;
+    False only for searches that need unstable loops)."""
+    if check:
+        from .input_checks import check_controller_design
+        check_controller_design(sc)
     ctrl = build_nominal(sc)
     if getattr(sc, 'excitation', None) is None:
         return ctrl
@@ -98,11 +103,11 @@ def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] 
                     check: bool = True) -> Tuple[Allocator, Optional[PbDesignResult]]:
     """``(allocator, design)`` for ``sc.allocator`` around the null-space map ``null`` (default
     :func:`build_null_map`); ``design`` is PB's (K_AL, θ roots), else None. ``check``: refuse
-    an unstable design first (:func:`~.input_checks.check_design`; False only for searches
-    that need unstable loops, core.robust.stability_margin)."""
+    an unstable allocator loop first (:func:`~.input_checks.check_allocator_design`; False
+    only for searches that need unstable loops, core.robust.stability_margin)."""
     if check:
-        from .input_checks import check_design
-        check_design(sc)
+        from .input_checks import check_allocator_design
+        check_allocator_design(sc)
     if null is None:
         null = build_null_map(sc, model)
     if sc.allocator == 'optimal' and sc.optimal.forecast == ForecastKind.AGNOSTIC:
@@ -214,7 +219,8 @@ class Loop:
     def __init__(self, scenario, calibration: Optional[Calibration] = None,
                  check_design: bool = True) -> None:
         self.scenario = scenario
-        self.check_design = check_design
+        if not check_design:
+            self.check_design = False
         if calibration is not None:
             self.calibration = calibration
 
@@ -232,7 +238,7 @@ class Loop:
 
     @functools.cached_property
     def controller(self) -> Controller:
-        return build_controller(self.scenario)
+        return build_controller(self.scenario, self.check_design)
 
     @functools.cached_property
     def disturbance(self) -> np.ndarray:

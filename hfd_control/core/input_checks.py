@@ -278,28 +278,45 @@ def allocator_loop_radius(sc) -> float:
     return spectral_radius(Acl)
 
 
-#: repr of the scenarios :func:`check_design` passed (most recent last; a design check is one
-#: allocator build: an entry point checks, then builds, and the build's own check is free)
-_PASSED: Dict[str, None] = {}
-_PASSED_MAX = 64
+#: (part, repr) of the scenarios a design check passed (most recent last): an entry point checks,
+#: then builds, and the build's own check is free
+_PASSED: Dict[Tuple[str, str], None] = {}
+_PASSED_MAX = 128
 
 
-def check_design(sc) -> None:
-    """Refuse an unstable nominal loop or allocator loop at the scenario's rate (the continuous
-    θ(s) check of :func:`~.allocator_design.design_pb` runs inside the allocator build).
-    :func:`~.factory.build_allocator` runs it on every design it builds (library callers
-    included); a scenario that passed once is not checked again."""
-    key = repr(sc)
+def _once(part: str, sc, check) -> None:
+    key = (part, repr(sc))
     if key in _PASSED:
         return
-    _check_design(sc)
+    check(sc)
     _PASSED[key] = None
     while len(_PASSED) > _PASSED_MAX:
         del _PASSED[next(iter(_PASSED))]
 
 
-def _check_design(sc) -> None:
+def check_design(sc) -> None:
+    """Refuse an unstable nominal loop or allocator loop at the scenario's rate (the continuous
+    θ(s) check of :func:`~.allocator_design.design_pb` runs inside the allocator build). The
+    factories run each half where they build (:func:`check_controller_design` in
+    ``build_controller``, :func:`check_allocator_design` in ``build_allocator``), so library
+    callers are checked too; a scenario that passed once is not checked again."""
     check_sampling(sc)
+    check_controller_design(sc)
+    check_allocator_design(sc)
+
+
+def check_controller_design(sc) -> None:
+    """Refuse a PID (``controller:``) that makes the nominal loop unstable at the rate."""
+    _once('controller', sc, _check_controller)
+
+
+def check_allocator_design(sc) -> None:
+    """Refuse an allocator loop (SMB, PB) that is unstable at the rate; reads nothing of
+    ``controller:`` (the agnostic optimal allocator must not)."""
+    _once('allocator', sc, _check_allocator)
+
+
+def _check_controller(sc) -> None:
     r = controller_loop_radius(sc)
     if not r < 1.0:
         raise ConfigError(
@@ -308,6 +325,9 @@ def _check_design(sc) -> None:
             f'at rate_hz {sc.rate_hz:g} Hz (closed-loop spectral radius {r:.6f}, allowed < 1); '
             'use gains designed for this rate (config/scenarios/cia402_1khz.yaml, '
             'cia402_2khz.yaml) or a higher rate')
+
+
+def _check_allocator(sc) -> None:
     r = allocator_loop_radius(sc)
     if not r < 1.0 + RADIUS_TOL:
         raise ConfigError(

@@ -21,9 +21,9 @@ def test_a_library_caller_building_an_unstable_design_is_refused():
     assert ic.controller_loop_radius(sc) > 1.0
     with pytest.raises(ConfigError, match='controller: the PID .* makes the nominal loop '
                                           'unstable at rate_hz 1000 Hz'):
-        build_loop(sc).allocator
+        build_loop(sc).controller
     # the stability-margin search needs unstable loops: its explicit opt-out builds it
-    assert build_loop(sc, check_design=False).allocator is not None
+    assert build_loop(sc, check_design=False).controller is not None
 
 
 def test_smb_gain_too_high_is_refused_at_the_build():
@@ -31,6 +31,7 @@ def test_smb_gain_too_high_is_refused_at_the_build():
     sc = sc.replace(smb=dataclasses.replace(sc.smb, kz=1.0e8))
     with pytest.raises(ConfigError, match='allocator.smb: the allocator loop is unstable'):
         build_loop(sc).allocator
+    assert build_loop(sc, check_design=False).allocator is not None
 
 
 def test_force_limit_calibration_runs_on_the_model_not_the_machine():
