@@ -9,10 +9,10 @@ description) is independent of ``d``, so with Welch cross-spectra
 .. math:: \\hat G(\\omega) = S_{zr}(\\omega)\\, S_{ur}(\\omega)^{-1}
 
 (``z = [z1, z2]``, ``u = [u1, u2]`` the applied forces, ``r`` the two excitations; a 2×2
-solve per frequency) converges to the plant whatever the controller and the noise are (docs/design_basis.md §7;
-Ljung, *System Identification*, §13.5). ``r`` must excite both motors independently (two
-independent PRBS), else ``S_ur`` is singular. Below ~5 Hz the PID cancels the excitation's
-total force and the estimate falls apart (:data:`FIT_BAND_HZ`).
+solve per frequency) converges to the plant whatever the controller and the noise are
+(docs/design_basis.md §7; Ljung, *System Identification*, §13.5). ``r`` must excite both
+motors independently (two independent PRBS), else ``S_ur`` is singular. Below ~5 Hz the PID
+cancels the excitation's total force and the estimate falls apart (:data:`FIT_BAND_HZ`).
 
 **Parameters.** Above 1 Hz the viscous terms are < 0.1 % of the dynamic stiffness
 (``b1/(m1 ω)`` = 1.2e-2 at 1 Hz), so no FRF can give ``b1, b2`` to 25 %; they carry force at the
@@ -30,7 +30,7 @@ machine has dynamics the two-mass model leaves out (a further resonance, a curre
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple, cast
 
 import numpy as np
 from scipy import optimize, signal
@@ -240,7 +240,7 @@ SE_BLOCK_S = 0.05
 
 
 def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float,
-                  cutoff_hz: float = 100.0, block_s: float = SE_BLOCK_S) -> Dict[str, object]:
+                  cutoff_hz: float = 100.0, block_s: float = SE_BLOCK_S) -> Dict[str, Any]:
     """Time-domain estimates from the two force balances of eq. (2.9), sample interval by
     sample interval (trapezoid positions and velocities, velocity differences for the
     accelerations). Each regressor is formed from the raw samples and then low-passed (4th-order
@@ -395,7 +395,7 @@ def identify_log(sc, log, nperseg: int = 1 << 14, band_hz: Tuple[float, float] =
     start = PlantParams(**{p: balance[p] for p in PARAMS})
     ident = fit_two_mass(frf, band_hz, check_hz, start=start, free=FRF_FREE)
     se = {p: balance['standard_error'][p] for p in PARAMS}
-    se.update(ident.fit['frf_standard_error'])
+    se.update(cast(Dict[str, float], ident.fit['frf_standard_error']))
     ident.fit['standard_error'] = se
     ident.fit['method'] = ('m1, b1, c, k: rotary force balance (least squares, free of the cut); '
                            'b2: table force balance (instrumental variables: the planned move); '

@@ -10,13 +10,13 @@ balance closes exactly on the model whatever the cut does (eq. 2.9, first row):
 ``f1 = m1 z̈1 + b1 ż1 + c (ż1 − ż2) + k (z1 − z2) − u1`` computed from the measured ``z1, z2,
 ż1, ż2`` and the applied ``u1`` with the *model's* parameters is zero on the model (to the
 sampling: < 3e-3 N here, 1.7e-3 N measured on the optimal reference run) and on a machine is
-the force by which its rotary side departs from the model — Coulomb friction, a lagging current loop, wrong ``m1, b1, c, k``. The leak is that
-force's table motion through the model's nominal loop (plant + PID, ``f1`` on ``m1``):
-``ẑ2 = T_f1→z2 f1``. An allocator moves hundreds of newtons onto the screw drive, so ``f1`` and
-the leak grow with what it moves (without an allocator ``u1`` is the feed-forward alone). What it
-cannot see: table-side errors (``m2, b2``, modes on the table: the table's balance holds the
-unknown cut). :func:`leak_tolerance` (3 % of the run's RMS error): samples whose leak exceeds it
-are counted
+the force by which its rotary side departs from the model — Coulomb friction, a lagging current
+loop, wrong ``m1, b1, c, k``. The leak is that force's table motion through the model's
+nominal loop (plant + PID, ``f1`` on ``m1``): ``ẑ2 = T_f1→z2 f1``. An allocator moves hundreds of
+newtons onto the screw drive, so ``f1`` and the leak grow with what it moves (without an allocator
+``u1`` is the feed-forward alone). What it cannot see: table-side errors (``m2, b2``, modes on the
+table: the table's balance holds the unknown cut). :func:`leak_tolerance` (3 % of the run's RMS
+error): samples whose leak exceeds it are counted
 (``null_space_leak_samples``), and ``accuracy_promise_kept`` is false when the leak's RMS exceeds
 :data:`LEAK_SHARE` of the run's RMS error (the 3 % the allocators promise to keep).
 
@@ -89,7 +89,8 @@ def rotary_error_fit(sc, z: np.ndarray, u: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(X / scale, rotary_residual(sc, z, u)[:-1], rcond=None)[0] / scale
 
 
-def null_space_leak(sc, z: np.ndarray, u: np.ndarray, u0: np.ndarray) -> np.ndarray:
+def null_space_leak(sc, z: np.ndarray, u: np.ndarray, u0: np.ndarray
+                    ) -> Optional[np.ndarray]:
     """The estimated leak ``ẑ2`` [m] of every sample (module docstring): the allocation
     ``Δu = u − u0`` moves the model's rotating mass by ``z1a`` (and its table not at all); on the
     machine that motion meets the rotary-side error :func:`rotary_error_fit` finds, i.e. the
