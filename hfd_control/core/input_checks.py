@@ -216,6 +216,19 @@ def check_sampling(sc) -> None:
                 f'{name} = {f:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz of '
                 f'rate_hz {sc.rate_hz:g} Hz; a sampled block cannot realise it (allowed: < '
                 f'{nyquist:g} Hz, or raise rate_hz)')
+    machine = getattr(sc, 'machine', None)
+    if machine is not None:
+        # a mode's resonance peak (not its anti-resonance frequency_hz) must be sampled; the
+        # current loop has no such bound: its first-order lag is sampled exactly (ZOH) however
+        # fast, and a drive's current loop runs faster than the position loop's rate
+        for i, (mode, peak) in enumerate(zip(machine.modes, machine.mode_peaks_hz())):
+            if peak >= nyquist:
+                raise ConfigError(
+                    f'machine.modes[{i}]: frequency_hz {mode.frequency_hz:g} Hz puts the '
+                    f'resonance peak at {peak:g} Hz (frequency_hz sqrt(1 + m_r/m_host)), at or '
+                    f'above the Nyquist frequency {nyquist:g} Hz of rate_hz {sc.rate_hz:g} Hz: '
+                    'the sampled positions would show it at an alias; allowed: a peak below '
+                    f'{nyquist:g} Hz, or raise rate_hz')
     if sc.n_steps < 1:
         raise ConfigError(f'duration {sc.duration:g} s is shorter than one sample (dt = '
                           f'{sc.dt:g} s at {sc.rate_hz:g} Hz); allowed: duration_s >= {sc.dt:g} s')
@@ -255,7 +268,7 @@ def allocator_loop_radius(sc) -> float:
     model = build_plant(sc)
     null = build_null_map(sc, model)
     # the concrete SmbAllocator / ProxyAllocator's matrices, not the per-sample Protocol
-    alloc: Any = build_allocator(sc, model, null)[0]
+    alloc: Any = build_allocator(sc, model, null, check=False)[0]
     if sc.allocator == AllocatorKind.SMB:
         # w[k+1] = w - (g1, g2) . B_perp w, B_perp = [1, -1]/sqrt(2) (static null space)
         return abs(1.0 - (alloc._g1 - alloc._g2) / math.sqrt(2.0))
@@ -265,10 +278,45 @@ def allocator_loop_radius(sc) -> float:
     return spectral_radius(Acl)
 
 
+#: (part, repr) of the scenarios a design check passed (most recent last): an entry point checks,
+#: then builds, and the build's own check is free
+_PASSED: Dict[Tuple[str, str], None] = {}
+_PASSED_MAX = 128
+
+
+def _once(part: str, sc, check) -> None:
+    key = (part, repr(sc))
+    if key in _PASSED:
+        return
+    check(sc)
+    _PASSED[key] = None
+    while len(_PASSED) > _PASSED_MAX:
+        del _PASSED[next(iter(_PASSED))]
+
+
 def check_design(sc) -> None:
     """Refuse an unstable nominal loop or allocator loop at the scenario's rate (the continuous
-    θ(s) check of :func:`~.allocator_design.design_pb` runs inside the allocator build)."""
+    θ(s) check of :func:`~.allocator_design.design_pb` runs inside the allocator build). The
+    factories run each half where they build (:func:`check_controller_design` in
+    ``build_controller``, :func:`check_allocator_design` in ``build_allocator``), so library
+    callers are checked too; a scenario that passed once is not checked again."""
     check_sampling(sc)
+    check_controller_design(sc)
+    check_allocator_design(sc)
+
+
+def check_controller_design(sc) -> None:
+    """Refuse a PID (``controller:``) that makes the nominal loop unstable at the rate."""
+    _once('controller', sc, _check_controller)
+
+
+def check_allocator_design(sc) -> None:
+    """Refuse an allocator loop (SMB, PB) that is unstable at the rate; reads nothing of
+    ``controller:`` (the agnostic optimal allocator must not)."""
+    _once('allocator', sc, _check_allocator)
+
+
+def _check_controller(sc) -> None:
     r = controller_loop_radius(sc)
     if not r < 1.0:
         raise ConfigError(
@@ -277,6 +325,9 @@ def check_design(sc) -> None:
             f'at rate_hz {sc.rate_hz:g} Hz (closed-loop spectral radius {r:.6f}, allowed < 1); '
             'use gains designed for this rate (config/scenarios/cia402_1khz.yaml, '
             'cia402_2khz.yaml) or a higher rate')
+
+
+def _check_allocator(sc) -> None:
     r = allocator_loop_radius(sc)
     if not r < 1.0 + RADIUS_TOL:
         raise ConfigError(

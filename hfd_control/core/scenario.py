@@ -147,6 +147,16 @@ class Scenario:
                 'move force into, and the SMB allocator integrates the applied forces (eq. '
                 '1.15), so it would wind up against the correction; use allocator pb or '
                 'optimal, or force_limit_N: null')
+        raw = self.saturation.raw_limit
+        if self.excitation is not None and raw is not None:
+            over = [i for i in range(2) if self.excitation.amplitude[i] >= raw[i]]
+            if over:
+                raise ConfigError(
+                    'excitation.amplitude_N ' + ', '.join(
+                        f'{self.excitation.amplitude[i]:g} N on u{i + 1}' for i in over)
+                    + ' cannot fit under the raw limits saturation.raw_limit_N '
+                    f'[{raw[0]:g}, {raw[1]:g}] N: the excited force would be clamped; use '
+                    'amplitudes below the raw limits less the move\'s feed-forward')
         check_finite_fields(self)
         check_sampling(self)
 
@@ -227,7 +237,7 @@ _OPT = {'epsilon': ('epsilon', 1.0), 'window_s': ('window_s', 1.0),
 
 
 _MODE = {'frequency_hz': ('frequency_hz', 1.0), 'damping_ratio': ('damping_ratio', 1.0),
-         'mass_kg': ('mass_kg', 1.0)}
+         'mass_kg': ('mass_kg', 1.0), 'body': ('body', str)}
 _EXCITATION = {'amplitude_N': ('amplitude', 'pair'), 'clock_samples': ('clock_samples', None),
                't_on_s': ('t_on', 1.0), 't_off_s': ('t_off', 1.0), 'seed': ('seed', None)}
 #: machine: any of plant's keys (missing = the model's value) plus these
@@ -257,7 +267,7 @@ def _machine(data: Any, model: PlantParams) -> Optional[MachineParams]:
         modes = []
     if not isinstance(modes, list):
         raise ConfigError('machine.modes must be a list of {frequency_hz, damping_ratio, '
-                          f'mass_kg}}, got {modes!r:.60}')
+                          f'mass_kg, body}}, got {modes!r:.60}')
     for i, mode in enumerate(modes):
         missing = [k for k in ('frequency_hz', 'damping_ratio')
                    if not isinstance(mode, dict) or k not in mode]
