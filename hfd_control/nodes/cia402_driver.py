@@ -1,9 +1,9 @@
 """Hardware driver node for the HFD's two CANopen CiA 402 drives: a drop-in for ``plant_sim``.
 
 Topic contract of ``plant_sim`` (docs/design_basis.md §4): publishes ``/clock`` and
-``/hfd/joint_states`` of sample k (k = SYNC cycles since both drives were enabled; ``cycle: chain``:
-periods, a missed one counts; stamp k·dt),
-applies ``/hfd/force_cmd``; also reads ``/hfd/reference`` for the following-error check. Safety
+``/hfd/joint_states`` of sample k (k = SYNC cycles since both drives were enabled;
+``cycle: chain``: periods, a missed one counts; stamp k·dt), applies ``/hfd/force_cmd``;
+also reads ``/hfd/reference`` for the following-error check. Safety
 (:mod:`hfd_control.cia402.safety`): command watchdog, force limits, NaN/out-of-range rejection,
 following-error limit, drive fault bit, e-stop — each latches a fault that only ``/hfd/reset``
 clears. State and fault reasons on ``/hfd/diagnostics`` (ERROR level while faulted).
