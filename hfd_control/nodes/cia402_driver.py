@@ -1,8 +1,9 @@
 """Hardware driver node for the HFD's two CANopen CiA 402 drives: a drop-in for ``plant_sim``.
 
 Topic contract of ``plant_sim`` (docs/design_basis.md §4): publishes ``/clock`` and
-``/hfd/joint_states`` of sample k (k = SYNC cycles since both drives were enabled, stamp k·dt),
-applies ``/hfd/force_cmd``; also reads ``/hfd/reference`` for the following-error check. Safety
+``/hfd/joint_states`` of sample k (k = SYNC cycles since both drives were enabled;
+``cycle: chain``: periods, a missed one counts; stamp k·dt), applies ``/hfd/force_cmd``;
+also reads ``/hfd/reference`` for the following-error check. Safety
 (:mod:`hfd_control.cia402.safety`): command watchdog, force limits, NaN/out-of-range rejection,
 following-error limit, drive fault bit, e-stop — each latches a fault that only ``/hfd/reset``
 clears. State and fault reasons on ``/hfd/diagnostics`` (ERROR level while faulted).
@@ -72,6 +73,11 @@ from hfd_control.nodes.time_owner import CommandGate, TimeOwnerNode
 WRITER_CHECK_TICKS = 5
 #: Watchdog ticks (10 ms) between two cycle diagnostics on /diagnostics (1 Hz).
 CYCLE_DIAGNOSTICS_TICKS = 100
+#: ``cycle: chain``: the longest wait for the drives' TPDOs at a cycle's start [periods]
+#: (they answered the previous SYNC; on time they are already in the socket buffer; a
+#: drives process preempted on a loaded machine answers later: 0.3 lost feedback 3 times in
+#: a row within 30 s here, latching FEEDBACK_LOST).
+READ_WAIT_PERIODS = 0.8
 #: The standard aggregator topic (diagnostic_aggregator, rqt_robot_monitor read it).
 TOPIC_ROS_DIAGNOSTICS = '/diagnostics'
 
@@ -122,9 +128,11 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         Param('auth_key_file', '', 'shared HMAC key file (mode 0600): take only signed '
               'commands and signed reset tokens; empty = off', read_only=True),
         Param('cycle', 'thread', 'free-running: the cycle on its own real-time thread (thread: '
-              'timing diagnostics, cycle policy, rt_* settings) or on a steady timer of the '
-              'executor (timer: the cycle waits for the executor, as before issue 17)',
-              choices=('thread', 'timer'), read_only=True),
+              'timing diagnostics, cycle policy, rt_* settings; chain: the same thread also '
+              'steps the co-located chain, read -> update -> write, needs an intra-process '
+              'bus) or on a steady timer of the executor (timer: the cycle waits for the '
+              'executor, as before issue 17)',
+              choices=('thread', 'chain', 'timer'), read_only=True),
         Param('rt_priority', 0, 'free-running: SCHED_FIFO priority of the cycle thread '
               '(0 = off; tried and logged, never required)', lo=0, hi=99, read_only=True),
         Param('rt_cpus', '', 'free-running: CPU affinity of the cycle thread, e.g. "1" '
@@ -165,6 +173,13 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self._ros_diag_pub = self.create_publisher(DiagnosticArray, TOPIC_ROS_DIAGNOSTICS, 10)
         self._waiting_since = time.monotonic()
         self._cycle_timer = None
+        self._enabled_at = time.monotonic()
+        self._chain = not self.lockstep and v['cycle'] == 'chain'
+        if self._chain and self.intra_process is None:
+            raise ValueError("cia402_driver: cycle 'chain' steps the co-located chain on the "
+                             "cycle thread and needs the nodes in this process on an "
+                             "intra-process bus (hfd_sim.inprocess.make_bus); without one "
+                             "use cycle 'thread'")
 
     @property
     def cycle_thread(self):
@@ -224,6 +239,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             self.driver.disable()
             return self._failed('activate', exc)
         self.running_from_here()
+        self._enabled_at = time.monotonic()
         self._publish(fb)
         if not self.lockstep and self.values['cycle'] == 'timer':
             if self._cycle_timer is None:
@@ -234,11 +250,10 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             # the cycle starts with the graph's answer to sample 0 (a fresh graph's first
             # callbacks are slow; a running cycle would count them against the watchdog)
             self.hardware.arm_cycle(
-                time.monotonic(), self.values['step_timeout_s'], self._cycle,
+                time.monotonic(), self.values['step_timeout_s'],
+                self._cycle_write if self._chain else self._cycle,
                 self._command_late, lambda reason: self._on_fault_change(),
-                lambda grant: self.get_logger().info(
-                    f'cycle thread at {self.rate_hz:g} Hz; real time granted: '
-                    f'{grant.summary()}'))
+                self._cycle_started, update=self._cycle_update if self._chain else None)
         return super().on_activate(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -267,6 +282,24 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self.running = False
         self._stop_timer()
         self.hardware.halt()
+        self._inline_off()
+
+    def _cycle_started(self, grant) -> None:
+        """On the cycle thread, once: log the grant; ``cycle: chain``: the chain's samples
+        published on this thread are delivered on it."""
+        if self._chain:
+            self.intra_process.inline_here()
+        asked_ms = ((self.hardware.start_requested_at or 0.0) - self._enabled_at) * 1e3
+        self.get_logger().info(
+            f'cycle thread at {self.rate_hz:g} Hz'
+            + (' (read -> update of the co-located chain -> write)' if self._chain else '')
+            + f', started {(time.monotonic() - self._enabled_at) * 1e3:.0f} ms after enable '
+            f'(asked to start {asked_ms:.0f} ms after it: the first command or the '
+            f'step_timeout_s wait); real time granted: {grant.summary()}')
+
+    def _inline_off(self) -> None:
+        if self._chain and self.intra_process is not None:
+            self.intra_process.inline_off()
 
     def _stop_timer(self) -> None:
         if self._cycle_timer is not None:
@@ -396,6 +429,30 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             return
         self._publish(fb)
 
+    def _cycle_update(self, periods: int = 1) -> None:
+        """``cycle: chain``, on the cycle thread: read the drives' answer to the last SYNC
+        (sample k; already received when they answer within the period, else waited for at
+        most :data:`READ_WAIT_PERIODS`), publish it and step the co-located chain through the
+        intra-process bus, synchronously: its ``/hfd/force_cmd`` k is taken before the write."""
+        if not self.running or not self.context.ok():
+            return
+        # the stamp follows the periods that passed, but never further ahead than the chain's
+        # StampGate takes (max_stamp_lead_s): a longer gap would make every later sample
+        # 'future' to the chain's nodes and leave it deaf for good
+        lead = int(self.values['max_stamp_lead_s'] * self.rate_hz) + self.k - self.driver.k
+        fb = self.hardware.read(READ_WAIT_PERIODS / self.rate_hz, max(1, min(periods, lead)))
+        self._on_fault_change()
+        self._publish(fb)
+        self.intra_process.run_inline()
+
+    def _cycle_write(self) -> None:
+        """``cycle: chain``: the write half (supervisor on sample k and command k, RPDOs and
+        the SYNC of sample k + 1; the drives latch the command at that SYNC)."""
+        if not self.running or not self.context.ok():
+            return
+        self.hardware.write()
+        self._on_fault_change()
+
     def _on_fault_change(self) -> None:
         n = self.hardware.fault_change()
         if n is not None:
@@ -407,6 +464,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         """End the run (the cycle stops; the drives stay as the last cycle left them)."""
         self._stop_timer()
         self.hardware.stop_cycle()
+        self._inline_off()
         super().finish(error)
 
     def watch(self, now: float) -> None:
