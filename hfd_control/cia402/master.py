@@ -243,17 +243,9 @@ class Cia402Master:
         if not self._direct:
             with self._cond:
                 self._pending.clear()
+        self.send(controlwords, torques)          # RPDOs + SYNC (one datagram on hfd_udp)
         pending = self._pending
         bus = self.network.bus
-        for msg, cw, torque in zip(self._rpdo_msgs, controlwords, torques):
-            data = msg.data
-            data[0:2] = (int(cw) & 0xFFFF).to_bytes(2, 'little')
-            data[2:4] = int(torque).to_bytes(2, 'little', signed=True)
-        if self._batch is not None:
-            self._batch(self._cycle_msgs)         # RPDOs + SYNC in one datagram (hfd_udp)
-        else:
-            for msg in self._cycle_msgs:
-                bus.send(msg)
         if not self._direct:
             return self._wait_notified(timeout_s)
         pending.clear()
@@ -282,7 +274,7 @@ class Cia402Master:
             data[0:2] = (int(cw) & 0xFFFF).to_bytes(2, 'little')
             data[2:4] = int(torque).to_bytes(2, 'little', signed=True)
         if self._batch is not None:
-            self._batch(self._cycle_msgs)
+            self._batch(self._cycle_msgs)         # RPDOs + SYNC in one datagram (hfd_udp)
         else:
             for msg in self._cycle_msgs:
                 self.network.bus.send(msg)
