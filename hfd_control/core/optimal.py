@@ -42,6 +42,49 @@ from .errors import ConfigError, DesignError
 from .lti import DiscreteStateSpace
 
 
+#: [s] the longest a lock-step sample waits for a controller fit's worker
+FIT_WAIT_S = 30.0
+
+
+class FitMode:
+    """Where the agnostic allocator's controller fits compute (:meth:`OptimalAllocator.set_fit_mode`)."""
+
+    INLINE, LOCKSTEP, FREE = 'inline', 'lockstep', 'free'
+    ALL = (INLINE, LOCKSTEP, FREE)
+
+    @classmethod
+    def check(cls, value, where: str) -> str:
+        if value not in cls.ALL:
+            raise ConfigError(f'{where} must be one of {", ".join(cls.ALL)}, got {value!r}')
+        return value
+
+
+class _Fit(NamedTuple):
+    """A controller fit's outcome: how many least-squares fits it made and, if it switches,
+    the new design (``E`` the per-sample exogenous rows with the new preview)."""
+
+    fits: int
+    theta: Optional[np.ndarray] = None
+    loop: Optional['NominalLoop'] = None
+    S_cl: Optional[np.ndarray] = None
+    E: Optional[np.ndarray] = None
+    dmodel: object = None
+    maps: Optional[tuple] = None
+
+
+class _Done:
+    """A fit computed at once, with the interface of a finished future."""
+
+    def __init__(self, value):
+        self._value = value
+
+    def done(self) -> bool:
+        return True
+
+    def result(self, timeout=None):
+        return self._value
+
+
 #: samples of vanished measured force (|d| < min_force_N) after which the agnostic allocator
 #: takes the cut as ended (the tool left the part) and forgets its cut model
 CUT_EXIT_SAMPLES = 3
@@ -75,6 +118,9 @@ class OptimalDesign:
     controller_order: int = 3      # ARX order of the identified controller [samples]
     controller_memory_s: float = 1.0   # forgetting time of the controller identification [s]
     controller_reidentify_s: float = 0.05  # time between two controller identifications [s]
+    #: a controller fit started at sample k takes effect at k + round(this / dt) (at least
+    #: k + 1): the time a worker thread has to compute it off the sample path [s]
+    controller_fit_delay_s: float = 0.005
 
     def __post_init__(self):
         def positive(name, lo=0.0):
@@ -87,7 +133,8 @@ class OptimalDesign:
         check_order(self.controller_order)
         for name in ('epsilon', 'window_s', 'reidentify_s', 'max_frequency_hz', 'dc_drift',
                      'harmonic_drift_hz', 'u0_tolerance_N', 'min_force_N',
-                     'controller_memory_s', 'controller_reidentify_s'):
+                     'controller_memory_s', 'controller_reidentify_s',
+                     'controller_fit_delay_s'):
             positive(name)
         positive('peak_ratio', 1.0)
         if not (isinstance(self.max_harmonics, int) and 0 <= self.max_harmonics <= 32):
@@ -410,6 +457,9 @@ class OptimalAllocator:
             self._cwin = self._creid + self.layout.n        # a batch and its lags
             self._forget_per_sample = float(np.exp(-dt / design.controller_memory_s))
             self._est = ArxEstimator(self.layout, 1.0)
+            #: samples from a fit's start to the sample it takes effect (>= 1; 1 = the next)
+            self.fit_delay = self._fit_delay = max(1, int(round(design.controller_fit_delay_s
+                                                                / dt)))
             su_, se_, sr_ = self.layout.slices()
             #: register positions of u0[k], e[k], r[k] after the update of sample k
             self._row_idx = self._An.shape[0] + 4 + np.r_[
@@ -417,6 +467,9 @@ class OptimalAllocator:
             r = np.asarray(R, dtype=float)
             self._rw = np.sqrt(np.array([r[0, 0], r[1, 1]]))      # heat weight [1/√W ...]
         self.dmodel = None
+        self.fit_mode = FitMode.INLINE
+        self._pool = None
+        self._pending = None
         self.reset()
 
     @classmethod
@@ -439,8 +492,11 @@ class OptimalAllocator:
         """Switch to ``model`` with the disturbance state ``xd`` (default zero) and build the two
         per-sample maps: ``output`` ``[x̂_d'; v; d_meas] = M_o [X; z, r, c]`` and ``update``
         ``[X'; u0 residual] = M_u [X; u0, u, v̂, z, r]``."""
-        xd = np.zeros(model.n) if xd is None else xd
-        loop = self.loop
+        self._install(self._maps(self.loop, model), model, xd)
+
+    def _maps(self, loop: NominalLoop, model: DisturbanceModel) -> tuple:
+        """The per-sample maps of ``loop`` with ``model`` (pure: reads only what the
+        constructor fixed, so a worker thread may call it)."""
         nl, nn, nc, nd = loop.n, self._An.shape[0], loop.n - 4, model.n
         # exogenous ξ = [x_cl, x_d]: A_e = [[A_cl, B_d C_d], [0, A_d]]
         ne = nl + nd
@@ -512,6 +568,13 @@ class OptimalAllocator:
         Mr[:, jr[0]:jr[-1] + 1] += loop.D_r
         Mr[:, ju0] -= np.eye(2)
         Mu[nX:] = Mr
+        return Mo, Mu, S, Br, sd, nX, nd
+
+    def _install(self, maps: tuple, model: DisturbanceModel,
+                 xd: Optional[np.ndarray] = None) -> None:
+        """Put the maps of :meth:`_maps` in place; the states are kept, ``x̂_d`` := ``xd``."""
+        Mo, Mu, S, Br, sd, nX, nd = maps
+        xd = np.zeros(model.n) if xd is None else xd
         X = self._X if self.dmodel is not None else np.zeros(nX)
         newX = np.zeros(nX)
         if self.dmodel is not None:
@@ -550,12 +613,6 @@ class OptimalAllocator:
         self._held[self._freq_key] = self._held.get(self._freq_key, 0) + self._k - self._since
         self._freq_key, self._since = tuple(round(f, 1) for f in found.frequencies), self._k
 
-    def _set_loop(self, loop: NominalLoop) -> None:
-        """Switch to the nominal loop ``loop`` (same controller layout): new preview sums
-        and per-sample maps, the states kept."""
-        self._preview(loop)
-        self._set_model(self.dmodel, self._X[self._sd].copy())
-
     def _preview(self, loop: NominalLoop) -> None:
         """``loop`` and its reference preview ``c`` (the per-sample maps not rebuilt)."""
         self.loop = loop
@@ -566,36 +623,96 @@ class OptimalAllocator:
         c = backward_preview(self.Ac, self._ref[k0:], W)
         self._E[k0:, 3:] = c[1:n_ref - k0 + 2]
 
-    def _identify_controller(self) -> bool:
-        """Add the newest batch to the controller's least squares; switch to the new fit if the
-        current one misses u0 (heat-weighted, over the data so far) by more than
-        ``u0_tolerance_N`` and the new fit at least halves that error. True if it switched
-        (which arms the early batches again)."""
+    def _identify_controller(self, early: bool = False) -> bool:
+        """Start a controller fit on the newest batch (:meth:`_fit`); it takes effect at the
+        sample ``fit_delay`` on (:meth:`_join_fit`), computed at once (``fit_mode`` inline,
+        offline) or on a worker thread (lockstep, free). False if there was nothing to fit."""
         new = self._c_new
         if self._c_count < self._cwin or new == 0:
             return False
         self._c_new = 0
+        rows = np.roll(self._cbuf, -self._c_pos, axis=0)[-(new + self.layout.n):]
+        due = self._k + self._fit_delay - 1          # update(k) ran: self._k is k + 1
+        args = (rows, self._forget_per_sample ** new, self._theta, min(due, self._n_ref - 1),
+                self.loop, self.dmodel)
+        if self.fit_mode == FitMode.INLINE:
+            job = _Done(self._fit(*args))
+        else:
+            if self._pool is None:
+                from concurrent.futures import ThreadPoolExecutor
+                self._pool = ThreadPoolExecutor(max_workers=1,
+                                                thread_name_prefix='hfd-controller-fit')
+            job = self._pool.submit(self._fit, *args)
+        self._pending = (due, job, early)
+        return True
+
+    def _fit(self, rows, forget, theta_cur, k0, loop_cur, dmodel) -> '_Fit':
+        """Add the batch ``rows`` to the controller's least squares and, if the current fit
+        misses u0 (heat-weighted, over the data so far) by more than ``u0_tolerance_N`` and
+        the new one at least halves that error and its loop is stable, the whole new design:
+        the loop, its Stein sum, the reference preview from ``k0`` and the per-sample maps
+        (with ``dmodel``). Touches only the estimator (one fit in flight at a time), so it
+        may run on a worker thread."""
         est = self._est
-        est.forget = self._forget_per_sample ** new
-        est.add(np.roll(self._cbuf, -self._c_pos, axis=0)[-(new + self.layout.n):])
+        est.forget = forget
+        est.add(rows)
         if est.weight < 4 * self.layout.n_regressors:
-            return False
+            return _Fit(0)
         rw = self._rw
-        cur = float(np.linalg.norm(rw * est.rms(self._theta)))
+        cur = float(np.linalg.norm(rw * est.rms(theta_cur)))
         if cur <= self.design.u0_tolerance_N * float(np.linalg.norm(rw)):
-            return False
+            return _Fit(0)
         theta = est.fit()
-        self.controller_fits += 1
         if float(np.linalg.norm(rw * est.rms(theta))) > 0.5 * cur:
-            return False
-        loop = arx_loop(self.loop.A_p, self.loop.B_u, self.loop.b_d, theta, self.layout)
+            return _Fit(1)
+        loop = arx_loop(loop_cur.A_p, loop_cur.B_u, loop_cur.b_d, theta, self.layout)
         if not stable(loop):
-            return False
-        self._theta = theta
-        self._set_loop(loop)
+            return _Fit(1)
+        S_cl = stein_doubling(self.Ac, loop.A, self._CtR @ loop.C)
+        W = self._CtR @ loop.D_r + self.Ac.T @ S_cl @ loop.B_r
+        c = backward_preview(self.Ac, self._ref[k0:], W)
+        E = self._E.copy()
+        E[k0:, 3:] = c[1:self._n_ref - k0 + 2]
+        return _Fit(1, theta, loop, S_cl, E, dmodel, self._maps(loop, dmodel))
+
+    def _join_fit(self) -> None:
+        """The pending fit's sample has come: apply it (lockstep: wait for the worker, bounded;
+        free: if it is not ready keep the current model, count a late fit, try next sample)."""
+        due, job, early = self._pending
+        if self.fit_mode == FitMode.FREE and not job.done():
+            self.late_fits += 1
+            return
+        try:
+            fit = job.result(timeout=FIT_WAIT_S)
+        except TimeoutError:
+            raise DesignError(f'optimal allocator: the controller fit started at sample '
+                              f'{due - self._fit_delay + 1} did not finish within '
+                              f'{FIT_WAIT_S:g} s') from None
+        self._pending = None
+        self.controller_fits += fit.fits
+        if fit.loop is None:
+            if early:
+                self._c_armed = False
+            return
+        self._theta = fit.theta
+        self.loop, self._S_cl, self._E = fit.loop, fit.S_cl, fit.E
+        maps = fit.maps if fit.dmodel is self.dmodel else self._maps(fit.loop, self.dmodel)
+        self._install(maps, self.dmodel, self._X[self._sd].copy())
         self.controller_switches += 1
         self._c_armed = True
-        return True
+
+    def set_fit_mode(self, mode: str) -> None:
+        """Where controller fits compute: ``inline`` (at once; offline), ``lockstep`` (a worker
+        thread, joined ``fit_delay`` samples later, waiting for it) or ``free`` (a worker; a
+        fit not ready by then is counted in ``late_fits`` and applied at the next sample).
+        Inline and lockstep give the same run bit for bit."""
+        self._cancel_fit()
+        self.fit_mode = FitMode.check(mode, 'optimal allocator fit mode')
+
+    def _cancel_fit(self) -> None:
+        if getattr(self, '_pending', None) is not None:
+            self._pending[1].result()               # let the worker finish; discard it
+        self._pending = None
 
     # -- per-sample interface ---------------------------------------------------------------
     @property
@@ -614,6 +731,8 @@ class OptimalAllocator:
             raise ConfigError('the optimal allocator needs the plant state z of every sample '
                               '(/hfd/joint_states)')
         k = self._k
+        if self._pending is not None and k >= self._pending[0]:
+            self._join_fit()
         nX, nd = self._nX, self._nd
         XO = self._XO
         XO[:nX] = self._X
@@ -676,14 +795,18 @@ class OptimalAllocator:
             # prediction for 3 samples in a row (a cut's onset excites new directions)
             self._c_miss = self._c_miss + 1 if (r1 > tol or r1 < -tol or r2 > tol or
                                                 r2 < -tol) else 0
-            if self._c_new >= self._creid:
+            if self._pending is not None:
+                pass                                 # one fit in flight at a time
+            elif self._c_new >= self._creid:
                 self._identify_controller()
             elif self._c_miss >= 3 and self._c_new >= 3 and self._c_armed:
                 # armed until an early batch finds nothing better: a model that misses by a
                 # few mN does not re-identify every 3 samples
-                self._c_armed = self._identify_controller()
+                if not self._identify_controller(early=True):
+                    self._c_armed = False
 
     def reset(self) -> None:
+        self._cancel_fit()
         self._k = 0
         if self.layout is not None and self.loop is not self._loop0:
             self._preview(self._loop0)              # back to the hold predictor
@@ -704,6 +827,7 @@ class OptimalAllocator:
         self._z = (0.0, 0.0, 0.0, 0.0)
         self.controller_fits = 0
         self.controller_switches = 0
+        self.late_fits = 0
         self.cut_exits = 0
         self._quiet = 0
         if self.layout is not None:
