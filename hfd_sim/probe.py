@@ -113,6 +113,8 @@ class Probe:
                         'harmonics_hz': found}
                     if 'controller_switches' in values:      # forecast: agnostic
                         self.allocator['controller_switches'] = values['controller_switches']
+                    if 'late_fits' in values:                # forecast: agnostic
+                        self.allocator['late_fits'] = values['late_fits']
             if st.name == 'hfd/saturation':
                 values, _ = parse_counts(st)      # malformed values are left out
                 if self.t_last is not None:

@@ -56,7 +56,8 @@ def diagnostic_array(statuses, stamp) -> DiagnosticArray:
 #: Keys of other nodes' statuses that are read as counts (>= 0 integers).
 COUNT_PREFIXES = ('matched/', 'accepted/', 'rejected/')
 COUNT_KEYS = ('infeasible_samples', 'sample', 'raw_governed_samples', 'raw_infeasible_samples',
-              'raw_clamped_samples', 'u0_model_mismatches', 'controller_switches')
+              'raw_clamped_samples', 'u0_model_mismatches', 'controller_switches',
+              'late_fits')
 
 
 def parse_counts(status: DiagnosticStatus) -> Tuple[Dict[str, int], int]:

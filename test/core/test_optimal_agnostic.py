@@ -137,3 +137,101 @@ def test_a_foreign_controller_structure():
     assert opt['max_raw_force_N'][0] <= RAW_U1
     for key in ('max_err_um', 'rms_err_um'):
         assert abs(opt[key] - none[key]) <= 1e-3 * none[key]
+
+
+# ---------------------------------------------------------------------------------------------
+# controller fits off the sample path (fit delay D, worker thread)
+# ---------------------------------------------------------------------------------------------
+def _short_cut():
+    # the cut moved to 0.1 s so that 0.3 s cover its onset and several controller fits
+    import dataclasses
+    sc = load_scenario(allocator='optimal', duration_s=0.3)
+    return sc.replace(disturbance=dataclasses.replace(sc.disturbance, t_on=0.1))
+
+
+def _record_fits(alloc):
+    """Wrap the allocator's fit start and join: [(sample k started, sample applied)]."""
+    starts, joins = [], []
+    start, join = alloc._identify_controller, alloc._join_fit
+
+    def start_w(early=False):
+        ok = start(early)
+        if ok:
+            starts.append(alloc._k - 1)             # update(k) ran: _k is k + 1
+        return ok
+
+    def join_w():
+        join()
+        if alloc._pending is None:
+            joins.append(alloc._k)
+    alloc._identify_controller, alloc._join_fit = start_w, join_w
+    return starts, joins
+
+
+def test_a_fit_started_at_k_takes_effect_at_k_plus_D_the_same_inline_and_on_a_worker():
+    # the fit of the data up to sample k is applied at the output of sample k + D (D = 5 ms at
+    # 10 kHz = 50 samples, OptimalDesign.controller_fit_delay_s); computed at once (offline)
+    # or on the worker thread joined at k + D (the lock-step nodes): the same run bit for bit
+    sc = _short_cut()
+    runs = {}
+    for mode in ('inline', 'lockstep'):
+        loop = offline_loop(sc)
+        alloc = loop.allocator
+        alloc.set_fit_mode(mode)
+        starts, joins = _record_fits(alloc)
+        log = run_loop(loop)
+        assert alloc.fit_delay == 50
+        assert len(starts) >= 2 and alloc.controller_switches >= 1
+        assert joins == [k + 50 for k in starts][:len(joins)]
+        assert len(starts) - len(joins) <= 1          # the last may start after the run ends
+        assert alloc.late_fits == 0
+        runs[mode] = (log, alloc)
+    (a, al_a), (b, al_b) = runs['inline'], runs['lockstep']
+    assert np.array_equal(a.u, b.u) and np.array_equal(a.v, b.v)
+    assert np.array_equal(al_a._X, al_b._X)
+    assert al_a.controller_fits == al_b.controller_fits
+
+
+def test_a_free_running_fit_not_ready_at_k_plus_D_keeps_the_old_model_and_counts_late():
+    # free-running (hardware): the worker of each fit is held until LATE samples after its
+    # due sample; each of those samples keeps the old model and counts one late fit, and the
+    # fit applies at the first sample it is ready
+    import threading
+    LATE = 3
+    loop = offline_loop(_short_cut())
+    alloc = loop.allocator
+    alloc.set_fit_mode('free')
+    starts, joins = _record_fits(alloc)
+    gates = []
+    start, fit, output = alloc._identify_controller, alloc._fit, alloc.output
+
+    def start_w(early=False):
+        gates.append(threading.Event())
+        ok = start(early)
+        if not ok:
+            gates.pop()
+        return ok
+
+    def fit_w(*args):
+        assert gates[-1].wait(10.0)
+        return fit(*args)
+
+    def output_w(z=None):
+        p = alloc._pending
+        if p is not None and alloc._k == p[0] + LATE:
+            gates[-1].set()
+            p[1].result(10.0)
+        return output(z)
+    alloc._identify_controller, alloc._fit, alloc.output = start_w, fit_w, output_w
+    run_loop(loop)
+    assert len(joins) >= 2 and alloc.controller_switches >= 1
+    assert joins == [k + 50 + LATE for k in starts][:len(joins)]
+    assert alloc.late_fits == LATE * len(joins)
+
+
+def test_fit_mode_and_delay_are_checked():
+    with pytest.raises(ConfigError, match='controller_fit_delay_s must be a finite number > 0'):
+        OptimalDesign(controller_fit_delay_s=0.0)
+    alloc = offline_loop(load_scenario(allocator='optimal', duration_s=0.01)).allocator
+    with pytest.raises(ConfigError, match='fit mode must be one of inline, lockstep, free'):
+        alloc.set_fit_mode('async')
