@@ -638,10 +638,6 @@ class OptimalAllocator:
         if self.fit_mode == FitMode.INLINE:
             job = _Done(self._fit(*args))
         else:
-            if self._pool is None:
-                from concurrent.futures import ThreadPoolExecutor
-                self._pool = ThreadPoolExecutor(max_workers=1,
-                                                thread_name_prefix='hfd-controller-fit')
             job = self._pool.submit(self._fit, *args)
         self._pending = (due, job, early)
         return True
@@ -708,6 +704,12 @@ class OptimalAllocator:
         Inline and lockstep give the same run bit for bit."""
         self._cancel_fit()
         self.fit_mode = FitMode.check(mode, 'optimal allocator fit mode')
+        if mode != FitMode.INLINE and self._pool is None:
+            # the worker started here, not by the first fit on the sample path
+            from concurrent.futures import ThreadPoolExecutor
+            self._pool = ThreadPoolExecutor(max_workers=1,
+                                            thread_name_prefix='hfd-controller-fit')
+            self._pool.submit(int).result()
 
     def _cancel_fit(self) -> None:
         if getattr(self, '_pending', None) is not None:
