@@ -21,5 +21,9 @@ controller:             # nominal PID on u2 (eq. 3.38), 2 kHz preset (not Table 
   tf_s: 1.77e-4
 
 allocator:
+  optimal:
+    controller_fit_delay_s: 0.005 # a controller fit applies 5 ms after its start: a switching
+                        # fit costs ~3 ms of CPU at 1 kHz on the worker thread, off the
+                        # hardware cycle (docs/optimal_allocator_agnostic.md)
   pb:
     h0_cutoff_hz: 75.0

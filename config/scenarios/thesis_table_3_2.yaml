@@ -80,9 +80,10 @@ allocator:
     controller_memory_s: 1.0      # forgetting time of the controller identification (> 0)
     controller_reidentify_s: 0.05 # time between two controller batches (> 0); an early batch
                         # follows 3 samples of u0 off the model's prediction
-    controller_fit_delay_s: 0.005 # a fit started at sample k takes effect at k + this/dt
+    controller_fit_delay_s: 0.002 # a fit started at sample k takes effect at k + this/dt
                         # (>= 1 sample): computed off the sample path (a worker thread in
-                        # the nodes), the same run offline and in the graph
+                        # the nodes), the same run offline and in the graph; 10 kHz runs
+                        # lock-step only (the CiA 402 presets: 5 ms)
 
 saturation:             # constraint handler (§3.3.3): pb and optimal; raw limits for every allocator
   force_limit_N: null   # symmetric bound on |u1| and |u2|; null = none (--force-limit overrides)

@@ -119,8 +119,9 @@ class OptimalDesign:
     controller_memory_s: float = 1.0   # forgetting time of the controller identification [s]
     controller_reidentify_s: float = 0.05  # time between two controller identifications [s]
     #: a controller fit started at sample k takes effect at k + round(this / dt) (at least
-    #: k + 1): the time a worker thread has to compute it off the sample path [s]
-    controller_fit_delay_s: float = 0.005
+    #: k + 1): the time a worker thread has to compute it off the sample path [s] (the
+    #: CiA 402 presets: 5 ms, docs/optimal_allocator_agnostic.md)
+    controller_fit_delay_s: float = 0.002
 
     def __post_init__(self):
         def positive(name, lo=0.0):

@@ -169,8 +169,8 @@ def _record_fits(alloc):
 
 
 def test_a_fit_started_at_k_takes_effect_at_k_plus_D_the_same_inline_and_on_a_worker():
-    # the fit of the data up to sample k is applied at the output of sample k + D (D = 5 ms at
-    # 10 kHz = 50 samples, OptimalDesign.controller_fit_delay_s); computed at once (offline)
+    # the fit of the data up to sample k is applied at the output of sample k + D (D = 2 ms at
+    # 10 kHz = 20 samples, OptimalDesign.controller_fit_delay_s); computed at once (offline)
     # or on the worker thread joined at k + D (the lock-step nodes): the same run bit for bit
     sc = _short_cut()
     runs = {}
@@ -180,9 +180,9 @@ def test_a_fit_started_at_k_takes_effect_at_k_plus_D_the_same_inline_and_on_a_wo
         alloc.set_fit_mode(mode)
         starts, joins = _record_fits(alloc)
         log = run_loop(loop)
-        assert alloc.fit_delay == 50
+        assert alloc.fit_delay == 20
         assert len(starts) >= 2 and alloc.controller_switches >= 1
-        assert joins == [k + 50 for k in starts][:len(joins)]
+        assert joins == [k + 20 for k in starts][:len(joins)]
         assert len(starts) - len(joins) <= 1          # the last may start after the run ends
         assert alloc.late_fits == 0
         runs[mode] = (log, alloc)
@@ -225,7 +225,7 @@ def test_a_free_running_fit_not_ready_at_k_plus_D_keeps_the_old_model_and_counts
     alloc._identify_controller, alloc._fit, alloc.output = start_w, fit_w, output_w
     run_loop(loop)
     assert len(joins) >= 2 and alloc.controller_switches >= 1
-    assert joins == [k + 50 + LATE for k in starts][:len(joins)]
+    assert joins == [k + 20 + LATE for k in starts][:len(joins)]
     assert alloc.late_fits == LATE * len(joins)
 
 
