@@ -47,7 +47,8 @@ FIT_WAIT_S = 30.0
 
 
 class FitMode:
-    """Where the agnostic allocator's controller fits compute (:meth:`OptimalAllocator.set_fit_mode`)."""
+    """Where the agnostic allocator's controller fits compute
+    (:meth:`OptimalAllocator.set_fit_mode`)."""
 
     INLINE, LOCKSTEP, FREE = 'inline', 'lockstep', 'free'
     ALL = (INLINE, LOCKSTEP, FREE)
