@@ -9,10 +9,10 @@ description) is independent of ``d``, so with Welch cross-spectra
 .. math:: \\hat G(\\omega) = S_{zr}(\\omega)\\, S_{ur}(\\omega)^{-1}
 
 (``z = [z1, z2]``, ``u = [u1, u2]`` the applied forces, ``r`` the two excitations; a 2×2
-solve per frequency) converges to the plant whatever the controller and the noise are (SPEC §7;
-Ljung, *System Identification*, §13.5). ``r`` must excite both motors independently (two
-independent PRBS), else ``S_ur`` is singular. Below ~5 Hz the PID cancels the excitation's
-total force and the estimate falls apart (:data:`FIT_BAND_HZ`).
+solve per frequency) converges to the plant whatever the controller and the noise are
+(docs/design_basis.md §7; Ljung, *System Identification*, §13.5). ``r`` must excite both
+motors independently (two independent PRBS), else ``S_ur`` is singular. Below ~5 Hz the PID
+cancels the excitation's total force and the estimate falls apart (:data:`FIT_BAND_HZ`).
 
 **Parameters.** Above 1 Hz the viscous terms are < 0.1 % of the dynamic stiffness
 (``b1/(m1 ω)`` = 1.2e-2 at 1 Hz), so no FRF can give ``b1, b2`` to 25 %; they carry force at the
@@ -30,7 +30,7 @@ machine has dynamics the two-mass model leaves out (a further resonance, a curre
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple, cast
 
 import numpy as np
 from scipy import optimize, signal
@@ -165,8 +165,13 @@ def fit_two_mass(frf: FrfEstimate, band_hz: Tuple[float, float] = FIT_BAND_HZ,
     fb, Gb = f[sel], G[sel]
     if start is None:
         theta0 = _linear_start(fb, Gb, dt)
-        fallback = np.array([getattr(PlantParams(), n) for n in PARAMS])
-        theta0 = np.where(theta0 > 0, theta0, fallback)
+        bad = [n for n, x in zip(PARAMS, theta0) if not x > 0]
+        if bad:
+            raise IdentificationError(
+                'the linear fit of the FRF gives ' + ', '.join(
+                    f'{n} = {theta0[PARAMS.index(n)]:.4g}' for n in bad)
+                + ' (<= 0): the FRF cannot start the fit; pass start= (e.g. the force '
+                'balances, identify_log) instead of defaulting to a model')
     else:
         theta0 = np.array([getattr(start, n) for n in PARAMS])
     idx = [PARAMS.index(n) for n in free]
@@ -174,7 +179,7 @@ def fit_two_mass(frf: FrfEstimate, band_hz: Tuple[float, float] = FIT_BAND_HZ,
     def params(x):
         th = theta0.copy()
         th[idx] = np.exp(x)
-        return PlantParams(*th)
+        return PlantParams(**dict(zip(PARAMS, th)))
 
     def res(x):
         e = _residual(Gb, zoh_response(params(x), fb, dt))
@@ -183,8 +188,17 @@ def fit_two_mass(frf: FrfEstimate, band_hz: Tuple[float, float] = FIT_BAND_HZ,
     sol = optimize.least_squares(res, np.log(theta0[idx]), method='lm', xtol=1e-12,
                                  ftol=1e-12)
     plant = params(sol.x)
+    # standard errors of the moved parameters: s² (JᵀJ)⁻¹ of the log-parameters (relative
+    # errors), treating the FRF points as independent (Welch's Hann overlap correlates
+    # neighbours: an underestimate by up to ~sqrt(2))
+    J = sol.jac
+    dof = max(1, len(sol.fun) - len(idx))
+    s2 = float(sol.fun @ sol.fun) / dof
+    cov = s2 * np.linalg.pinv(J.T @ J)
+    se = {n: float(np.sqrt(cov[i, i]) * getattr(plant, n)) for i, n in enumerate(free)}
     fit: Dict[str, object] = {'band_hz': [lo, hi], 'check_hz': check_hz,
                               'segments': frf.segments, 'frf_fitted': list(free),
+                              'frf_standard_error': se,
                               'resolution_hz': float(f[1] - f[0]) if len(f) > 1 else None}
     fit.update(fit_quality(frf, plant, band_hz, check_hz))
     fit['mode_hz'] = plant.mode_hz()
@@ -220,8 +234,13 @@ def _lowpass(x: np.ndarray, cutoff_hz: float, dt: float) -> np.ndarray:
     return signal.sosfiltfilt(sos, x, axis=0)
 
 
+#: [s] block length of the force balances' standard errors (:func:`_sandwich_se`): 10x the
+#: correlation time of the cut's noise (5.3 ms at 30 Hz, eq. 3.35) and of the 100 Hz low-pass
+SE_BLOCK_S = 0.05
+
+
 def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float,
-                  cutoff_hz: float = 100.0) -> Dict[str, float]:
+                  cutoff_hz: float = 100.0, block_s: float = SE_BLOCK_S) -> Dict[str, Any]:
     """Time-domain estimates from the two force balances of eq. (2.9), sample interval by
     sample interval (trapezoid positions and velocities, velocity differences for the
     accelerations). Each regressor is formed from the raw samples and then low-passed (4th-order
@@ -230,7 +249,9 @@ def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float
     further modes) barely enter.
 
     * rotary side, free of the cut force: ``u1 = m1 z̈1 + b1 ż1 + c (ż1 − ż2) + k (z1 − z2)
-      + F_c sign(ż1)`` by least squares (``F_c``: Coulomb friction, reported);
+      + F_c sign(ż1) + τ u̇1`` by least squares (``F_c``: Coulomb friction; ``τ``: a first-order
+      current loop applies ``u1 − τ u̇1``; both reported, ``current_loop_hz = 1/(2π τ)`` when
+      ``τ`` exceeds 3 standard errors);
     * table side, ``u2 + d = m2 z̈2 + b2 ż2 + c (ż2 − ż1) + k (z2 − z1)`` with ``c, k`` from the
       rotary side and the unknown cut ``d`` = constant + zero-mean rest: instrumental variables
       with the planned move (``a_d, v_d``, known before the run, independent of the cut's noise)
@@ -238,6 +259,10 @@ def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float
       of the dynamic stiffness above 1 Hz, but carry the force at the move's speed.
 
     ``z`` (n×4: z1, z2, ż1, ż2) [m, m/s], ``u`` (n×2) [N], ``reference`` (n×3: y_d, v_d, a_d).
+    ``standard_error``: of every estimate (:func:`_sandwich_se`). ``b2``'s is set by the cut's
+    noise against the move's ``∫v_d²``: σ_d √(2τ) / √(∫v_d² dt) ≈ 9.7 N · 0.10 √s / 0.14 m/√s
+    ≈ 7 kg/s on identify_excitation.yaml whatever ``b2`` is (a variance, not a bias: without
+    the cut's noise the estimate is exact to 0.02 %); it falls as 1/√(number of moves).
     """
     v1 = (z[1:, 2] + z[:-1, 2]) / 2
     v2 = (z[1:, 3] + z[:-1, 3]) / 2
@@ -245,18 +270,44 @@ def force_balance(z: np.ndarray, u: np.ndarray, reference: np.ndarray, dt: float
     a2 = np.diff(z[:, 3]) / dt
     dx = (z[1:, 0] + z[:-1, 0] - z[1:, 1] - z[:-1, 1]) / 2
     lp = lambda x: _lowpass(x, cutoff_hz, dt)  # noqa: E731
-    X = lp(np.column_stack([a1, v1, v1 - v2, dx, np.sign(v1)]))
+    du1 = np.diff(u[:, 0], prepend=u[0, 0])[:-1] / dt      # backward difference of u1
+    X = lp(np.column_stack([a1, v1, v1 - v2, dx, np.sign(v1), du1]))
     scale = np.std(X, axis=0)
     scale[scale == 0] = 1.0
-    m1, b1, c, k, fc = np.linalg.lstsq(X / scale, lp(u[:-1, 0]), rcond=None)[0] / scale
+    y1 = lp(u[:-1, 0])
+    theta1 = np.linalg.lstsq(X / scale, y1, rcond=None)[0] / scale
+    m1, b1, c, k, fc, tau = theta1
+    se1 = _sandwich_se(X, X, y1 - X @ theta1, int(round(block_s / dt)))
     y = lp(u[:-1, 1] - c * (v2 - v1) + k * dx)
     one = np.ones_like(y)
     X2 = np.column_stack([lp(np.column_stack([a2, v2])), one])
     ref = lp(reference[:-1])
     Z2 = np.column_stack([ref[:, 2], ref[:, 1], one])
-    m2, b2, dc = np.linalg.solve(Z2.T @ X2, Z2.T @ y)
+    theta2 = np.linalg.solve(Z2.T @ X2, Z2.T @ y)
+    m2, b2, dc = theta2
+    se2 = _sandwich_se(Z2, X2, y - X2 @ theta2, int(round(block_s / dt)))
+    se = dict(zip(('m1', 'b1', 'c', 'k', 'coulomb_N', 'current_loop_tau_s'), se1))
+    se.update(zip(('m2', 'b2', 'table_force_dc_N'), se2))
     return {'m1': float(m1), 'm2': float(m2), 'b1': float(b1), 'b2': float(b2), 'c': float(c),
-            'k': float(k), 'coulomb_N': float(fc), 'table_force_dc_N': float(-dc)}
+            'k': float(k), 'coulomb_N': float(fc), 'table_force_dc_N': float(-dc),
+            'current_loop_tau_s': float(tau),
+            # a lag seen (τ > 3 standard errors and > 0): its bandwidth, else None
+            'current_loop_hz': float(1.0 / (2 * np.pi * tau))
+            if tau > 3 * se['current_loop_tau_s'] and tau > 0 else None,
+            'standard_error': {n: float(v) for n, v in se.items()}}
+
+
+def _sandwich_se(Z: np.ndarray, X: np.ndarray, e: np.ndarray, block: int) -> np.ndarray:
+    """Standard errors of the instrumental-variable estimate ``(ZᵀX)⁻¹ Zᵀy`` (least squares:
+    ``Z = X``) with residual ``e``: ``(ZᵀX)⁻¹ S (XᵀZ)⁻¹``, ``S`` the sum over consecutive blocks
+    of ``block`` samples of ``(Z_bᵀe_b)(Z_bᵀe_b)ᵀ`` (batch means: robust to the residual's
+    colour, the cut's noise and the low-pass, when the block is much longer than its
+    correlation time; heteroscedasticity- and autocorrelation-consistent)."""
+    n = len(e) - len(e) % block
+    g = (Z[:n] * e[:n, None]).reshape(-1, block, Z.shape[1]).sum(axis=1)
+    S = g.T @ g
+    A = np.linalg.inv(Z.T @ X)
+    return np.sqrt(np.maximum(np.diag(A @ S @ A.T), 0.0))
 
 
 def excited_window(r: np.ndarray) -> slice:
@@ -266,6 +317,35 @@ def excited_window(r: np.ndarray) -> slice:
         raise IdentificationError('the record has no excitation (all r = 0: scenario key '
                                   'excitation with amplitude_N > 0)')
     return slice(int(on[0]), int(on[-1]) + 1)
+
+
+#: the recorded u0 must carry the regenerated excitation: normalised correlation of their sample
+#: differences at lag 0 at least this (measured ~1.0: the PID's own steps are ~1e-3 of a bit's)
+ALIGNMENT_MIN = 0.5
+
+
+def check_alignment(r: np.ndarray, u0: np.ndarray) -> None:
+    """Refuse unless the recorded nominal forces ``u0`` (n×2; the excitation is added to them,
+    :class:`~.excitation.ExcitedController`) carry ``r`` (n×2) from sample 0: per motor the
+    normalised correlation of the sample differences ``Δu0`` and ``Δr`` must peak at lag 0 and
+    reach :data:`ALIGNMENT_MIN` there. A bag whose excitation: does not match its forces (another
+    seed, rate, start, a dropped or shifted sample) would give a biased FRF without this."""
+    du, dr = np.diff(u0, axis=0), np.diff(r, axis=0)
+    for i in range(2):
+        energy = float(dr[:, i] @ dr[:, i])
+        if energy == 0:
+            continue
+        c = signal.correlate(du[:, i], dr[:, i], mode='full', method='fft') / energy
+        lags = signal.correlation_lags(len(du), len(dr), mode='full')
+        best = int(lags[int(np.argmax(np.abs(c)))])
+        c0 = float(c[lags == 0][0])
+        if best != 0 or c0 < ALIGNMENT_MIN:
+            raise IdentificationError(
+                f'the recorded u0 does not carry the excitation on u{i + 1} regenerated from the '
+                f'run description at sample 0 (correlation {c0:.2f} at lag 0, need >= '
+                f'{ALIGNMENT_MIN}; best match at a shift of {best} samples): the bag\'s '
+                'excitation: (seed, clock_samples, t_on_s, rate) does not match its forces, or '
+                'samples are missing')
 
 
 def identify_log(sc, log, nperseg: int = 1 << 14, band_hz: Tuple[float, float] = FIT_BAND_HZ,
@@ -287,13 +367,36 @@ def identify_log(sc, log, nperseg: int = 1 << 14, band_hz: Tuple[float, float] =
     win = excited_window(r)
     if not (np.all(np.isfinite(log.u)) and np.all(np.isfinite(log.z))):
         raise IdentificationError('the record has missing or non-finite forces or positions')
+    check_alignment(r, np.asarray(log.u0))
+    raw = getattr(sc.saturation, 'raw_limit', None)
+    if raw is not None:
+        applied = np.abs(log.u[win])
+        hit = applied >= np.asarray(raw) * (1 - 1e-9)
+        if hit.any():
+            i = int(np.argmax(hit.sum(axis=0)))
+            raise IdentificationError(
+                f'the excited window hit the raw limit on u{i + 1} in {int(hit[:, i].sum())} '
+                f'samples (|u{i + 1}| up to {applied[:, i].max():.4g} N of {raw[i]:g} N): the '
+                'applied force is clamped, not the excited one; lower excitation.amplitude_N or '
+                'start it (t_on_s) after the move')
     u = log.u[win]
     z = log.z[win, :2] - np.asarray(log.y_d)[win, None]   # the planned move: known, r-free
     frf = estimate_frf(u, z, r[win], sc.dt, nperseg)
     balance = force_balance(log.z, log.u, planned_reference(sc)[:n], sc.dt, band_hz[1])
-    start = PlantParams(**{p: balance[p] if balance[p] > 0 else getattr(sc.plant, p)
-                           for p in PARAMS})
+    bad = [p for p in PARAMS if not balance[p] > 0]
+    if bad:
+        se = balance['standard_error']
+        raise IdentificationError(
+            'the force balances give ' + ', '.join(
+                f'{p} = {balance[p]:.4g} ± {se[p]:.2g}' for p in bad)
+            + ' (<= 0, not physical): the record does not determine '
+            + ('it' if len(bad) == 1 else 'them')
+            + ' (a longer or faster move in the scenario\'s trajectory:, more excitation)')
+    start = PlantParams(**{p: balance[p] for p in PARAMS})
     ident = fit_two_mass(frf, band_hz, check_hz, start=start, free=FRF_FREE)
+    se = {p: balance['standard_error'][p] for p in PARAMS}
+    se.update(cast(Dict[str, float], ident.fit['frf_standard_error']))
+    ident.fit['standard_error'] = se
     ident.fit['method'] = ('m1, b1, c, k: rotary force balance (least squares, free of the cut); '
                            'b2: table force balance (instrumental variables: the planned move); '
                            'm2: FRF fit (joint input-output S_zr S_ur^-1, the excitation as '
