@@ -260,6 +260,21 @@ class HardwareCycle:
     def _run(self) -> None:
         # a thread waiting for the GIL asks for it only after the switch interval (5 ms by
         # default): longer than the period. Ask within a fifth of it.
+        # the switch interval and the collector are the process's: put them back when the
+        # cycle ends (a driver in a test process or beside other work must not leave the
+        # collector frozen: objects frozen at start-up, e.g. earlier nodes, would never go)
+        switch, gc_enabled = sys.getswitchinterval(), gc.isenabled()
+        try:
+            self._run_cycles()
+        finally:
+            sys.setswitchinterval(switch)
+            if self._realtime.gc is not GcMode.AUTO:
+                gc.unfreeze()
+                if gc_enabled:
+                    gc.enable()
+                gc.collect()
+
+    def _run_cycles(self) -> None:
         if sys.getswitchinterval() > self.period_s / 5:
             sys.setswitchinterval(self.period_s / 5)
         self.grant = apply_realtime(self._realtime, whole_process=False)

@@ -80,6 +80,11 @@ class Intruder:
                                       m.SAMPLED_QOS, raw=True)
         h.executor.add_node(self.node)
 
+    def close(self):
+        # leave the domain: a test domain is reused later in the run, and an intruder node
+        # left to the garbage collector would still be a writer of /hfd/force_cmd there
+        self.node.destroy_node()
+
     def _on_js(self, data):
         _, t_ns, _ = m.JOINT_STATES.decode(data)
         self.pub.publish(m.FORCE.encode(t_ns, 0.0, 300.0))
@@ -97,10 +102,11 @@ def record_torques(h):
     return sent
 
 
-def test_foreign_force_cmd_writer_is_refused_and_named(rig):
+def test_foreign_force_cmd_writer_is_refused_and_named(rig, request):
     h = rig
     sent = record_torques(h)
-    Intruder(h)
+    intruder = Intruder(h)
+    request.addfinalizer(intruder.close)
     h.spin_until(lambda: h.driver.finished.done())
     assert Fault.FOREIGN_WRITER in h.driver.supervisor.faults
     reason = h.driver.supervisor.faults[Fault.FOREIGN_WRITER]
@@ -118,9 +124,10 @@ def test_foreign_force_cmd_writer_is_refused_and_named(rig):
 
 
 @pytest.mark.parametrize('rig', [dict(lockstep=False)], indirect=True)
-def test_foreign_writer_free_running_latches_torque_zero(rig):
+def test_foreign_writer_free_running_latches_torque_zero(rig, request):
     h = rig
-    Intruder(h)
+    intruder = Intruder(h)
+    request.addfinalizer(intruder.close)
     h.spin_until(lambda: Fault.FOREIGN_WRITER in h.driver.supervisor.faults)
     h.spin_samples(3)
     assert h.applied == (0, 0) and not h.driver.finished.done()

@@ -4,6 +4,7 @@ master-loss watchdog (0x1016 / 0x6007) and real-time plant, the watchdog's confi
 import dataclasses
 import math
 import socket
+import time
 
 import can
 import pytest
@@ -244,3 +245,28 @@ def test_split_cycle_runs_update_then_is_late_then_write_with_the_periods_passed
     assert all(p >= 1 for p in updates)
     assert updates[2] >= 3 and cyc.stats.missed >= 2           # 3.5 periods: >= 2 skipped
     assert cyc.stats.as_dict()['cpu_time_mean_us'] >= 0.0
+
+
+def test_the_cycle_gives_the_collector_and_switch_interval_back():
+    """A cycle that froze the collector (GcMode.FREEZE, the default) and shortened the switch
+    interval puts both back when it stops: in a shared process (a test run, a node container)
+    a frozen collector keeps every object of before the start alive for good (in the test
+    suite: DDS participants of earlier tests, seen as foreign writers on a reused domain)."""
+    import gc
+    import sys
+    from hfd_control.cia402.cycle import CyclePolicy, HardwareCycle
+    from hfd_control.cia402.realtime import GcMode, RealtimeRequest
+    switch = sys.getswitchinterval()
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    sup = SafetySupervisor(load_config().safety, (1000.0, 1000.0))
+    cyc = HardwareCycle(1000.0, lambda: None, lambda: False, CyclePolicy(CycleConfig(), sup),
+                        lambda: 0, realtime=RealtimeRequest(gc=GcMode.FREEZE))
+    cyc.start()
+    deadline = time.monotonic() + 5.0
+    while cyc.grant is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert cyc.grant is not None and cyc.grant.gc == 'freeze'
+    cyc.stop()
+    assert gc.get_freeze_count() == 0          # unfrozen (was > 0 while the cycle ran)
+    assert gc.isenabled()
+    assert sys.getswitchinterval() == switch   # 5 ms default, exactly as before
