@@ -244,25 +244,9 @@ class Cia402Master:
             with self._cond:
                 self._pending.clear()
         self.send(controlwords, torques)          # RPDOs + SYNC (one datagram on hfd_udp)
-        pending = self._pending
-        bus = self.network.bus
         if not self._direct:
             return self._wait_notified(timeout_s)
-        pending.clear()
-        deadline = time.monotonic() + (timeout_s or self.config.bus.tpdo_timeout_s)
-        tpdo_ids, expected, notify = self._tpdo_ids, self._expected, self.network.notify
-        while len(pending) < expected:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return None
-            msg = bus.recv(left)
-            if msg is None:
-                return None
-            if msg.arbitration_id in tpdo_ids:
-                pending[msg.arbitration_id] = msg.data
-            else:
-                notify(msg.arbitration_id, msg.data, msg.timestamp)
-        return self._decode(pending)
+        return self.collect(timeout_s or self.config.bus.tpdo_timeout_s)
 
     def send(self, controlwords: Sequence[int], torques: Sequence[int]) -> None:
         """The write half of a cycle (free-running, :meth:`receive_in_cycle`): RPDO1 to every
