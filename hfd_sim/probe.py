@@ -113,6 +113,8 @@ class Probe:
                         'harmonics_hz': found}
                     if 'controller_switches' in values:      # forecast: agnostic
                         self.allocator['controller_switches'] = values['controller_switches']
+                    if 'late_identifications' in values:
+                        self.allocator['late_identifications'] = values['late_identifications']
                     if 'late_fits' in values:                # forecast: agnostic
                         self.allocator['late_fits'] = values['late_fits']
             if st.name == 'hfd/saturation':

@@ -66,6 +66,9 @@ allocator:
     epsilon: 1.0e-4     # LQ penalty on v^2 relative to r1 + r2 (> 0); costs < 0.5 % of the floor
     window_s: 0.4       # identification window of the measured cut force (> 0)
     reidentify_s: 0.05  # time between two identifications (> 0, <= window_s)
+    reidentify_delay_s: 0.0  # an identification started at sample k takes effect at k + this/dt
+                        # (>= 0, < reidentify_s; 0: within sample k); free-running (hardware) it
+                        # is always computed off the sample path and applied >= 1 sample later
     max_harmonics: 8    # harmonics kept per identification (0 .. 32)
     peak_ratio: 30.0    # a harmonic stands this far above its spectral neighbourhood (> 1)
     max_frequency_hz: 500.0  # upper end of the harmonic search (also <= 0.4 * rate_hz)

@@ -123,6 +123,11 @@ class OptimalDesign:
     #: k + 1): the time a worker thread has to compute it off the sample path [s] (the
     #: CiA 402 presets: 5 ms, docs/optimal_allocator_agnostic.md)
     controller_fit_delay_s: float = 0.002
+    #: a disturbance identification started at sample k takes effect at k + round(this / dt);
+    #: 0 = within sample k itself, as the offline loop always did. A free-running allocator
+    #: (hardware) computes every identification on the worker thread and applies it at
+    #: k + max(1, that) at the earliest (later when not done by then: ``late_identifications``)
+    reidentify_delay_s: float = 0.0
 
     def __post_init__(self):
         def positive(name, lo=0.0):
@@ -139,6 +144,11 @@ class OptimalDesign:
                      'controller_fit_delay_s'):
             positive(name)
         positive('peak_ratio', 1.0)
+        if not (np.isfinite(self.reidentify_delay_s)
+                and 0.0 <= self.reidentify_delay_s < self.reidentify_s):
+            raise ConfigError('allocator.optimal.reidentify_delay_s must be >= 0 and < '
+                              f'reidentify_s ({self.reidentify_s!r}), got '
+                              f'{self.reidentify_delay_s!r}')
         if not (isinstance(self.max_harmonics, int) and 0 <= self.max_harmonics <= 32):
             raise ConfigError('allocator.optimal.max_harmonics must be an integer in 0..32, '
                               f'got {self.max_harmonics!r}')
@@ -450,6 +460,8 @@ class OptimalAllocator:
                               else default_pole)
         self._win = max(16, int(round(design.window_s / dt)))
         self._reid = max(1, int(round(design.reidentify_s / dt)))
+        #: samples from an identification's start to the sample it takes effect (0: the same)
+        self.identify_delay = int(round(design.reidentify_delay_s / dt))
         #: the identified controller (forecast agnostic): its ARX layout, else None
         self.layout: Optional[ArxLayout] = None
         self._loop0 = loop
@@ -472,6 +484,7 @@ class OptimalAllocator:
         self.fit_mode = FitMode.INLINE
         self._pool = None
         self._pending = None
+        self._id_pending = None
         self.reset()
 
     @classmethod
@@ -591,29 +604,88 @@ class OptimalAllocator:
         self.dmodel = model
 
     def _identify(self) -> None:
+        """Identify the disturbance on the window measured up to ``d[k−1]`` (``output`` of
+        sample k): at once (``identify_delay`` 0, not free-running: the new model is in place
+        for this sample's update), else started here and applied at the output of sample
+        ``k + identify_delay`` (:meth:`_join_identification`), computed at once (inline) or on
+        the worker thread (lockstep, free), the same run either way."""
         d = np.roll(self._dbuf, -self._pos) if self._count >= self._win else \
             self._dbuf[:self._count]
+        args = (d, self.dmodel, self._var, self.loop)
+        delay = self.identify_delay
+        if self.fit_mode == FitMode.FREE:
+            delay = max(1, delay)
+        elif delay == 0:
+            self._apply_identification(self._identification(*args), 0, self.loop)
+            return
+        if self._id_pending is not None:
+            return                                  # one identification in flight at a time
+        if self.fit_mode == FitMode.INLINE:
+            job = _Done(self._identification(*args))
+        else:
+            job = self._pool.submit(self._identification, *args)
+        self._id_pending = (self._k + delay, self._k, job, self.loop)
+
+    def _identification(self, d: np.ndarray, old: Optional[DisturbanceModel], var: float,
+                        loop: NominalLoop):
+        """What the window ``d`` [N] says (pure: a worker thread may run it): None if nothing
+        was measured yet, ``(found, None, None)`` if its structure is ``old``'s (variance
+        ``var``), else ``(found, model, maps)`` with the per-sample maps of ``loop``."""
         active = np.flatnonzero(np.abs(d) >= self.design.min_force_N)
         if active.size == 0 or len(d) - active[0] < 32:
-            return                                  # nothing measured yet (before the cut)
+            return None                             # nothing measured yet (before the cut)
         d = d[active[0]:]                           # from where the signal starts
         found = identify_disturbance(d, self.dt, self.design)
-        self.identifications += 1
-        old = self.dmodel
         if old is not None and len(found.frequencies) == len(old.frequencies) and \
                 all(abs(x - y) < self.design.harmonic_drift_hz for x, y in
                     zip(found.frequencies, old.frequencies)) and \
                 abs(found.pole - old.pole) < 0.02 * (1 - old.pole) + 1e-3 and \
-                abs(found.variance / self._var - 1) < 0.5:
-            return                                  # same structure: keep the design
-        self._var = found.variance
+                abs(found.variance / var - 1) < 0.5:
+            return found, None, None                # same structure: keep the design
         model = disturbance_model(found.frequencies, found.pole, found.variance,
                                   found.amplitudes, self.dt, self.design)
-        # the window's fit, one sample on: the prior x̂_d[k|k−1] of the next update
-        self._set_model(model, model.A @ found.state)
+        return found, model, self._maps(loop, model)
+
+    def _apply_identification(self, result, lag: int, loop: NominalLoop) -> None:
+        """Put an identification's ``result`` (:meth:`_identification`) in place ``lag``
+        samples after the output that started it (0: that output), its maps made for ``loop``.
+        The model's state is the window's fit one sample on, the prior ``x̂_d[k|k−1]``, run
+        through the new model's predictor with the ``lag − 1`` forces measured since."""
+        if result is None:
+            return
+        found, model, maps = result
+        self.identifications += 1
+        if model is None:
+            return
+        self._var = found.variance
+        if loop is not self.loop:                   # a controller fit switched meanwhile
+            maps = self._maps(self.loop, model)
+        xd = model.A @ found.state
+        if lag > 1:
+            gain = model.A @ model.L
+            A_f = model.A - np.outer(gain, model.C)
+            buf, win = self._dbuf, self._win
+            for j in range(self._pos - lag + 1, self._pos):
+                xd = A_f @ xd + gain * buf[j % win]
+        self._install(maps, model, xd)
         self.redesigns += 1
         self._held[self._freq_key] = self._held.get(self._freq_key, 0) + self._k - self._since
         self._freq_key, self._since = tuple(round(f, 1) for f in found.frequencies), self._k
+
+    def _join_identification(self) -> None:
+        """The pending identification's sample has come: apply it (lockstep: wait for the
+        worker, bounded; free: if it is not ready, count it late and try the next sample)."""
+        due, k0, job, loop = self._id_pending
+        if self.fit_mode == FitMode.FREE and not job.done():
+            self.late_identifications += 1
+            return
+        try:
+            result = job.result(timeout=FIT_WAIT_S)
+        except TimeoutError:
+            raise DesignError(f'optimal allocator: the identification started at sample {k0} '
+                              f'did not finish within {FIT_WAIT_S:g} s') from None
+        self._id_pending = None
+        self._apply_identification(result, self._k - k0, loop)
 
     def _preview(self, loop: NominalLoop) -> None:
         """``loop`` and its reference preview ``c`` (the per-sample maps not rebuilt)."""
@@ -700,23 +772,28 @@ class OptimalAllocator:
         self._c_armed = True
 
     def set_fit_mode(self, mode: str) -> None:
-        """Where controller fits compute: ``inline`` (at once; offline), ``lockstep`` (a worker
-        thread, joined ``fit_delay`` samples later, waiting for it) or ``free`` (a worker; a
-        fit not ready by then is counted in ``late_fits`` and applied at the next sample).
-        Inline and lockstep give the same run bit for bit."""
+        """Where controller fits and disturbance identifications compute: ``inline`` (at
+        once; offline), ``lockstep`` (a worker thread, joined ``fit_delay`` /
+        ``identify_delay`` samples later, waiting for it; an identification with
+        ``identify_delay`` 0 stays inline) or ``free`` (a worker; one not ready by then is
+        counted in ``late_fits`` / ``late_identifications`` and applied at the first sample it
+        is). Inline and lockstep give the same run bit for bit."""
         self._cancel_fit()
         self.fit_mode = FitMode.check(mode, 'optimal allocator fit mode')
         if mode != FitMode.INLINE and self._pool is None:
             # the worker started here, not by the first fit on the sample path
             from concurrent.futures import ThreadPoolExecutor
             self._pool = ThreadPoolExecutor(max_workers=1,
-                                            thread_name_prefix='hfd-controller-fit')
+                                            thread_name_prefix='hfd-allocator-fit')
             self._pool.submit(int).result()
 
     def _cancel_fit(self) -> None:
         if getattr(self, '_pending', None) is not None:
             self._pending[1].result()               # let the worker finish; discard it
         self._pending = None
+        if getattr(self, '_id_pending', None) is not None:
+            self._id_pending[2].result()
+        self._id_pending = None
 
     # -- per-sample interface ---------------------------------------------------------------
     @property
@@ -737,6 +814,8 @@ class OptimalAllocator:
         k = self._k
         if self._pending is not None and k >= self._pending[0]:
             self._join_fit()
+        if self._id_pending is not None and k >= self._id_pending[0]:
+            self._join_identification()
         nX, nd = self._nX, self._nd
         XO = self._XO
         XO[:nX] = self._X
@@ -768,6 +847,7 @@ class OptimalAllocator:
         self._pos = 0
         self._count = 0
         self._var = 1.0
+        self._id_pending = None                     # its window ended with the cut
         self._set_model(disturbance_model((), self._default_pole, 1.0, (), self.dt, self.design))
         self.cut_exits += 1
 
@@ -832,6 +912,7 @@ class OptimalAllocator:
         self.controller_fits = 0
         self.controller_switches = 0
         self.late_fits = 0
+        self.late_identifications = 0
         self.cut_exits = 0
         self._quiet = 0
         if self.layout is not None:

@@ -174,13 +174,15 @@ def allocator_counters(alloc) -> Dict[str, object]:
     """What the optimal allocator reports (JSON keys; empty for the others): samples whose
     received ``u0`` differed from its model of the nominal loop by more than the tolerance
     (the allocator is configured for another controller or plant), and the harmonics it
-    identified last [Hz]; with ``forecast: agnostic`` also how often it switched to a newly
+    identified last [Hz], how many disturbance identifications a free-running node applied
+    a sample late (0 offline and in lock-step); with ``forecast: agnostic`` also how often it switched to a newly
     identified controller and how many controller fits a free-running node applied a sample
     late (their worker was not done by the fit delay; 0 offline and in lock-step)."""
     if getattr(alloc, 'kind', None) != 'optimal':
         return {}
     out = {'u0_model_mismatches': int(alloc.mismatches),
-           'harmonics_hz': [round(float(f), 3) for f in alloc.last_frequencies]}
+           'harmonics_hz': [round(float(f), 3) for f in alloc.last_frequencies],
+           'late_identifications': int(alloc.late_identifications)}
     if getattr(alloc, 'layout', None) is not None:      # forecast agnostic
         out['controller_switches'] = int(alloc.controller_switches)
         out['late_fits'] = int(alloc.late_fits)

@@ -56,11 +56,12 @@ class AllocatorNode(HfdNode):
         self._v_pending: Optional[int] = None    # stamp whose v waits for its joint state
         if self._needs_state:
             self.sampled_input(m.TOPIC_JOINT_STATES, m.JOINT_STATES, self._on_joint_states)
-        # the agnostic allocator's controller fits run on a worker thread, off the sample path:
-        # lock-step joins them fit_delay samples later (the run equals offline bit for bit),
-        # free-running applies a fit not ready by then at the next sample (late_fits)
-        if hasattr(self.allocator, 'set_fit_mode') and \
-                getattr(self.allocator, 'layout', None) is not None:
+        # the optimal allocator's controller fits (agnostic) and disturbance identifications
+        # run on a worker thread, off the sample path: lock-step joins them fit_delay /
+        # identify_delay samples later (the run equals offline bit for bit), free-running
+        # applies one not ready by then at the first sample it is (late_fits,
+        # late_identifications)
+        if hasattr(self.allocator, 'set_fit_mode'):
             self.allocator.set_fit_mode('lockstep' if self.lockstep else 'free')
         self.counters.state = 'running'
         self.log_startup(f'allocator {describe_allocator(self.scenario)}')

@@ -66,7 +66,8 @@ def percentiles(x, scale=1.0):
 
 def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
          drives: str = 'process', record: str = '', channel: str = '', rt=None,
-         announce=None, handoff: str = 'intra', cycle_mode: str = 'chain') -> dict:
+         announce=None, handoff: str = 'intra', cycle_mode: str = 'chain',
+         domain_id: int = DOMAIN) -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -153,7 +154,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN,
+    rclpy.init(context=ctx, domain_id=domain_id,
                args=['--ros-args', '--params-file', config_file()])
     common = [Parameter(k, value=v) for k, v in scenario_parameters(sc).items()]
     common.append(Parameter('lockstep', value=False))
@@ -301,7 +302,8 @@ def drill(args) -> dict:
         [sys.executable, os.path.abspath(__file__), '--duration', f'{args.kill_at + 30:g}',
          '--allocator', args.allocator, '--rate', f'{args.rate:g}', '--record', record,
          '--channel', str(port), '--announce', '--priority', str(args.priority),
-         '--gc', args.gc, '--handoff', args.handoff, '--cycle', args.cycle]
+         '--gc', args.gc, '--handoff', args.handoff, '--cycle', args.cycle,
+         '--domain-id', str(args.domain_id)]
         + ([] if args.lock_memory else ['--no-lock-memory']),
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     t_enable = None
@@ -384,6 +386,9 @@ def main(argv=None) -> int:
     ap.add_argument('--handoff', choices=('intra', 'dds'), default='intra',
                     help='co-located nodes hand samples over in-process (default; '
                     'docs/realtime_chain.md) or over DDS')
+    ap.add_argument('--domain-id', type=int, default=DOMAIN,
+                    help=f'ROS domain of the graph (default {DOMAIN}; another soak running at '
+                    'the same time needs its own)')
     ap.add_argument('--drill', action='store_true',
                     help='fault drill: SIGKILL the graph mid-move, time the drives\' stop')
     ap.add_argument('--kill-at', type=float, default=2.5, metavar='S',
@@ -406,7 +411,7 @@ def main(argv=None) -> int:
     def announce():
         print('soak: enabled at', time.monotonic(), flush=True)
     r = soak(args.duration, args.allocator, args.rate, args.drives, args.record, args.channel,
-             rt, announce if args.announce else None, args.handoff, args.cycle)
+             rt, announce if args.announce else None, args.handoff, args.cycle, args.domain_id)
     print(json.dumps(as_json(r)) if args.json else report(r))
     return 0
 
