@@ -276,6 +276,8 @@ class JointStateCodec:
         if len(self._write) == 1 and not self._tail:
             self._one = consts[0][2]
         self._fast_len = len(tpl)
+        #: (message, its decoded result) of the last good message (:meth:`decode`)
+        self._last: Tuple[Any, Any] = (None, None)
 
     @classmethod
     def of(cls, topic: Topic) -> 'JointStateCodec':
@@ -301,6 +303,11 @@ class JointStateCodec:
     def decode(self, buf: bytes) -> Tuple[Optional[str], int, Tuple[float, ...]]:
         """``(reason, t_ns, values)`` of a serialized message; ``reason`` is ``None`` when the
         message is good, else one of :data:`REASONS` (``values`` is then empty)."""
+        last = self._last
+        if buf is last[0]:
+            # the same message object again: the co-located readers of one sample get the
+            # writer's bytes object itself (nodes/intra_process.py); bytes are immutable
+            return last[1]
         if len(buf) == self._fast_len and buf[:2] == _CDR_LE:
             # fast path: the exact layout our publishers write (empty frame_id, our names,
             # the used lengths, zero padding); anything else takes the general path below
@@ -314,7 +321,9 @@ class JointStateCodec:
                 for v in fast:
                     if not isfinite(v):
                         return 'non_finite', t_ns, ()
-                return None, t_ns, fast
+                out: Tuple[Optional[str], int, Tuple[float, ...]] = (None, t_ns, fast)
+                self._last = (buf, out)     # one tuple: read and written atomically
+                return out
         try:
             if buf[:2] != _CDR_LE:
                 return 'malformed', 0, ()

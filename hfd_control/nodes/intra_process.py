@@ -37,6 +37,12 @@ get_ident = threading.get_ident
 
 #: Wall time one drain may take before it yields to the executor [s].
 DRAIN_BUDGET_S = 0.005
+#: While the chain runs on the cycle thread (:meth:`IntraProcessBus.inline_here`), what that
+#: thread publishes for the other subscriptions (the recorder) is drained by the executor every
+#: this often [s], by a timer: the cycle thread never wakes the executor (a cross-thread
+#: ``create_task`` cost it ~22 µs of CPU, and the drain it woke competed for the interpreter
+#: lock during the cycle, several times a sample).
+INLINE_SWEEP_PERIOD_S = 0.005
 #: DDS copies noted per co-located subscription (bounded: a subscription whose DDS reader never
 #: receives them, e.g. not matched yet, cannot make the list grow).
 MAX_COPIES = 1000
@@ -111,20 +117,17 @@ class BusPublisher:
             bus = self._bus
             if bus._inline_ident is not None and get_ident() == bus._inline_ident:
                 # on the cycle thread: the chain's subscriptions run in this thread's
-                # run_inline(), the others (recorder) on the executor
-                inline, queue, wake = bus._inline.append, bus._queue.append, False
+                # run_inline(), the others (recorder) on the executor, swept by its timer
+                inline, queue = bus._inline.append, bus._queue.append
                 for sub in local:
                     if sub.inline:
                         inline((sub.callback, data))
                     else:
-                        queue((sub.callback, data))
-                        wake = True
-                if wake and not bus._draining:
-                    bus._wake()
+                        queue((sub.callback, data, False))
             else:
                 append = bus._queue.append
                 for sub in local:
-                    append((sub.callback, data))
+                    append((sub.callback, data, sub.inline))
                 if not bus._draining:
                     bus._wake()
         if self._dds_count() > len(local):
@@ -155,11 +158,13 @@ class IntraProcessBus:
         if not budget_s > 0.0:
             raise ValueError(f'drain budget must be > 0 s, got {budget_s!r}')
         self.budget_s = float(budget_s)
-        self._queue: Deque[Tuple[Callable[[bytes], None], bytes]] = deque()   # (callback, data)
+        #: (callback, data, chain): ``chain`` callbacks run under :attr:`lock`
+        self._queue: Deque[Tuple[Callable[[bytes], None], bytes, bool]] = deque()
         self._subs: Dict[str, List[BusSubscription]] = {}
         self._pubs: List[Tuple[Any, BusPublisher]] = []     # (node, publisher)
         self._nodes: List[Any] = []
         self._timer: Any = None
+        self._sweep_timer: Any = None   # drains while the chain runs inline (inline_here)
         self._timer_node: Any = None
         self._executor: Any = None
         self._scheduled = False     # a drain task is queued on the executor
@@ -169,8 +174,9 @@ class IntraProcessBus:
         #: the cycle thread that delivers the chain's samples itself (:meth:`inline_here`)
         self._inline_ident = None
         self._inline: Deque[Tuple[Callable[[bytes], None], bytes]] = deque()
-        #: held while a callback runs (executor drain or :meth:`run_inline`): the chain's
-        #: callbacks never run on two threads at once
+        #: held while a chain callback runs (executor drain or :meth:`run_inline`): the chain's
+        #: callbacks never run on two threads at once (the others, the recorder's, run on the
+        #: executor only and do not take it: the cycle thread never waits for a bag write)
         self.lock = threading.Lock()
         self.copies_dropped: Dict[str, int] = {}   # topic -> their copies dropped here
 
@@ -192,7 +198,7 @@ class IntraProcessBus:
                 subs.remove(sub)
                 gone.add(id(sub.callback))
         if gone:        # what is queued for them is dropped
-            kept = [(cb, data) for cb, data in self._queue if id(cb) not in gone]
+            kept = [e for e in self._queue if id(e[0]) not in gone]
             self._queue.clear()
             self._queue.extend(kept)
         for owner, pub in self._pubs:
@@ -202,13 +208,18 @@ class IntraProcessBus:
         if node in self._nodes:
             self._nodes.remove(node)
         if self._timer_node is node:
-            timer, self._timer, self._timer_node = self._timer, None, None
-            try:
-                node.destroy_timer(timer)
-            except Exception:  # noqa: BLE001 - the node may be half destroyed already
-                pass
+            timers = (self._timer, self._sweep_timer)
+            sweeping = self._sweep_timer is not None and not self._sweep_timer.is_canceled()
+            self._timer = self._sweep_timer = self._timer_node = None
+            for timer in timers:
+                try:
+                    node.destroy_timer(timer)
+                except Exception:  # noqa: BLE001 - the node may be half destroyed already
+                    pass
             if self._nodes:
                 self._make_timer(self._nodes[0])
+                if sweeping:
+                    self._sweep_timer.reset()
                 if self._queue:
                     self._wake()
 
@@ -224,6 +235,10 @@ class IntraProcessBus:
         # EventsExecutor ~3.4 µs a round trip; repeated resets before it ran coalesce)
         self._timer = node.create_timer(0.0, self.drain)
         self._timer.cancel()
+        from rclpy.clock import Clock, ClockType
+        self._sweep_timer = node.create_timer(INLINE_SWEEP_PERIOD_S, self._sweep,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._sweep_timer.cancel()
         self._timer_node = node
 
     def subscriptions(self, topic: str) -> List[BusSubscription]:
@@ -256,7 +271,7 @@ class IntraProcessBus:
         """Queue ``data`` for each of ``subs``; wake the drain unless it is running."""
         append = self._queue.append
         for sub in subs:
-            append((sub.callback, data))
+            append((sub.callback, data, sub.inline))
         if not self._draining:
             self._wake()
 
@@ -285,8 +300,11 @@ class IntraProcessBus:
         lock = self.lock
         try:
             while queue:
-                callback, data = popleft()
-                with lock:          # one callback at a time: run_inline waits one at most
+                callback, data, chain = popleft()
+                if chain:
+                    with lock:      # one chain callback at a time: run_inline waits one at most
+                        callback(data)
+                else:
                     callback(data)
                 if perf_counter() > end:
                     break
@@ -304,14 +322,24 @@ class IntraProcessBus:
         critical path. Other subscriptions (the recorder) and samples published on other
         threads go through the executor's drain as before. :meth:`inline_off` ends it."""
         self._inline_ident = threading.get_ident()
+        if self._sweep_timer is not None:
+            self._sweep_timer.reset()
 
     def inline_off(self) -> None:
         self._inline_ident = None
+        if self._sweep_timer is not None:
+            self._sweep_timer.cancel()
         queue, inline = self._queue, self._inline
         if inline:                  # whatever was left goes to the executor
-            queue.extend(inline)
+            queue.extend((cb, data, True) for cb, data in inline)
             inline.clear()
+        if queue:
             self._wake()
+
+    def _sweep(self) -> None:
+        """Timer callback while the chain runs inline: drain what the cycle thread queued."""
+        if self._queue:
+            self.drain()
 
     def run_inline(self) -> int:
         """Deliver the samples published on the cycle thread to the chain, in order, a

@@ -13,7 +13,7 @@ without the drives, the bus and the rest of the process competing for it:
   (node, topic), so a node's figure is its callbacks' sum (decode, checks, core, encode,
   publish). ``node - core`` is the node layer.
 
-Prints mean / p99 / max [µs] per sample, wall (``perf_counter``) and the thread's CPU
+Prints mean / p50 / p99 / max [µs] per sample, wall (``perf_counter``) and the thread's CPU
 (``thread_time``) for the whole sample. Figures, not assertions: machines are shared and noisy
 (compare within one run).
 
@@ -36,7 +36,8 @@ def _stats(x):
     a = np.asarray(x) * 1e6
     if not len(a):
         return None
-    return {'mean_us': round(float(a.mean()), 2), 'p99_us': round(float(np.percentile(a, 99)), 2),
+    return {'mean_us': round(float(a.mean()), 2), 'p50_us': round(float(np.median(a)), 2),
+            'p99_us': round(float(np.percentile(a, 99)), 2),
             'max_us': round(float(a.max()), 1)}
 
 
@@ -198,21 +199,23 @@ def main(argv=None) -> int:
         print(json.dumps(out))
         return 0
     print(f'chain stages, allocator {args.allocator}, {args.rate:g} Hz, {args.samples} samples, '
-          f'load {out["load"]:.2f}; [µs per sample] mean / p99 / max')
+          f'load {out["load"]:.2f}; [µs per sample] mean / p50 / p99 / max')
     names = {'trajectory': 'trajectory', 'controller': 'controller', 'allocator': 'allocator',
              'saturation': 'saturation', 'standin_driver': 'driver (force_cmd in)'}
     for key, label in names.items():
         c, nd = core.get(key), nodes.get(key)
-        cs = f'{c["mean_us"]:7.1f} {c["p99_us"]:7.1f} {c["max_us"]:8.1f}' if c else ' ' * 24
-        ns = f'{nd["mean_us"]:7.1f} {nd["p99_us"]:7.1f} {nd["max_us"]:8.1f}' if nd else ''
+        cs = (f'{c["mean_us"]:7.1f} {c["p50_us"]:7.1f} {c["p99_us"]:7.1f} {c["max_us"]:8.1f}'
+              if c else ' ' * 32)
+        ns = (f'{nd["mean_us"]:7.1f} {nd["p50_us"]:7.1f} {nd["p99_us"]:7.1f} '
+              f'{nd["max_us"]:8.1f}' if nd else '')
         layer = f'{nd["mean_us"] - c["mean_us"]:7.1f}' if c and nd else ''
         print(f'  {label:22s} core {cs}   node {ns}   node layer {layer}')
     c = core['chain']
-    print(f'  {"whole chain":22s} core {c["mean_us"]:7.1f} {c["p99_us"]:7.1f} '
-          f'{c["max_us"]:8.1f}   nodes wall {nodes["chain_wall"]["mean_us"]:.1f} / '
-          f'{nodes["chain_wall"]["p99_us"]:.1f} / {nodes["chain_wall"]["max_us"]:.1f}, cpu '
-          f'{nodes["chain_cpu"]["mean_us"]:.1f} / {nodes["chain_cpu"]["p99_us"]:.1f} / '
-          f'{nodes["chain_cpu"]["max_us"]:.1f}')
+    w, u = nodes['chain_wall'], nodes['chain_cpu']
+    print(f'  {"whole chain":22s} core {c["mean_us"]:7.1f} {c["p50_us"]:7.1f} {c["p99_us"]:7.1f} '
+          f'{c["max_us"]:8.1f}   nodes wall {w["mean_us"]:.1f} / {w["p50_us"]:.1f} / '
+          f'{w["p99_us"]:.1f} / {w["max_us"]:.1f}, cpu {u["mean_us"]:.1f} / {u["p50_us"]:.1f} / '
+          f'{u["p99_us"]:.1f} / {u["max_us"]:.1f}')
     print(f'  samples without a command: {nodes["samples_without_command"]}')
     if nodes['rejected']:
         print(f'  rejected: {nodes["rejected"]}')

@@ -161,8 +161,20 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     executor = EventsExecutor(context=ctx)
     from hfd_sim.inprocess import make_bus
     bus_ip = make_bus(handoff)          # intra-process hand-off between the co-located nodes
+    chain_cpu, chain_wall = array('d'), array('d')
     if bus_ip is not None:
         bus_ip.use_executor(executor)
+        run_inline = bus_ip.run_inline
+
+        def timed_run_inline():
+            # the chain's share of the cycle: CPU of the cycle thread and wall per sample
+            c0, w0 = time.thread_time(), time.perf_counter()
+            n_cb = run_inline()
+            if n_cb:
+                chain_wall.append(time.perf_counter() - w0)
+                chain_cpu.append(time.thread_time() - c0)
+            return n_cb
+        bus_ip.run_inline = timed_run_inline
     kw = {'loop': loop, 'context': ctx, 'intra_process': bus_ip}
     nodes = []
     recorder = None
@@ -239,7 +251,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             'latency': latency, 'late_commands': late, 'faults': faults, 'error': error,
             'drives': drives, 'rt': grant.as_dict(), 'record': record or None,
             'handoff': handoff, 'cycle': cycle_mode if bus_ip is not None else 'thread',
-            'driver_cycle': diag,
+            'driver_cycle': diag, 'chain_cpu': np.asarray(chain_cpu),
+            'chain_wall': np.asarray(chain_wall),
             'drives_process': {k: drives_summary.get(k) for k in ('ticks', 'overruns',
                                                                   'syncs', 'rt')}
             if drives_summary else None}
@@ -257,6 +270,10 @@ def as_json(r: dict) -> dict:
     out.update(latency_p50_us=_p(r['latency'], 50), latency_p99_us=_p(r['latency'], 99),
                latency_max_us=_p(r['latency'], 100), jitter_p50_us=_p(r['jitter'], 50),
                jitter_p99_us=_p(r['jitter'], 99), jitter_max_us=_p(r['jitter'], 100),
+               chain_cpu_mean_us=float(np.mean(r['chain_cpu']) * 1e6) if len(r['chain_cpu'])
+               else None, chain_cpu_p99_us=_p(r['chain_cpu'], 99),
+               chain_wall_mean_us=float(np.mean(r['chain_wall']) * 1e6) if len(r['chain_wall'])
+               else None, chain_wall_p99_us=_p(r['chain_wall'], 99),
                late_commands_pct=100.0 * r['late_commands'] / max(r['cycles'], 1),
                missed_cycles_pct=100.0 * r['missed_cycles'] / max(r['expected_cycles'], 1))
     return out
@@ -280,6 +297,8 @@ def report(r: dict) -> str:
         f'{r["late_commands"]} of {r["cycles"]} '
         f'({100 * r["late_commands"] / max(r["cycles"], 1):.2f} %)',
         f'  driver cycle diagnostics: {r["driver_cycle"] or "n/a"}',
+        f'  the chain on the cycle thread (IntraProcessBus.run_inline) [us]: CPU '
+        f'{percentiles(r["chain_cpu"], 1e6)}; wall {percentiles(r["chain_wall"], 1e6)}',
         f'  drives process: {r["drives_process"] or "n/a"}',
         f'  real time granted: {r["rt"]}',
         f'  faults latched: {r["faults"] or "none"}' + (f'; error: {r["error"]}'
