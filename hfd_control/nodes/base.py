@@ -208,14 +208,29 @@ class HfdNode(Node):
         """Subscribe to the sampled ``JointState`` topic ``topic``: each message is checked by
         :meth:`receive` with its own stamp gate (:meth:`gate`), a good one is passed on as
         ``on_sample(t_ns, values)``."""
+        # :meth:`receive` with its lookups bound once (the per-sample path of every node:
+        # ~10 of these a sample on the hardware cycle); the same checks in the same order
         gate = self.gate()
-        receive = self.receive
+        decode, check = codec.decode, gate.check
+        accepted = self.counters.accepted
+        writers: Callable[[], int] = int        # the subscription's, once it exists
 
         def callback(data: bytes) -> None:
-            got = receive(topic, codec, gate, data)
-            if got is not None:
-                on_sample(*got)
-        return self.create_subscription(JointState, topic, callback, m.SAMPLED_QOS, raw=True)
+            if writers() > 1:
+                self.receive(topic, codec, gate, data)     # refused: foreign_writer
+                return
+            reason, t_ns, values = decode(data)
+            reason = reason or check(t_ns)
+            if reason:
+                self.reject(topic, reason, t_ns)
+                return
+            n = accepted[topic] = accepted.get(topic, 0) + 1
+            if n == 1 and self._wait_timer is not None:
+                self.log_waiting(arrival=True)
+            on_sample(t_ns, values)
+        sub = self.create_subscription(JointState, topic, callback, m.SAMPLED_QOS, raw=True)
+        writers = self._writer_count[topic]
+        return sub
 
     def receive(self, topic: str, codec: Any, gate: 'm.StampGate', data: bytes):
         """Decode and check one message: ``(t_ns, values)``, or None after rejecting it

@@ -21,6 +21,7 @@ checks can and cannot see (docs/faults_and_security.md, "Threat model"):
 Node names are not authenticated: a node can call itself ``saturation``. These checks stop the
 careless (a forgotten ``ros2 topic pub``, a second run on the same domain), not an attacker.
 """
+import time
 from fnmatch import fnmatchcase
 from typing import List, Optional, Sequence
 
@@ -34,6 +35,12 @@ DEFAULT_RESET_OPERATORS = 'hfd_operator'
 
 #: rmw's node name of an endpoint whose node is not discovered yet.
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+#: [s] the longest :meth:`CommandPathGuard.writer_problem` reuses a clean identity check while
+#: the matched writer count stays the same. ``get_publishers_info_by_topic`` holds the
+#: interpreter lock for 0.2-1.7 ms here (measured), and the CiA 402 driver's watchdog ticks every
+#: 10 ms: its cycle thread lost that much every 10 ms. Below plant_sim's 50 ms tick, so the
+#: plant still checks on every tick; the driver every 40-50 ms (the bound stated above).
+WRITER_RECHECK_S = 0.04
 
 
 def full_name(info) -> str:
@@ -76,6 +83,7 @@ class CommandPathGuard:
         self.foreign_samples = 0
         self._gid: Optional[bytes] = None
         self._writers = sub.handle.get_publisher_count    # 0.2 µs, not the wrapper's 1 µs
+        self._clean: Optional[tuple] = None     # (monotonic time, writer count) of a clean check
 
     # ---- the force command ----
     def sample_ok(self) -> bool:
@@ -97,7 +105,19 @@ class CommandPathGuard:
         """Why the writers of /hfd/force_cmd are not the one expected writer, or None.
 
         The first good check pins the writer's GID: a different endpoint later (the writer
-        left and another took its place) is a problem even with the same node name."""
+        left and another took its place) is a problem even with the same node name. A clean
+        result is reused for :data:`WRITER_RECHECK_S` while the matched writer count is the
+        same (any change of the count checks again at once)."""
+        count, now, clean = self._writers(), time.monotonic(), self._clean
+        if clean is not None and clean[1] == count and now - clean[0] < WRITER_RECHECK_S:
+            return None
+        self._clean = None
+        problem = self._writer_problem()
+        if problem is None:
+            self._clean = (now, count)
+        return problem
+
+    def _writer_problem(self) -> Optional[str]:
         infos = self.writers()
         names = ', '.join(sorted(full_name(i) for i in infos)) or 'none'
         expected = self.writer or 'one writer'
