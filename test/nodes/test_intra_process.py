@@ -5,6 +5,7 @@ the DDS copy goes out only when such a reader exists, a writer that is not on th
 reaches a co-located subscription, and the lock-step graph with a reader elsewhere still records
 every sample and equals the offline loop."""
 import threading
+import time
 
 from node_helpers import short_scenario, spin_until
 
@@ -91,6 +92,83 @@ def test_bus_hands_each_sample_over_once_and_in_order(ros):
     # reader joined at 100)
     assert got_local == sample[:410]
     assert [bytes(d) for d in got_remote] == sample[100:410]
+
+
+def test_the_cycle_thread_steps_the_chain_itself_and_never_wakes_the_executor(ros):
+    # cycle: chain (docs/realtime_chain.md): a sample published on the cycle thread goes to the
+    # chain's subscriptions synchronously in that thread's run_inline(), and to the others (a
+    # recorder) through the executor's drain, swept by its timer: the cycle thread makes no
+    # create_task (a cross-thread wake cost it ~22 µs of CPU) and never holds the bus lock for
+    # them. Every sample reaches every reader once, in order.
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from hfd_control.nodes import messages as m
+    from hfd_control.nodes.base import spin_for
+    from hfd_control.nodes.intra_process import INLINE_SWEEP_PERIOD_S, IntraProcessBus
+    from rclpy.experimental import EventsExecutor
+
+    class Chain(Node):
+        CHAIN_NODE = True
+
+    class Recorder(Node):
+        CHAIN_NODE = False
+    bus = IntraProcessBus()
+    writer = Chain('bus_cycle_writer', context=ros.context)
+    chain = Chain('bus_chain', context=ros.context)
+    rec = Recorder('bus_recorder', context=ros.context)
+    pub = bus.publisher(writer, writer.create_publisher(JointState, TOPIC, m.WRITER_QOS))
+    got = {'chain': [], 'rec': []}
+    threads = {'chain': set(), 'rec': set()}
+    locked = []
+
+    def reader(key):
+        def cb(data):
+            got[key].append(data)
+            threads[key].add(threading.get_ident())
+            if key == 'rec':
+                locked.append(bus.lock.locked())
+        return cb
+    for node, key in ((chain, 'chain'), (rec, 'rec')):
+        entry = bus.subscription(node, reader(key))
+        bus.register(entry, node.create_subscription(JointState, TOPIC, entry.on_dds,
+                                                     m.SAMPLED_QOS, raw=True))
+    ex = EventsExecutor(context=ros.context)
+    bus.use_executor(ex)
+    wakes = []
+    wake = bus._wake
+    bus._wake = lambda: (wakes.append(threading.get_ident()), wake())
+    for node in (writer, chain, rec):
+        ex.add_node(node)
+    sample = [m.FORCE.encode(k * DT_NS, float(k), 0.0) for k in range(200)]
+    inline_counts = []
+
+    def cycle():
+        bus.inline_here()
+        for data in sample:
+            pub.publish(data)
+            inline_counts.append(bus.run_inline())
+            time.sleep(0.0005)
+    cycle_thread = threading.Thread(target=cycle)
+    try:
+        cycle_thread.start()
+        assert spin_until(ex, lambda: not cycle_thread.is_alive() and len(got['rec']) >= 200,
+                          20.0, step_s=INLINE_SWEEP_PERIOD_S)
+        cycle_ident = cycle_thread.ident
+        spin_for(ex, 0.05)                                  # nothing more may come
+    finally:
+        cycle_thread.join(10.0)
+        bus.inline_off()
+        ex.shutdown()
+        for node in (writer, chain, rec):
+            node.destroy_node()
+    assert got['chain'] == sample and got['rec'] == sample
+    assert inline_counts == [1] * 200                       # the chain's one callback, inline
+    assert threads['chain'] == {cycle_ident}
+    assert cycle_ident not in threads['rec']                # the recorder on the executor
+    assert cycle_ident not in wakes                         # no wake from the cycle thread
+    assert not any(locked)                                  # nor the lock for the recorder
+    assert pub.dds_samples == 0
 
 
 def test_lockstep_graph_with_a_reader_elsewhere_records_every_sample_once(ros, tmp_path):
