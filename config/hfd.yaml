@@ -32,7 +32,6 @@ cia402_driver:                  # replaces plant_sim on real drives (README: Run
     units_file: ''              # '' = config/cia402.yaml (units, node ids, limits, bus)
     interface: ''               # python-can interface; '' = the units file's (socketcan, pcan)
     channel: ''                 # python-can channel; '' = the units file's (can0, PCAN_USBBUS1)
-    simulate_drives: false      # true: simulated CiA 402 drives on a virtual bus in-process
     step_timeout_s: 0.5         # [s] lock-step: cycle without a command after this (watchdog)
     stall_timeout_s: 5.0        # [s] lock-step: no valid command this long -> run fails
     start_timeout_s: 60.0       # [s] wall time to wait for the graph before enabling the drives

@@ -12,6 +12,7 @@ the process (docs/realtime_chain.md). ``handoff='dds'`` sends every hop over DDS
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
@@ -38,14 +39,17 @@ def make_bus(handoff: str = Handoff.INTRA):
 
 def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
                 plant_kind: str = 'sim', auth_key_file: str = '',
-                intra_process: Any = None) -> List[Any]:
+                intra_process: Any = None,
+                stack: Optional[contextlib.ExitStack] = None) -> List[Any]:
     """The five nodes on one ``context``, each with its block of ``loop`` (plant_sim last).
     ``auth_key_file``: saturation signs /hfd/force_cmd, the plant verifies (nodes/auth.py).
     ``intra_process``: the bus the five share (:func:`make_bus`; None: DDS only); the caller
     spins them on one executor.
 
-    ``plant_kind='cia402'`` puts the CANopen driver node with simulated CiA 402 drives (python-can
-    ``virtual`` bus, a channel unique to this run) in place of ``plant_sim``."""
+    ``plant_kind='cia402'`` puts the CANopen driver node in place of ``plant_sim`` and starts
+    simulated CiA 402 drives for it (python-can ``virtual`` bus, a channel unique to this run;
+    the driver starts none); closing ``stack`` stops them: close it after the nodes are
+    destroyed (the driver disables the drives over the bus)."""
     from rclpy.parameter import Parameter
 
     from hfd_control.nodes.allocator import AllocatorNode
@@ -63,10 +67,15 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
     for cls in (TrajectoryNode, ControllerNode, AllocatorNode, SaturationNode):
         nodes.append(cls(parameter_overrides=params, **kw))
     if plant_kind == 'cia402':
+        from hfd_control.cia402.virtual_drives import VIRTUAL, start_virtual_drives
         from hfd_control.nodes.cia402_driver import Cia402DriverNode
-        sim = [Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
-               Parameter('channel', value=f'hfd_graph_{os.getpid()}_{time.monotonic_ns()}')]
-        nodes.append(Cia402DriverNode(parameter_overrides=params + sim + extra, **kw))
+        if stack is None:
+            raise ValueError("plant_kind 'cia402' needs a stack to hold its simulated drives")
+        channel = f'hfd_graph_{os.getpid()}_{time.monotonic_ns()}'
+        drives = start_virtual_drives(loop, channel, (overrides or {}).get('units_file'))
+        stack.callback(drives.stop)
+        bus = [Parameter('interface', value=VIRTUAL), Parameter('channel', value=channel)]
+        nodes.append(Cia402DriverNode(parameter_overrides=params + bus + extra, **kw))
         return nodes
     nodes.append(PlantSimNode(parameter_overrides=params + extra, **kw))
     return nodes
@@ -85,6 +94,7 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
     rec = record_loop(loop)
     bus = make_bus(handoff)
     graph: List[Any] = []
+    stack = contextlib.ExitStack()      # the simulated drives (cia402): stopped after the nodes
 
     def build(ctx, nodes):
         overrides = {'settle_s': 0.05}
@@ -92,14 +102,15 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
             overrides['extra_subscribers'] = 1
         overrides.update(plant_overrides or {})
         nodes += build_nodes(loop, ctx, overrides, plant_kind=plant_kind,
-                             auth_key_file=auth_key_file, intra_process=bus)
+                             auth_key_file=auth_key_file, intra_process=bus, stack=stack)
         if record:
             nodes.append(recorder_node(sc, record, ctx, intra_process=bus))
         graph.extend(nodes)
         return nodes[4], nodes[5] if record else None
 
-    wall = spin_graph(build, sc.n_steps, domain_id,
-                      settled=lambda: rec.samples('allocator') >= sc.n_steps)
+    with stack:
+        wall = spin_graph(build, sc.n_steps, domain_id,
+                          settled=lambda: rec.samples('allocator') >= sc.n_steps)
     rec.unwrap()
     if stats is not None:
         stats.update(handoff=str(Handoff.INTRA if bus is not None else Handoff.DDS),

@@ -137,7 +137,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
 
     from hfd_control.cia402.sim_drives import SimDrivesProcess
     from hfd_control.cia402.udp_bus import free_segment
-    drives_proc = None
+    drives_proc = virtual_drives = None
     if drives == 'process':
         if channel:
             port = int(channel)         # drives started by the caller (the drill)
@@ -146,9 +146,11 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             extra = ('--priority', str(min(rt.priority + 1, 99))) if rt and rt.priority else ()
             drives_proc = SimDrivesProcess(port, rate_hz, run_s, extra)
         bus = [Parameter('interface', value='hfd_udp'), Parameter('channel', value=str(port))]
-    else:
-        bus = [Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
-               Parameter('channel', value=f'soak_{os.getpid()}')]
+    else:                               # in-process drives beside the driver (it starts none)
+        from hfd_control.cia402.virtual_drives import VIRTUAL, start_virtual_drives
+        virtual = f'soak_{os.getpid()}'
+        virtual_drives = start_virtual_drives(loop, virtual)
+        bus = [Parameter('interface', value=VIRTUAL), Parameter('channel', value=virtual)]
 
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
@@ -226,6 +228,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         rclpy.try_shutdown(context=ctx)
         if drives_proc is not None:
             drives_summary = drives_proc.stop()
+        if virtual_drives is not None:
+            virtual_drives.stop()
     period = 1.0 / rate_hz
     iv = np.diff(t_cycle)
     span = t_cycle[-1] - t_cycle[0] if len(t_cycle) > 1 else 0.0

@@ -28,10 +28,8 @@ CASES = [
     ('saturation', 'saturation', 'pb', 0.0, {}),
     ('saturation ±100 N', 'saturation', 'pb', 100.0, {}),
     ('plant_sim', 'plant_sim', 'pb', 0.0, {}),
-    ('cia402_driver, simulated drives', 'cia402_driver', 'pb', 0.0,
-     {'simulate_drives': True, 'interface': 'virtual'}),
-    ('cia402_driver, hardware (bus not opened)', 'cia402_driver', 'pb', 0.0,
-     {'simulate_drives': False, 'interface': 'virtual'}),
+    ('cia402_driver (bus not opened; simulated drives are started beside it)',
+     'cia402_driver', 'pb', 0.0, {'interface': 'virtual'}),
 ]
 CASES += [(label, node, 'optimal', limit, extra) for label, node, _, limit, extra in CASES]
 

@@ -1,7 +1,8 @@
 """The cia402_driver node without launch: private Context, unique domain, bounded spins.
 
 A stand-in controller answers each /hfd/joint_states sample k with /hfd/force_cmd stamped k
-(lock-step), so the node runs its SYNC cycle against simulated drives on a virtual bus.
+(lock-step), so the node runs its SYNC cycle against simulated drives that the harness
+starts beside it on a virtual bus (the driver starts none).
 Each test injects one fault through the ROS interface (service, topic, bad command, silence)
 and checks: applied torque zero, fault on /hfd/diagnostics (ERROR), no torque after new
 commands, torque back after /hfd/reset.
@@ -42,11 +43,12 @@ class Harness:
         from rclpy.node import Node
         from rclpy.parameter import Parameter
 
+        from hfd_control.cia402.virtual_drives import start_virtual_drives
         from hfd_control.core.scenario import load_scenario
         from hfd_control.core.simulation import build_loop
         from hfd_control.nodes.cia402_driver import Cia402DriverNode
         loop = build_loop(load_scenario(SCENARIO, allocator='none', duration_s=2.0))
-        values = dict(simulate_drives=True, interface='virtual', channel=unique_channel('node'),
+        values = dict(interface='virtual', channel=unique_channel('node'),
                       settle_s=0.0, step_timeout_s=0.02, diagnostics_period_s=0.05,
                       wait_for_graph='own', command_writer='fake_controller',
                       reset_operators='fake_controller',
@@ -55,8 +57,14 @@ class Harness:
                       # and drive process (test_cia402_watchdog.py)
                       cycle='timer')
         values.update(params)
-        self.driver = Cia402DriverNode(loop=loop, context=ctx, parameter_overrides=[
-            Parameter(k, value=v) for k, v in values.items()])
+        # the simulated drives beside the driver on its virtual bus (the driver starts none)
+        self.sim = start_virtual_drives(loop, values['channel'], values.get('units_file'))
+        try:
+            self.driver = Cia402DriverNode(loop=loop, context=ctx, parameter_overrides=[
+                Parameter(k, value=v) for k, v in values.items()])
+        except Exception:
+            self.sim.stop()
+            raise
         self.node = Node('fake_controller', context=ctx)
         self.command = U            # None = silent, else (u1, u2)
         self.samples = []
@@ -100,10 +108,9 @@ class Harness:
         cycle thread may have published samples that the executor delivers only later, so
         samples alone do not prove that n cycles ran since the call."""
         target = len(self.samples) + n
-        sim = self.driver.sim
-        syncs = sim.sync_count + n if sim is not None else 0
-        self.spin_until(lambda: len(self.samples) >= target
-                        and (sim is None or sim.sync_count >= syncs))
+        sim = self.sim
+        syncs = sim.sync_count + n
+        self.spin_until(lambda: len(self.samples) >= target and sim.sync_count >= syncs)
 
     def call(self, client):
         assert client.wait_for_service(timeout_sec=5.0)
@@ -113,11 +120,12 @@ class Harness:
 
     @property
     def applied(self):
-        return tuple(d.torque_per_mille for d in self.driver.sim.drives)
+        return tuple(d.torque_per_mille for d in self.sim.drives)
 
     def close(self):
         self.executor.shutdown()
-        self.driver.destroy_node()
+        self.driver.destroy_node()          # disables the drives over the bus: stop them after
+        self.sim.stop()
         self.node.destroy_node()
 
 

@@ -2,8 +2,11 @@
 (issue 13, item 2): it gives up after ``start_timeout_s`` with the reason and a non-zero exit
 code, and on SIGTERM / SIGINT it stops with torque 0 and both drives disabled.
 
-The driver runs simulated drives in its own process (``simulate_drives``, python-can virtual
-bus); the test process plays the controller over DDS on a private domain.
+The driver starts no simulated drives (issue 20, item 5): without a graph it needs none (it
+never enables); for the signal test the drives run in their own process
+(``python -m hfd_control.cia402.sim_drives`` over ``hfd_udp``, free-running as drives run) and
+report their states at exit. The test process plays the controller over DDS on a private
+domain.
 """
 import os
 import signal
@@ -22,10 +25,13 @@ START_TIMEOUT_S = 3.0
 EXIT_BOUND_S = START_TIMEOUT_S + 5.0
 
 
-def driver_cmd(*params):
-    cmd = [sys.executable, '-m', 'hfd_control.nodes.cia402_driver', '--ros-args',
-           '-p', 'simulate_drives:=true', '-p', 'interface:=virtual',
-           '-p', f'channel:={unique_channel("exe")}', '-p', 'allocator:=none',
+def driver_cmd(*params, port=None):
+    """The executable on python-can's virtual bus (no drives), or on the drives' process at
+    ``port`` (hfd_udp)."""
+    bus = ['-p', 'interface:=virtual', '-p', f'channel:={unique_channel("exe")}'] \
+        if port is None else ['-p', 'interface:=hfd_udp', '-p', f"channel:='{port}'"]
+    cmd = [sys.executable, '-m', 'hfd_control.nodes.cia402_driver', '--ros-args', *bus,
+           '-p', 'allocator:=none',
            '-p', f'scenario_file:={SCENARIO}', '-p', f'start_timeout_s:={START_TIMEOUT_S}']
     for p in params:
         cmd += ['-p', p]
@@ -81,14 +87,18 @@ class FakeController:
 def test_signal_stops_with_torque_zero(ros, sig):
     from rclpy.executors import SingleThreadedExecutor
 
+    from hfd_control.cia402.sim_drives import SimDrivesProcess
+    from hfd_control.cia402.udp_bus import free_segment
     from ros_support import spin_until
+    port = free_segment(47800 + 40 * int(os.environ.get('HFD_TEST_DOMAIN_SLOT', '0') or 0))
+    drives = SimDrivesProcess(port, 1000.0, run_s=60.0)
     ctl = FakeController(ros.context)
     ex = SingleThreadedExecutor(context=ros.context)
     ex.add_node(ctl.node)
     # lock-step: the driver waits for each command, so a busy test machine cannot trip its
     # 5-cycle watchdog before the signal (free-running at 1 kHz it did)
     proc = subprocess.Popen(driver_cmd('wait_for_graph:=own', 'settle_s:=0.2',
-                                       'start_timeout_s:=30.0'),
+                                       'start_timeout_s:=30.0', port=port),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         assert spin_until(ex, lambda: len(ctl.samples) >= 200, 40.0), 'driver never ran'
@@ -103,11 +113,16 @@ def test_signal_stops_with_torque_zero(ros, sig):
             proc.wait()
         ex.shutdown()
         ctl.node.destroy_node()
-    print(f'{sig.name}: exit {proc.returncode} {wall:.2f} s after the signal; {out.strip()}')
+        summary = drives.stop()
+    print(f'{sig.name}: exit {proc.returncode} {wall:.2f} s after the signal; {out.strip()}; '
+          f'drives: {summary.get("drives", summary)}')
     assert moved > 0.0
     assert proc.returncode == 0, out
     assert wall < 5.0
     assert 'stopped by a signal (SIGINT/SIGTERM): target torque 0 0 per mille' in out, out
-    assert ('simulated drives: switch on disabled at 0 per mille, switch on disabled at 0 '
-            'per mille') in out, out
+    # the drives as they report themselves at exit: disabled by the driver, torque 0
+    assert {name: (d['state'], d['torque_per_mille'])
+            for name, d in summary['drives'].items()} == {
+        'screw_drive': ('switch on disabled', 0), 'linear_motor': ('switch on disabled', 0)}, \
+        summary
     assert 'Traceback' not in out and 'Exception' not in out and 'Error occurred' not in out

@@ -48,7 +48,7 @@ def state(h):
 
 
 def drive_states(h):
-    return [d.machine.state for d in h.driver.sim.drives]
+    return [d.machine.state for d in h.sim.drives]
 
 
 def test_lifecycle_transitions_drive_the_drives(managed):
@@ -98,7 +98,7 @@ def test_configure_fails_with_the_reason_on_a_wrong_drive(managed):
     h = managed
     axis = h.driver.config.axes[0]
     from hfd_control.cia402 import od
-    h.driver.sim.drives[0].node.sdo[od.MOTOR_RATED_TORQUE].raw = axis.rated_drive_units + 1
+    h.sim.drives[0].node.sdo[od.MOTOR_RATED_TORQUE].raw = axis.rated_drive_units + 1
     assert not transition(h, Transition.TRANSITION_CONFIGURE)
     assert state(h) == 'unconfigured'
     assert 'motor rated torque 0x6076' in h.driver._transition_error

@@ -17,12 +17,9 @@ NODES = {
     'saturation': ('hfd_control.nodes.saturation', 'SaturationNode', {},
                    {'saturation', 'calibration', 'model', 'null_map'}),
     'plant_sim': ('hfd_sim.plant_node', 'PlantSimNode', {}, {'plant', 'disturbance'}),
-    'cia402_driver (simulated drives)': (
-        'hfd_control.nodes.cia402_driver', 'Cia402DriverNode',
-        {'simulate_drives': True, 'interface': 'virtual'}, {'plant', 'disturbance'}),
-    'cia402_driver (hardware)': (
-        'hfd_control.nodes.cia402_driver', 'Cia402DriverNode',
-        {'simulate_drives': False, 'interface': 'virtual'}, set()),
+    # the hardware driver builds no block (simulated drives are started beside it, issue 20)
+    'cia402_driver': (
+        'hfd_control.nodes.cia402_driver', 'Cia402DriverNode', {'interface': 'virtual'}, set()),
 }
 
 
