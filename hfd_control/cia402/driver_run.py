@@ -130,6 +130,23 @@ class DriverRun:
         elif reason is None:
             self.hardware.command_arrived()
 
+    def reference(self, reason: Optional[str], values: Tuple[float, ...]) -> Optional[str]:
+        """The reference y_d [m] whose decoding gave ``reason``, for the following-error
+        check (non-finite latches ``NON_FINITE``); returns why it is dropped."""
+        self.hardware.submit_reference(reason, values[0] if reason is None else None)
+        if reason == 'non_finite':
+            self.check_faults()
+        return reason
+
+    def estop(self, pressed: bool, source: str, latch: bool = False) -> None:
+        """The e-stop input held by ``source`` (``pressed``: True/False), or with ``latch``
+        a momentary e-stop (the service)."""
+        if latch:
+            self.hardware.estop(source)
+        else:
+            self.hardware.set_estop_input(pressed, source)
+        self.check_faults()
+
     def latch_foreign_writer(self, problem: str) -> bool:
         """A sample of a second writer: refused; ``FOREIGN_WRITER`` latched with ``problem``
         (torque 0 at the next cycle). True when it was latched now; then a lock-step run

@@ -232,7 +232,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Torque 0 and disable both drives; the cycle stops."""
-        self.on_error(state)
+        self._halt()
         self.counters.state = 'inactive (torque 0, drives disabled)'
         return super().on_deactivate(state)
 
@@ -249,15 +249,21 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._halt()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _halt(self) -> None:
         self.running = False
         self._stop_cycle()
         self.hardware.halt()
-        return TransitionCallbackReturn.SUCCESS
 
-    def _stop_cycle(self) -> None:
+    def _stop_timer(self) -> None:
         if self._cycle_timer is not None:
             self._cycle_timer.cancel()
             self._cycle_timer = None
+
+    def _stop_cycle(self) -> None:
+        self._stop_timer()
         self.hardware.stop_cycle()
         if self.settings.chain and self.intra_process is not None:
             self.intra_process.inline_off()
@@ -276,30 +282,25 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         if not self.guard.sample_ok():
             return self.foreign_writer()
         reason, t_ns, u = self.check_command(data)
-        drop = self.run.command(reason, t_ns, u)
-        if drop:
-            self.reject(m.TOPIC_FORCE_CMD, drop, t_ns)
-        else:
-            self.count(m.TOPIC_FORCE_CMD)
+        self._tally(m.TOPIC_FORCE_CMD, self.run.command(reason, t_ns, u), t_ns)
         self.run.after_command(reason, t_ns)
 
     def _on_ref(self, data: bytes) -> None:
         reason, t_ns, values = m.REFERENCE.decode(data)
-        self.hardware.submit_reference(reason, values[0] if reason is None else None)
-        if reason == 'non_finite':
-            self.run.check_faults()
-        if reason:
-            self.reject(m.TOPIC_REFERENCE, reason, t_ns)
+        self._tally(m.TOPIC_REFERENCE, self.run.reference(reason, values), t_ns)
+
+    def _tally(self, topic: str, drop: Optional[str], t_ns: Optional[int]) -> None:
+        """Count a message as taken, or as dropped for ``drop`` (logged)."""
+        if drop:
+            self.reject(topic, drop, t_ns)
         else:
-            self.count(m.TOPIC_REFERENCE)
+            self.count(topic)
 
     def _on_estop_topic(self, msg: Bool) -> None:
-        self.hardware.set_estop_input(bool(msg.data), 'topic ' + TOPIC_ESTOP)
-        self.run.check_faults()
+        self.run.estop(bool(msg.data), 'topic ' + TOPIC_ESTOP)
 
     def _on_estop_service(self, request, response):
-        self.hardware.estop('service')
-        self.run.check_faults()
+        self.run.estop(True, 'service', latch=True)
         response.success = True
         response.message = 'e-stop latched: torque zero, quick stop; call /hfd/reset to clear'
         return response
@@ -397,7 +398,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         """Torque 0, drives disabled, bus closed (also after SIGINT/SIGTERM), then destroy."""
         try:
             self.running = False
-            self._stop_cycle()
+            self._stop_timer()
             self.hardware.shutdown()
             text = self.run.stopped_text(not (self.finished.done() or self.context.ok()))
             if self.context.ok():

@@ -180,3 +180,13 @@ def test_stop_text_says_what_went_out_last(lockstep_run):
     assert run.stopped_text(True) == ('stopped by a signal (SIGINT/SIGTERM): target torque 0 0 '
                                       'per mille, controlwords 0x0000 0x0000, bus closed')
     assert run.stopped_text(False).startswith('stopped: target torque 0 0 per mille')
+
+
+def test_the_estop_and_a_non_finite_reference_latch_their_faults(lockstep_run):
+    run, port, drives = lockstep_run
+    assert run.reference('non_finite', (math.nan,)) == 'non_finite'
+    assert 'NON_FINITE' in port.faults[-1]
+    run.estop(True, 'topic /hfd/estop')
+    assert 'ESTOP' in port.faults[-1] and 'NON_FINITE' in port.faults[-1]
+    assert run.reference(None, (0.0,)) is None     # a valid reference is taken, no change
+    assert len(port.faults) == 2
