@@ -334,15 +334,20 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
     def publish_sample(self, fb) -> None:
         self.k = fb.k if fb is not None else self.driver.k
         t_ns = self.k * self.dt_ns
+        self._send(self.publish_clock, t_ns)
+        if fb is not None:
+            self._send(self._pub_js.publish, m.JOINT_STATES.encode(t_ns, *fb.position_m,
+                                                                   *fb.velocity_m_s))
+        self.run.published_at = time.monotonic()
+
+    def _send(self, publish, msg) -> None:
+        """``publish(msg)``; dropped when a signal shut the context down meanwhile (a queued
+        cycle or diagnostics tick after SIGINT/SIGTERM)."""
         try:
-            self.publish_clock(t_ns)
-            if fb is not None:
-                self._pub_js.publish(m.JOINT_STATES.encode(t_ns, *fb.position_m,
-                                                           *fb.velocity_m_s))
-        except Exception:  # noqa: BLE001 - a signal shut the context down under a queued cycle
+            publish(msg)
+        except Exception:  # noqa: BLE001 - the context went down between check and publish
             if self.context.ok():
                 raise
-        self.run.published_at = time.monotonic()
 
     def step_chain(self) -> None:
         self.intra_process.run_inline()
@@ -378,7 +383,8 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
                 st.level, st.message = DiagnosticStatus.ERROR, message
             st.values += [KeyValue(key=k, value=str(val)) for k, val in
                           self.owner_diagnostics() + self.hardware.status_values()]
-            self._diag_pub.publish(diagnostic_array([st], self.get_clock().now().to_msg()))
+            self._send(self._diag_pub.publish,
+                       diagnostic_array([st], self.get_clock().now().to_msg()))
 
     def publish_cycle_diagnostics(self) -> None:
         """The cycle's window on /diagnostics and /hfd/diagnostics, as controller_manager
@@ -391,8 +397,8 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
                 hardware_id='cia402', message=message,
                 values=[KeyValue(key=k, value=v) for k, v in values])],
                 self.get_clock().now().to_msg())
-            self._ros_diag_pub.publish(array)
-            self._diag_pub.publish(array)
+            self._send(self._ros_diag_pub.publish, array)
+            self._send(self._diag_pub.publish, array)
 
     def destroy_node(self) -> None:
         """Torque 0, drives disabled, bus closed (also after SIGINT/SIGTERM), then destroy."""
