@@ -148,6 +148,8 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
 
     PARAMS = TimeOwnerNode.PARAMS + DRIVER_PARAMS
     WATCHDOG_PERIOD_S = 0.01
+    #: the run's rules (a bench subclasses it to time the cycle)
+    RUN = DriverRun
 
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
         super().__init__('cia402_driver', loop=loop, **kwargs)
@@ -161,7 +163,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self.rate_hz = float(self.scenario.rate_hz)
         self.hardware = Cia402Hardware(self.config, self.rate_hz, s.interface, s.channel,
                                        s.realtime)
-        self.run = DriverRun(self.hardware, s, self.n_steps, self.dt_ns, port=self)
+        self.run = self.RUN(self.hardware, s, self.n_steps, self.dt_ns, port=self)
         self.driver, self.supervisor = self.hardware.driver, self.hardware.supervisor
         self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref, m.SAMPLED_QOS,
                                  raw=True)

@@ -78,6 +78,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     from hfd_control.core.simulation import build_loop
     from hfd_control.nodes import messages as m
     from hfd_control.nodes.allocator import AllocatorNode
+    from hfd_control.cia402.driver_run import DriverRun
     from hfd_control.nodes.cia402_driver import Cia402DriverNode
     from hfd_control.nodes.controller import ControllerNode
     from hfd_control.nodes.saturation import SaturationNode
@@ -93,8 +94,31 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     n = sc.n_steps
     dt_ns = m.dt_to_ns(sc.dt)
 
+    class SoakRun(DriverRun):
+        """The driver's run with time stamps taken in its cycle (on the cycle thread)."""
+
+        def cycle(self):
+            d = self.port
+            d.t_cycle.append(time.perf_counter())
+            if d.running and self.command_late():
+                d.late += 1
+            super().cycle()
+
+        # cycle 'chain': read -> update (the cycle's start) ... write (the command is late
+        # when the chain did not answer the sample just read before the write)
+        def cycle_update(self, periods=1):
+            self.port.t_cycle.append(time.perf_counter())
+            super().cycle_update(periods)
+
+        def cycle_write(self):
+            if self.port.running and self.command_late():
+                self.port.late += 1
+            super().cycle_write()
+
     class SoakDriver(Cia402DriverNode):
         """The driver node with time stamps taken in its own callbacks."""
+
+        RUN = SoakRun
 
         def __init__(self, **kw):
             self.t_cycle = array('d')
@@ -103,27 +127,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             self.late = 0
             super().__init__(**kw)
 
-        def _cycle(self):
-            self.t_cycle.append(time.perf_counter())
-            last_ns = self.command_gate.last_ns
-            if self.running and (last_ns is None or last_ns < self.k * self.dt_ns):
-                self.late += 1
-            super()._cycle()
-
-        # cycle 'chain': read -> update (the cycle's start) ... write (the command is late
-        # when the chain did not answer the sample just read before the write)
-        def _cycle_update(self, periods=1):
-            self.t_cycle.append(time.perf_counter())
-            super()._cycle_update(periods)
-
-        def _cycle_write(self):
-            last_ns = self.command_gate.last_ns
-            if self.running and (last_ns is None or last_ns < self.k * self.dt_ns):
-                self.late += 1
-            super()._cycle_write()
-
-        def _publish(self, fb):
-            super()._publish(fb)
+        def publish_sample(self, fb):
+            super().publish_sample(fb)
             if 0 <= self.k <= n:
                 self.t_pub[self.k] = time.perf_counter()
 
