@@ -9,7 +9,8 @@ checks can and cannot see (docs/faults_and_security.md, "Threat model"):
   subscription has exactly one matched publisher (``get_publisher_count()``, 0.2 µs); DDS
   matches a writer before it delivers its first sample, so a sample of a second writer is seen
   with a count of 2 and refused. The identity of the one writer (its node name) is checked at
-  start and on every watchdog tick (≤ 50 ms): a writer that *replaces* the expected one after
+  start and on the watchdog ticks, at least every 50 ms (:data:`WRITER_RECHECK_S`; at once
+  when the matched writer count changes): a writer that *replaces* the expected one after
   it left is caught there, not per sample — only message authentication
   (:mod:`hfd_control.nodes.auth`) proves each sample's origin;
 * **a reset caller** that is not a configured operator: a reset is refused while any node other
