@@ -620,6 +620,8 @@ class OptimalAllocator:
             return
         if self._id_pending is not None:
             return                                  # one identification in flight at a time
+        if self._count < self._win:                 # a view of the buffer: the worker's own
+            args = (d.copy(),) + args[1:]
         if self.fit_mode == FitMode.INLINE:
             job = _Done(self._identification(*args))
         else:
