@@ -21,7 +21,8 @@ from typing import Any, Dict, List, Optional, Tuple
 
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
-from hfd_control.core.choices import (ALLOCATORS, CONTROLLER_CHOICES, Backend, ForecastKind,
+from hfd_control.core.choices import (ALLOCATORS, CONTROLLER_CHOICES, Backend, BoundMethod,
+                                     ForecastKind,
                                       Handoff, PlantKind)
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
@@ -111,6 +112,10 @@ def main(argv=None) -> int:
                     help="override the scenario's noise seed (integer >= 0)")
     ap.add_argument('--force-limit', type=float, metavar='N',
                     help='symmetric force limit [N] for the saturation handler (> 0)')
+    ap.add_argument('--bound', choices=BoundMethod.values(),
+                    help='with --force-limit and allocator optimal: hold the low-passed bound in '
+                    'the saturation handler (handler, the default) or in the allocator\'s own '
+                    'receding-horizon QP (qp); overrides saturation.bound')
     ap.add_argument('--json', action='store_true', help='print JSON (one object per run)')
     ap.add_argument('--backend', choices=Backend.values(), default=Backend.OFFLINE.value,
                     help='offline core loop, or the ROS 2 node graph (lock-step)')
@@ -185,6 +190,9 @@ def main(argv=None) -> int:
                 if args.controller:
                     from hfd_control.core.nominal_ch2 import with_controller
                     sc = with_controller(sc, args.controller)
+                if args.bound:
+                    sc = sc.replace(saturation=dataclasses.replace(sc.saturation,
+                                                                   bound=args.bound))
                 if args.forecast:
                     sc = sc.replace(optimal=dataclasses.replace(sc.optimal,
                                                                 forecast=args.forecast))

@@ -13,6 +13,7 @@ validation, and its message lists the allowed values from the table::
   correct them);
 * :class:`ForecastKind` — ``allocator.optimal.forecast`` (:mod:`.optimal`);
 * :class:`SaturationObjective` — ``saturation.objective`` (:mod:`.saturation`);
+* :class:`BoundMethod` — ``saturation.bound``, ``--bound`` (:mod:`.optimal_bound`);
 * :class:`FeedforwardKind`, :class:`FeedbackKind`, :class:`GainSet` — ``controller.feedforward``,
   ``controller.feedback``, ``controller.gains`` (thesis Ch. 2, :mod:`.nominal_ch2`);
   :data:`CONTROLLER_CHOICES` the ``--controller`` / ``controller`` parameter values (the PID or a
@@ -72,6 +73,13 @@ class SaturationObjective(Choice):
 
     BOUND = 'bound'        # the heat of the correction N δ only
     ENERGY = 'energy'      # the heat of the whole low-passed force
+
+
+class BoundMethod(Choice):
+    """Where the low-passed force bound is held (``saturation.bound``)."""
+
+    HANDLER = 'handler'    # the saturation handler's correction (:mod:`.saturation`, thesis §3.3.3)
+    QP = 'qp'              # the optimal allocator's own receding-horizon QP (:mod:`.optimal_bound`)
 
 
 class FeedforwardKind(Choice):

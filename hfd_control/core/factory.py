@@ -31,7 +31,7 @@ import numpy as np
 
 from .allocator_design import PbDesignResult, discrete_pb_blocks
 from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
-from .choices import ForecastKind
+from .choices import BoundMethod, ForecastKind
 from .disturbance import disturbance_sequence
 from .errors import ConfigError
 from .filters import lowpass_block
@@ -99,6 +99,29 @@ def build_null_map(sc, model: TwoMassPlant) -> DiscreteStateSpace:
     return zero_map(sc.dt)
 
 
+def bound_in_allocator(sc) -> bool:
+    """The low-passed force bound is held by the optimal allocator's own QP
+    (``saturation.bound: qp``, :mod:`.optimal_bound`), not by the saturation handler."""
+    return sc.saturation.force_limit is not None and sc.saturation.bound == BoundMethod.QP
+
+
+def handler_force_limit(sc) -> Optional[float]:
+    """The low-passed force limit the saturation handler holds [N] (None: none, or the
+    allocator holds it)."""
+    return None if bound_in_allocator(sc) else sc.saturation.force_limit
+
+
+def _bounded(sc, alloc: OptimalAllocator, null: DiscreteStateSpace):
+    """``alloc`` with the force bound in its own optimisation where ``sc`` asks for it."""
+    if not bound_in_allocator(sc):
+        return alloc
+    from .optimal_bound import BoundedOptimalAllocator
+    cfg = sc.saturation
+    return BoundedOptimalAllocator(alloc, null, cfg.force_limit, cfg.raw_limit, cfg.lowpass_hz,
+                                   cfg.horizon_s, cfg.solve_period_s, cfg.margin,
+                                   R_diag=np.diag(sc.motors.R))
+
+
 def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] = None,
                     check: bool = True) -> Tuple[Allocator, Optional[PbDesignResult]]:
     """``(allocator, design)`` for ``sc.allocator`` around the null-space map ``null`` (default
@@ -112,10 +135,9 @@ def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] 
         null = build_null_map(sc, model)
     if sc.allocator == 'optimal' and sc.optimal.forecast == ForecastKind.AGNOSTIC:
         # reads nothing of sc.controller / sc.nominal: the controller is identified from data
-        return OptimalAllocator.agnostic(null, sc.motors.R, model.model, planned_reference(sc),
-                                         sc.optimal,
-                                         model_recovery=sc.saturation.force_limit is not None
-                                         ), None
+        return _bounded(sc, OptimalAllocator.agnostic(
+            null, sc.motors.R, model.model, planned_reference(sc), sc.optimal,
+            model_recovery=sc.saturation.force_limit is not None), null), None
     if sc.allocator == 'optimal':
         if not sc.nominal.is_thesis_ch3:
             raise ConfigError(
@@ -125,9 +147,9 @@ def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] 
                 f'{sc.nominal.feedforward!r}, feedback {sc.nominal.feedback!r}; use controller '
                 'feedforward: rb, feedback: pid, or allocator.optimal.forecast: agnostic')
         ctrl = NominalController(sc.plant, sc.controller, sc.dt)
-        return OptimalAllocator(null, sc.motors.R, NominalLoop.build(model.model, ctrl),
-                                planned_reference(sc), sc.optimal,
-                                model_recovery=sc.saturation.force_limit is not None), None
+        return _bounded(sc, OptimalAllocator(
+            null, sc.motors.R, NominalLoop.build(model.model, ctrl), planned_reference(sc),
+            sc.optimal, model_recovery=sc.saturation.force_limit is not None), null), None
     if sc.allocator == 'none':
         return NoAllocator(), None
     if sc.allocator == 'smb':
@@ -167,7 +189,7 @@ def calibration_scenario(sc):
 def calibrate(sc) -> Optional[Calibration]:
     """Run ``sc``'s calibration (an offline run of :func:`calibration_scenario`, ~1 s at
     10 kHz); None without a force limit (nothing to fit)."""
-    if sc.saturation.force_limit is None:
+    if handler_force_limit(sc) is None:
         return None
     from .simulation import run_loop
     cal = calibration_scenario(sc)
@@ -183,10 +205,10 @@ def build_saturation(sc, null: DiscreteStateSpace,
     raw = dict(raw_limits=cfg.raw_limit,
                feedforward=NominalController(sc.plant, sc.controller, sc.dt).feedforward(
                    planned_reference(sc, extra=1)) if cfg.raw_limit is not None else None)
-    if sc.allocator == 'optimal' and cfg.force_limit is None:
+    if sc.allocator == 'optimal' and handler_force_limit(sc) is None:
         # it sees v̂ and feeds its null-space state back (v = −K x + ...): model its reaction
         raw['feedback_gain'] = null_space_lq(null, sc.motors.R, sc.optimal.epsilon)[0]
-    if cfg.force_limit is None:
+    if handler_force_limit(sc) is None:          # no bound, or the allocator holds it
         return SaturationHandler(null, **raw)
     if calibration is None or calibration.key != repr(calibration_scenario(sc)):
         raise ConfigError(

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
 
 from .allocator_design import PbDesign
-from .choices import NULL_SPACE_ALLOCATORS, AllocatorKind, SaturationObjective
+from .choices import NULL_SPACE_ALLOCATORS, AllocatorKind, BoundMethod, SaturationObjective
 from .disturbance import DisturbanceConfig, Harmonic
 from .errors import ConfigError
 from .excitation import ExcitationConfig
@@ -64,12 +64,17 @@ class SaturationConfig:
     # the Roh'lix nut carries without slip (thesis §2.3.1); 1000 N for the linear motor is an
     # assumption of ours (the thesis gives no figure for the IL18-100A3): set your drive's own.
     raw_limit: Optional[Tuple[float, float]] = (444.0, 1000.0)
+    #: where the low-passed bound is held: 'handler' (the saturation handler) or 'qp' (inside
+    #: the optimal allocator's own optimisation, core.optimal_bound); a BoundMethod
+    bound: str = 'handler'
 
     def __repr__(self) -> str:
         # raw_limit came with issue 9; None (the thesis conditions, and every older bag) is left
         # out so that the scenario_repr of bags recorded before it still matches
+        # (bound came with issue 19: its default is left out for the same reason)
         shown = [f.name for f in dataclasses.fields(self)
-                 if not (f.name == 'raw_limit' and self.raw_limit is None)]
+                 if not (f.name == 'raw_limit' and self.raw_limit is None)
+                 and not (f.name == 'bound' and self.bound == 'handler')]
         return 'SaturationConfig(' + ', '.join(f'{n}={getattr(self, n)!r}' for n in shown) + ')'
 
     def __post_init__(self):
@@ -93,6 +98,7 @@ class SaturationConfig:
         # the plain string (a member passed in would change the repr that bags compare)
         object.__setattr__(self, 'objective',
                            SaturationObjective.check(self.objective, 'saturation.objective'))
+        object.__setattr__(self, 'bound', BoundMethod.check(self.bound, 'saturation.bound'))
         if self.raw_limit is not None and not (
                 len(self.raw_limit) == 2
                 and all(isinstance(x, float) and math.isfinite(x) and x > self.margin
@@ -147,6 +153,13 @@ class Scenario:
                 'move force into, and the SMB allocator integrates the applied forces (eq. '
                 '1.15), so it would wind up against the correction; use allocator pb or '
                 'optimal, or force_limit_N: null')
+        if self.saturation.force_limit is not None and \
+                self.saturation.bound == BoundMethod.QP and \
+                self.allocator != AllocatorKind.OPTIMAL:
+            raise ConfigError(
+                'saturation.bound qp holds the force limit inside the optimal allocator\'s own '
+                f'optimisation and needs allocator optimal, got allocator {self.allocator!r}; '
+                'use allocator optimal, or saturation.bound handler')
         raw = self.saturation.raw_limit
         if self.excitation is not None and raw is not None:
             over = [i for i in range(2) if self.excitation.amplitude[i] >= raw[i]]
@@ -225,7 +238,7 @@ _SAT = {'force_limit_N': ('force_limit', 1.0), 'lowpass_hz': ('lowpass_hz', 1.0)
         'horizon_s': ('horizon_s', 1.0), 'solve_period_s': ('solve_period_s', 1.0),
         'margin_N': ('margin', 1.0), 'objective': ('objective', str),
         'calibration_seed_offset': ('calibration_seed_offset', None),
-        'raw_limit_N': ('raw_limit', 'pair')}
+        'raw_limit_N': ('raw_limit', 'pair'), 'bound': ('bound', str)}
 _OPT = {'epsilon': ('epsilon', 1.0), 'window_s': ('window_s', 1.0),
         'reidentify_s': ('reidentify_s', 1.0), 'max_harmonics': ('max_harmonics', None),
         'peak_ratio': ('peak_ratio', 1.0), 'max_frequency_hz': ('max_frequency_hz', 1.0),

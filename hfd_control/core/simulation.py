@@ -184,6 +184,8 @@ def allocator_counters(alloc) -> Dict[str, object]:
     if getattr(alloc, 'layout', None) is not None:      # forecast agnostic
         out['controller_switches'] = int(alloc.controller_switches)
         out['late_fits'] = int(alloc.late_fits)
+    if hasattr(alloc, 'counters'):                       # the bound in its own QP
+        out.update(alloc.counters())
     return out
 
 

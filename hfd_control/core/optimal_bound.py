@@ -1,0 +1,375 @@
+"""The low-passed force bound inside the optimal allocator: a receding-horizon QP on ``v``.
+
+``saturation.bound: qp`` with ``allocator.kind: optimal`` and a ``force_limit_N``. The optimal
+allocator (:mod:`.optimal`) is an LQ in ``v`` with ``u0`` exogenous; its certainty-equivalent
+plan ``v_LQ = −K x_n − G⁻¹B_nᵀ b̂`` minimises the forecast heat ``J(v) = Σ uᵀRu + ε v²``. This
+module adds to it a correction ``c`` (``v = v_LQ + c``; the LQ's own state follows ``v_LQ``, its
+model recovery, so the correction is this module's alone). ``J`` is quadratic in ``v`` and its
+gradient at ``v_LQ`` is zero for the LQ's own forecast, so
+
+.. math:: J(v_{LQ} + c) = J(v_{LQ}) + \sum_j (C_n x_c[j])^T R\, (C_n x_c[j]) + O(\varepsilon),
+
+``x_c`` the state of ``N`` driven by the corrections: the energy-optimal correction under the
+bound is the one of least own heat that keeps the forecast forces inside the limits. Each sample
+this module solves
+
+.. math:: \min_\theta\ \theta^T W \theta + 2\theta^T M x_c
+          \quad\text{s.t.}\quad |F(\hat u)[k+j] + \Gamma_F\theta| \le U - m\ \text{(soft)},\
+          |\hat u[k+j] + \Gamma_u\theta| \le U_{raw}\ \text{(hard)},
+
+``θ`` the held moves of ``c`` (lengths ``L_b``, :meth:`~.saturation.RecedingHorizon.from_seconds`),
+``û`` the forecast forces at the grid points ``k + j`` of the horizon (the LQ's plan plus the
+free response of ``x_c``), ``F`` the 16 Hz Butterworth whose output is bounded (the same discrete
+filter the metrics apply), ``m`` the margin, ``W, M`` the heat of the moves over three horizons
+(until their response has decayed). The low-passed rows are soft (DAQP's soft constraints: each
+excess costs ``1/rho_soft`` per N², so a forecast that no null-space input can keep under the
+bound is violated by the least amount in that sense); such solves are counted
+(``bound_infeasible_samples``, the largest excess in ``bound_max_excess_N``). The raw rows are
+hard; if they cannot be met either, they are softened too for that solve and counted
+(``bound_raw_infeasible_samples``). On the machine the raw limits stay hard through the
+saturation handler's governor and clamp, which run unchanged after this allocator. The first
+move is applied and the problem is solved again at the next sample.
+
+**Forecast.** State ``s = [x_n, ξ, x_F, x_c]``: the LQ's null-space state, its exogenous state
+(nominal loop and disturbance model, as its LQ preview uses it), the low-pass state of the
+applied forces and the correction's state (this module's copies, advanced with the applied ``u``
+and ``v̂``). With ``w[m] = (r[m], c_ref[m+1])`` the planned reference and its preview,
+``s[m+1] = A_s s[m] + B_s w[m]``, ``y[m] = C_s s[m] + D_s w[m]``, ``y = (F u1, F u2, u1, u2)``.
+The reference's part is time varying; it is carried by one reference run ``s_ref`` of the same
+dynamics started from zero and kept ``H`` samples ahead, so that ``y[k+j] = C_s A_s^j (s[k] −
+s_ref[k]) + y_ref[k+j]`` exactly. It restarts when the allocator switches to a newly identified
+controller. ``Γ, W, M`` are constant; a solve is the forecast (one product), a check (no solve
+while the forecast is inside every limit: ``c = 0`` is then optimal) and one DAQP solve
+(dual active set, warm-started from the last solution; daqp in requirements.txt). OSQP 1.1.3 was
+tried first on the same problem with an exact-penalty slack: it stopped at its iteration limit
+(4000) on most solves, median 31 ms.
+"""
+from __future__ import annotations
+
+from typing import Optional, Tuple
+
+import daqp
+import numpy as np
+
+from .errors import ConfigError
+from .filters import lowpass_block
+from .lti import DiscreteStateSpace
+from .optimal import OptimalAllocator
+from .saturation import RecedingHorizon, diag2
+
+#: penalty per N of the largest bound excess, relative to the correction's heat
+#: ``Σ (L_b/H) θ_b²`` (an exact penalty: above the constraints' multipliers)
+import os
+RHO_SOFT = float(os.environ.get('QPB_RHO', 1e-8))
+SOFT = 8
+#: the raw limits' slack costs this much more than the bound's: the raw limit wins
+RAW_PRIORITY = 1e3
+#: the correction's heat is counted over this many horizons (its response has decayed by then)
+COST_SPAN = 3
+#: [N] a solve whose least excess is above this is counted as infeasible
+EXCESS_TOL_N = 0.01
+
+
+class BoundedOptimalAllocator:
+    """The optimal allocator with the low-passed force bound in its own optimisation.
+
+    Wraps an :class:`~.optimal.OptimalAllocator` (built without model recovery: its LQ state
+    follows the applied ``v̂``) and adds to its ``v[k]`` the first move of the QP above. Every
+    other attribute (counters, fit mode, identified harmonics) is the wrapped allocator's.
+    """
+
+    def __init__(self, inner: OptimalAllocator, null: DiscreteStateSpace, limit: float,
+                 raw_limits: Optional[Tuple[float, float]], lowpass_hz: float = 16.0,
+                 horizon_s: float = 0.04, period_s: float = 1e-3, margin: float = 1.5,
+                 resolve_every: int = 1, R_diag=(1.0, 1.0)):
+        if not inner.model_recovery:
+            raise ConfigError('the bounded optimal allocator needs an LQ whose state follows '
+                              'its own v (model_recovery True): the correction is its own')
+        if not (np.isfinite(limit) and limit > margin >= 0):
+            raise ConfigError(f'saturation.force_limit_N must be > margin_N ({margin} N), '
+                              f'got {limit!r}')
+        self.inner = inner
+        self.limit = float(limit)
+        self.raw_limits = None if raw_limits is None else np.asarray(raw_limits, float)
+        dt = null.dt
+        hz = RecedingHorizon.from_seconds(dt, horizon_s, period_s, margin)
+        self.blocks = np.asarray(hz.blocks, dtype=int)
+        H = self.H = int(self.blocks.sum())
+        step = max(1, int(round(period_s / dt)))
+        self.grid = np.arange(1, H + 1, step) if step > 1 else np.arange(1, H + 1)
+        if self.grid[-1] != H:
+            self.grid = np.append(self.grid, H)
+        self.margin = float(margin)
+        self.resolve_every = max(1, int(resolve_every))
+        # the low-pass F on both channels; A_c, B_n, C_n of the LQ
+        self.F = diag2(lowpass_block(lowpass_hz, dt))
+        self._Cn = null.C
+        self._nn = null.n_states
+        self._R = np.asarray(R_diag, dtype=float)
+        self._Gamma = self._delta_response()
+        self._setup_qp()
+        self._design_key = None
+        self._loop_key = None
+        self.reset()
+
+    # -- design -------------------------------------------------------------------------------
+    def _delta_response(self) -> np.ndarray:
+        """``Γ``: the outputs ``(F u1, F u2, u1, u2)`` at the grid points per unit held move of
+        the correction ``c`` (open loop through ``N``: the LQ does not see it), rows
+        output-major; and the correction's heat ``θᵀWθ + 2 θᵀ M x_c`` over the horizon and the
+        decay after it (``x_c`` the state of ``N`` driven by the corrections so far)."""
+        inner, F = self.inner, self.F
+        nn, nF = self._nn, F.n_states
+        An, Bn, Cn = inner._An, inner._Bn, self._Cn
+        A = np.zeros((nn + nF, nn + nF))
+        A[:nn, :nn] = An
+        A[nn:, :nn] = F.B @ Cn
+        A[nn:, nn:] = F.A
+        C = np.vstack([np.hstack([F.D @ Cn, F.C]), np.hstack([Cn, np.zeros((2, nF))])])
+        B = np.concatenate([Bn, np.zeros(nF)])
+        J, nb = len(self.grid), len(self.blocks)
+        edges = np.concatenate([[0], np.cumsum(self.blocks)])
+        G = np.zeros((4 * J, nb))
+        want = {int(j): i for i, j in enumerate(self.grid)}
+        L = COST_SPAN * self.H                     # heat counted until the response has decayed
+        U = np.zeros((L, 2, nb))                   # Δu[k+j] per unit move, j = 0..L−1
+        for b in range(nb):
+            x = np.zeros(nn + nF)
+            for j in range(L):
+                y = C @ x
+                U[j, :, b] = y[2:]
+                if j in want:
+                    G[want[j]::J, b] = y
+                x = A @ x + B * (1.0 if edges[b] <= j < edges[b + 1] else 0.0)
+        # free response of x_c: Δu[k+j] = C_n A_n^j x_c
+        Fc = np.zeros((L, 2, nn))
+        Aj = np.eye(nn)
+        for j in range(L):
+            Fc[j] = Cn @ Aj
+            Aj = An @ Aj
+        Rd = self._R
+        W = np.einsum('jib,ji,jic->bc', U, np.broadcast_to(Rd, (L, 2)), U)
+        M = np.einsum('jib,ji,jic->bc', U, np.broadcast_to(Rd, (L, 2)), Fc)
+        scale = float(np.max(np.diag(W)))
+        self._W, self._Mc = W / scale, M / scale
+        return G
+
+    def _setup_qp(self) -> None:
+        J, nb = len(self.grid), len(self.blocks)
+        self._Hq = 2 * self._W
+        self._fq = np.zeros(nb)
+        self._Aq = self._Gamma                      # rows: F u1, F u2, u1, u2 at the grid
+        n = 4 * J
+        self._bu = np.empty(n)
+        self._bl = np.empty(n)
+        # the low-passed rows soft (their excess costs 1/rho_soft per N²), the raw rows hard
+        self._sense = np.zeros(n, dtype=np.int32)
+        self._sense[:2 * J] = SOFT
+        self._sense_all_soft = np.full(n, SOFT, dtype=np.int32)
+        self._J = J
+        self._lp_hi = self.limit - self.margin
+        self._raw = (np.repeat(self.raw_limits, J) if self.raw_limits is not None
+                     else np.full(2 * J, 1e12))
+        self._x = np.zeros(nb)
+
+    def _design(self) -> None:
+        """The forecast maps for the allocator's current loop and disturbance model."""
+        inner, F = self.inner, self.F
+        loop, dm = inner.loop, inner.dmodel
+        nn, nl, nd, nF = self._nn, loop.n, dm.n, F.n_states
+        ne = nl + nd
+        A_e = np.zeros((ne, ne))
+        A_e[:nl, :nl] = loop.A
+        A_e[:nl, nl:] = np.outer(loop.B_d, dm.C)
+        A_e[nl:, nl:] = dm.A
+        S = inner._S                                # b̂ = S ξ + c (this model's Stein sum)
+        B_re = np.vstack([loop.B_r, np.zeros((nd, 3))])
+        C_e = np.hstack([loop.C, np.zeros((2, nd))])
+        g, Bn = inner._g, inner._Bn
+        ns = nn + ne + nF + nn                     # ..., x_c (the correction's N state)
+        A = np.zeros((ns, ns))
+        xc = slice(nn + ne + nF, ns)
+        A[xc, xc] = inner._An
+        A[nn + ne:nn + ne + nF, xc] = F.B @ self._Cn
+        A[:nn, :nn] = inner.Ac
+        A[:nn, nn:nn + ne] = -np.outer(Bn, g @ S @ A_e)
+        A[nn:nn + ne, nn:nn + ne] = A_e
+        xf = slice(nn + ne, nn + ne + nF)
+        A[xf, :nn] = F.B @ self._Cn
+        A[xf, nn:nn + ne] = F.B @ C_e
+        A[xf, xf] = F.A
+        C = np.zeros((4, ns))
+        C[:2, :nn] = F.D @ self._Cn
+        C[:2, nn:nn + ne] = F.D @ C_e
+        C[:2, xf] = F.C
+        C[:2, xc] = F.D @ self._Cn
+        C[2:, :nn] = self._Cn
+        C[2:, nn:nn + ne] = C_e
+        C[2:, xc] = self._Cn
+        sys_ = DiscreteStateSpace(A, np.zeros((ns, 1)), C, np.zeros((4, 1)), inner.dt)
+        self._Phi = sys_.free_response(self.grid)   # (4J, ns), output-major
+        self._ns, self._ne, self._nl, self._nd = ns, ne, nl, nd
+        self._design_key = (id(loop), id(dm), id(S))
+        # the reference run's states (x_n, the loop, x_F) within s: they move with nd
+        self._keep = np.r_[0:nn + nl, nn + ne:nn + ne + nF]
+        if self._loop_key != id(loop):
+            self._restart_reference(loop, A, C, S, B_re, g, Bn)
+
+    def _restart_reference(self, loop, A, C, S, B_re, g, Bn) -> None:
+        """Reference run of the loop's dynamics from zero at the current sample, ``H`` ahead
+        (states without the disturbance model's, which the reference does not drive)."""
+        nn, nl, nF, ne = self._nn, self._nl, self.F.n_states, self._ne
+        keep = self._keep
+        Ar = A[np.ix_(keep, keep)]
+        Cr = C[:, keep]
+        nr = len(keep)
+        nw = 3 + nn
+        Br = np.zeros((nr, nw))
+        Br[:nn, :3] = -np.outer(Bn, g @ S[:, :nl] @ B_re[:nl])   # −B_n G⁻¹B_nᵀ S B_r r
+        Br[:nn, 3:] = -np.outer(Bn, g)                          # −B_n G⁻¹B_nᵀ c[m+1]
+        Br[nn:nn + nl, :3] = loop.B_r
+        F = self.F
+        Br[nn + nl:, :3] = F.B @ loop.D_r
+        Dr = np.zeros((4, nw))
+        Dr[:2, :3] = F.D @ loop.D_r
+        Dr[2:, :3] = loop.D_r
+        self._Mr = np.block([[Ar, Br], [Cr, Dr]])
+        self._nr = nr
+        Hb = self.H + 1
+        self._sbuf = np.zeros((Hb, nr))
+        self._ybuf = np.zeros((Hb, 4))
+        k = self._k
+        s = np.zeros(nr)
+        for m in range(k, k + Hb):
+            self._sbuf[m % Hb] = s
+            s = self._ref_step(m, s)
+        self._s_lead = s                           # s_ref[k + H + 1]
+        self._loop_key = id(loop)
+
+    def _ref_step(self, m: int, s: np.ndarray) -> np.ndarray:
+        """``y_ref[m]`` into the ring buffer; returns ``s_ref[m + 1]``."""
+        E = self.inner._E
+        w = E[m if m < len(E) else len(E) - 1]
+        out = self._Mr @ np.concatenate([s, w])
+        self._ybuf[m % (self.H + 1)] = out[self._nr:]
+        return out[:self._nr]
+
+    # -- per sample ---------------------------------------------------------------------------
+    def output(self, z=None) -> float:
+        inner = self.inner
+        v = inner.output(z)
+        k = self._k
+        if (id(inner.loop), id(inner.dmodel), id(inner._S)) != self._design_key:
+            self._design()
+        if self._count % self.resolve_every == 0:
+            self._delta = self._solve(k)
+        self._count += 1
+        self._vlq = v
+        self._v = v + self._delta
+        return self._v
+
+    def _state(self) -> np.ndarray:
+        inner = self.inner
+        X = inner._X
+        nn, nl = self._nn, self._nl
+        s = np.empty(self._ns)
+        s[:nn] = X[:nn]
+        s[nn:nn + 4] = np.asarray(inner._z) - X[nn:nn + 4]       # z − x_null
+        s[nn + 4:nn + nl] = X[nn + 4:nn + nl]                      # controller state
+        s[nn + nl:nn + self._ne] = X[inner._sd]                    # x̂_d[k|k−1]
+        s[nn + self._ne:nn + self._ne + self.F.n_states] = self.F.x
+        s[nn + self._ne + self.F.n_states:] = self._xc
+        return s
+
+    def _solve(self, k: int) -> float:
+        Hb = self.H + 1
+        s = self._state()
+        s[self._keep] -= self._sbuf[k % Hb]
+        f = self._Phi @ s + self._ybuf[(k + self.grid) % Hb].T.ravel()
+        J2 = 2 * self._J
+        fF, fu = f[:J2], f[J2:]
+        hi = self._lp_hi
+        if np.all(np.abs(fF) <= hi) and np.all(np.abs(fu) <= self._raw):
+            return 0.0                                # nothing to correct: δ = 0 is optimal
+        self.solves += 1
+        J2 = 2 * self._J
+        bu, bl = self._bu, self._bl
+        bu[:J2] = hi - fF
+        bl[:J2] = -hi - fF
+        bu[J2:] = self._raw - fu
+        bl[J2:] = -self._raw - fu
+        self._fq = 2 * (self._Mc @ self._xc)
+        x, _, flag, info = daqp.solve(self._Hq, self._fq, self._Aq, bu, bl, self._sense.copy(),
+                                      primal_start=self._x, rho_soft=RHO_SOFT)
+        self.iterations += int(info['iterations'])
+        if flag < 1:                      # the raw rows infeasible: least excess of them too
+            self.raw_infeasible += 1
+            x, _, flag, info = daqp.solve(self._Hq, self._fq, self._Aq, bu, bl,
+                                          self._sense_all_soft.copy(), rho_soft=RHO_SOFT)
+        if flag < 1 or not np.all(np.isfinite(x)):
+            self.qp_failures += 1
+            return 0.0
+        self._x = x
+        r = self._Aq @ x
+        t = float(max(0.0, np.max(r[:J2] - bu[:J2]), np.max(bl[:J2] - r[:J2])))
+        if t > EXCESS_TOL_N:
+            self.bound_infeasible += 1
+            self.bound_max_excess = max(self.bound_max_excess, t)
+        return float(x[0])
+
+    def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
+        self.inner.update(u0_1, u0_2, u1, u2, v_applied, z)
+        self.F.update((u1, u2))
+        # the correction's N state: everything applied beyond the LQ's own v (ours, the governor's)
+        self._xc = self.inner._An @ self._xc + self.inner._Bn * (v_applied - self._vlq)
+        k = self._k
+        Hb = self.H + 1
+        # the reference run one sample on: s_ref[k + H + 1] into the buffer, y_ref[k + H + 1]
+        m = k + Hb
+        self._sbuf[m % Hb] = self._s_lead
+        self._s_lead = self._ref_step(m, self._s_lead)
+        self._k = k + 1
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.F.reset()
+        self._k = 0
+        self._count = 0
+        self._delta = 0.0
+        self._v = 0.0
+        self._vlq = 0.0
+        self._xc = np.zeros(self._nn)
+        self.solves = 0
+        self.iterations = 0
+        self.qp_failures = 0
+        self.bound_infeasible = 0
+        self.bound_max_excess = 0.0
+        self.raw_infeasible = 0
+        self._loop_key = None
+        self._design_key = None
+        self._design()
+
+    def counters(self) -> dict:
+        """The QP's counters (JSON keys of a run, ``hfd_control.core.simulation``)."""
+        return {'bound_qp_solves': int(self.solves),
+                'bound_qp_failures': int(self.qp_failures),
+                'bound_infeasible_samples': int(self.bound_infeasible),
+                'bound_max_excess_N': float(self.bound_max_excess),
+                'bound_raw_infeasible_samples': int(self.raw_infeasible)}
+
+    # -- the wrapped allocator's interface ----------------------------------------------------
+    @property
+    def kind(self):
+        return self.inner.kind
+
+    needs_state = True
+
+    @property
+    def proxy(self):
+        return self.inner.proxy
+
+    def __getattr__(self, name):
+        # counters, fit mode, identified harmonics, design: the wrapped allocator's
+        if name == 'inner':
+            raise AttributeError(name)
+        return getattr(self.inner, name)
