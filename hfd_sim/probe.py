@@ -115,6 +115,16 @@ class Probe:
                         self.allocator['controller_switches'] = values['controller_switches']
                     if 'late_fits' in values:                # forecast: agnostic
                         self.allocator['late_fits'] = values['late_fits']
+                    if 'bound_qp_solves' in values:          # saturation.bound: qp
+                        for key in ('bound_qp_solves', 'bound_qp_failures',
+                                    'bound_infeasible_samples',
+                                    'bound_raw_infeasible_samples'):
+                            self.allocator[key] = values.get(key)
+                        try:
+                            self.allocator['bound_max_excess_N'] = float(
+                                raw['bound_max_excess_N'])
+                        except (KeyError, ValueError):
+                            pass
             if st.name == 'hfd/saturation':
                 values, _ = parse_counts(st)      # malformed values are left out
                 if self.t_last is not None:

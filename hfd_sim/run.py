@@ -22,8 +22,7 @@ from typing import Any, Dict, List, Optional, Tuple
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
 from hfd_control.core.choices import (ALLOCATORS, CONTROLLER_CHOICES, Backend, BoundMethod,
-                                     ForecastKind,
-                                      Handoff, PlantKind)
+                                      ForecastKind, Handoff, PlantKind)
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
 from hfd_control.core.input_checks import check_design

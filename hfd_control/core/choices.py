@@ -78,8 +78,8 @@ class SaturationObjective(Choice):
 class BoundMethod(Choice):
     """Where the low-passed force bound is held (``saturation.bound``)."""
 
-    HANDLER = 'handler'    # the saturation handler's correction (:mod:`.saturation`, thesis §3.3.3)
-    QP = 'qp'              # the optimal allocator's own receding-horizon QP (:mod:`.optimal_bound`)
+    HANDLER = 'handler'    # the saturation handler's correction (:mod:`.saturation`, §3.3.3)
+    QP = 'qp'              # the optimal allocator's own receding-horizon QP (.optimal_bound)
 
 
 class FeedforwardKind(Choice):

@@ -205,10 +205,11 @@ def build_saturation(sc, null: DiscreteStateSpace,
     raw = dict(raw_limits=cfg.raw_limit,
                feedforward=NominalController(sc.plant, sc.controller, sc.dt).feedforward(
                    planned_reference(sc, extra=1)) if cfg.raw_limit is not None else None)
-    if sc.allocator == 'optimal' and handler_force_limit(sc) is None:
+    if sc.allocator == 'optimal' and cfg.force_limit is None:
         # it sees v̂ and feeds its null-space state back (v = −K x + ...): model its reaction
+        # (with a force limit its LQ state follows its own v: no reaction to the correction)
         raw['feedback_gain'] = null_space_lq(null, sc.motors.R, sc.optimal.epsilon)[0]
-    if handler_force_limit(sc) is None:          # no bound, or the allocator holds it
+    if handler_force_limit(sc) is None:          # no bound, or the allocator's QP holds it
         return SaturationHandler(null, **raw)
     if calibration is None or calibration.key != repr(calibration_scenario(sc)):
         raise ConfigError(

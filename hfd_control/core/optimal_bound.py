@@ -1,4 +1,4 @@
-"""The low-passed force bound inside the optimal allocator: a receding-horizon QP on ``v``.
+r"""The low-passed force bound inside the optimal allocator: a receding-horizon QP on ``v``.
 
 ``saturation.bound: qp`` with ``allocator.kind: optimal`` and a ``force_limit_N``. The optimal
 allocator (:mod:`.optimal`) is an LQ in ``v`` with ``u0`` exogenous; its certainty-equivalent
@@ -59,11 +59,20 @@ from .saturation import RecedingHorizon, diag2
 
 #: penalty per N of the largest bound excess, relative to the correction's heat
 #: ``Σ (L_b/H) θ_b²`` (an exact penalty: above the constraints' multipliers)
-import os
-RHO_SOFT = float(os.environ.get('QPB_RHO', 1e-8))
+#: DAQP's soft-constraint parameter: an excess of the low-passed bound costs 1/RHO_SOFT per N²
+#: against the correction's heat (normalised to its largest move's, ~1)
+RHO_SOFT = 1e-8
+#: DAQP's constraint sense of a soft constraint
 SOFT = 8
 #: the raw limits' slack costs this much more than the bound's: the raw limit wins
 RAW_PRIORITY = 1e3
+#: low-passed rows whose largest response to a move is below this fraction of the largest
+#: row's are left unbounded (0: every row bounded; measured on the reference cut, 0-2.2 s:
+#: 0.1 -> 1.07 W with the bound broken to 116 N, 0.3 -> 0.25 W at 137 N)
+AUTHORITY = 0.0
+#: the correction's amplitude costs this fraction of its held heat too (measured 0.01 / 0.1 /
+#: 1: 1.44 / 1.56 / 1.57 W on the reference cut, 0-2.2 s)
+REGULARISATION = 0.01
 #: the correction's heat is counted over this many horizons (its response has decayed by then)
 COST_SPAN = 3
 #: [N] a solve whose least excess is above this is counted as infeasible
@@ -131,7 +140,7 @@ class BoundedOptimalAllocator:
         edges = np.concatenate([[0], np.cumsum(self.blocks)])
         G = np.zeros((4 * J, nb))
         want = {int(j): i for i, j in enumerate(self.grid)}
-        L = COST_SPAN * self.H                     # heat counted until the response has decayed
+        L = int(COST_SPAN * self.H)            # heat counted until the response decayed
         U = np.zeros((L, 2, nb))                   # Δu[k+j] per unit move, j = 0..L−1
         for b in range(nb):
             x = np.zeros(nn + nF)
@@ -156,7 +165,10 @@ class BoundedOptimalAllocator:
 
     def _setup_qp(self) -> None:
         J, nb = len(self.grid), len(self.blocks)
-        self._Hq = 2 * self._W
+        # the correction's amplitude costs REGULARISATION × its held heat too: a plan's
+        # near-null directions (a doublet of short moves that N filters out) are otherwise
+        # free, and only the first move of each plan is applied
+        self._Hq = 2 * (self._W + REGULARISATION * np.diag(np.diag(self._W)))
         self._fq = np.zeros(nb)
         self._Aq = self._Gamma                      # rows: F u1, F u2, u1, u2 at the grid
         n = 4 * J
@@ -167,6 +179,11 @@ class BoundedOptimalAllocator:
         self._sense[:2 * J] = SOFT
         self._sense_all_soft = np.full(n, SOFT, dtype=np.int32)
         self._J = J
+        # the low-passed rows the correction can move: a force k + j ahead that no move of
+        # the plan changes by AUTHORITY of the largest effect is the past's (F and N lag
+        # ~30 ms); bounding it would buy micro-newtons with hundreds of newtons of v
+        auth = np.max(np.abs(self._Aq[:2 * J]), axis=1)
+        self._lp_free = auth < AUTHORITY * float(np.max(auth))
         self._lp_hi = self.limit - self.margin
         self._raw = (np.repeat(self.raw_limits, J) if self.raw_limits is not None
                      else np.full(2 * J, 1e12))
@@ -218,7 +235,7 @@ class BoundedOptimalAllocator:
     def _restart_reference(self, loop, A, C, S, B_re, g, Bn) -> None:
         """Reference run of the loop's dynamics from zero at the current sample, ``H`` ahead
         (states without the disturbance model's, which the reference does not drive)."""
-        nn, nl, nF, ne = self._nn, self._nl, self.F.n_states, self._ne
+        nn, nl = self._nn, self._nl
         keep = self._keep
         Ar = A[np.ix_(keep, keep)]
         Cr = C[:, keep]
@@ -289,13 +306,15 @@ class BoundedOptimalAllocator:
         J2 = 2 * self._J
         fF, fu = f[:J2], f[J2:]
         hi = self._lp_hi
-        if np.all(np.abs(fF) <= hi) and np.all(np.abs(fu) <= self._raw):
+        if np.all((np.abs(fF) <= hi) | self._lp_free) and np.all(np.abs(fu) <= self._raw):
             return 0.0                                # nothing to correct: δ = 0 is optimal
         self.solves += 1
         J2 = 2 * self._J
         bu, bl = self._bu, self._bl
         bu[:J2] = hi - fF
         bl[:J2] = -hi - fF
+        bu[:J2][self._lp_free] = np.inf
+        bl[:J2][self._lp_free] = -np.inf
         bu[J2:] = self._raw - fu
         bl[J2:] = -self._raw - fu
         self._fq = 2 * (self._Mc @ self._xc)
@@ -311,7 +330,8 @@ class BoundedOptimalAllocator:
             return 0.0
         self._x = x
         r = self._Aq @ x
-        t = float(max(0.0, np.max(r[:J2] - bu[:J2]), np.max(bl[:J2] - r[:J2])))
+        t = float(max(0.0, np.max(r[:J2] - bu[:J2], initial=0.0),
+                      np.max(bl[:J2] - r[:J2], initial=0.0)))
         if t > EXCESS_TOL_N:
             self.bound_infeasible += 1
             self.bound_max_excess = max(self.bound_max_excess, t)

@@ -57,7 +57,8 @@ def diagnostic_array(statuses, stamp) -> DiagnosticArray:
 COUNT_PREFIXES = ('matched/', 'accepted/', 'rejected/')
 COUNT_KEYS = ('infeasible_samples', 'sample', 'raw_governed_samples', 'raw_infeasible_samples',
               'raw_clamped_samples', 'u0_model_mismatches', 'controller_switches',
-              'late_fits')
+              'late_fits', 'bound_qp_solves', 'bound_qp_failures', 'bound_infeasible_samples',
+              'bound_raw_infeasible_samples')
 
 
 def parse_counts(status: DiagnosticStatus) -> Tuple[Dict[str, int], int]:

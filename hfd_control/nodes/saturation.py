@@ -43,8 +43,10 @@ class SaturationNode(HfdNode):
         self.sampled_input(m.TOPIC_ALLOCATION, m.ALLOCATION, self._on_allocation)
         self.counters.state = 'running'
         sat = self.scenario.saturation
+        held = ' held by the allocator\'s QP' if sat.bound == 'qp' and sat.force_limit else ''
         self.log_startup(f'saturation handler for allocator {self.scenario.allocator} (force '
-                         f'limit {sat.force_limit} N low-passed, raw limits {sat.raw_limit} N)')
+                         f'limit {sat.force_limit} N low-passed{held}, raw limits '
+                         f'{sat.raw_limit} N)')
 
     def _on_nominal(self, t_ns: int, u0) -> None:
         inputs = self._in
