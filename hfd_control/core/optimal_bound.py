@@ -69,7 +69,7 @@ RAW_PRIORITY = 1e3
 #: low-passed rows whose largest response to a move is below this fraction of the largest
 #: row's are left unbounded (0: every row bounded; measured on the reference cut, 0-2.2 s:
 #: 0.1 -> 1.07 W with the bound broken to 116 N, 0.3 -> 0.25 W at 137 N)
-AUTHORITY = 0.0
+AUTHORITY = 0.01
 #: the correction's amplitude costs this fraction of its held heat too (measured 0.01 / 0.1 /
 #: 1: 1.44 / 1.56 / 1.57 W on the reference cut, 0-2.2 s)
 REGULARISATION = 0.01
