@@ -115,10 +115,19 @@ class BoundedOptimalAllocator:
         self._Cn = null.C
         self._nn = null.n_states
         self._R = np.asarray(R_diag, dtype=float)
+        # per-sample state and counters (reset() sets them again)
+        self._k = self._count = 0
+        self._delta = self._v = self._vlq = 0.0
+        self._xc = np.zeros(self._nn)
+        self.solves = self.iterations = self.qp_failures = 0
+        self.bound_infeasible = self.raw_infeasible = 0
+        self.bound_max_excess = 0.0
+        self._loop_key: Optional[int] = None
+        self._design_key: Optional[tuple] = None
+        self._keep = np.zeros(0, dtype=int)
+        self._Phi = np.zeros((0, 0))
         self._Gamma = self._delta_response()
         self._setup_qp()
-        self._design_key = None
-        self._loop_key = None
         self.reset()
 
     # -- design -------------------------------------------------------------------------------
@@ -193,6 +202,7 @@ class BoundedOptimalAllocator:
         """The forecast maps for the allocator's current loop and disturbance model."""
         inner, F = self.inner, self.F
         loop, dm = inner.loop, inner.dmodel
+        assert dm is not None                      # reset() installs the empty model first
         nn, nl, nd, nF = self._nn, loop.n, dm.n, F.n_states
         ne = nl + nd
         A_e = np.zeros((ne, ne))

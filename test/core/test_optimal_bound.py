@@ -7,7 +7,6 @@ DC cut force the two bounded low-passed forces cannot carry together.
 import dataclasses
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from hfd_control.core.errors import ConfigError
