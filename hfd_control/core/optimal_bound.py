@@ -126,6 +126,7 @@ class BoundedOptimalAllocator:
         self._design_key: Optional[tuple] = None
         self._keep = np.zeros(0, dtype=int)
         self._Phi = np.zeros((0, 0))
+        self._ns = self._ne = self._nl = self._nd = self._nr = 0
         self._Gamma = self._delta_response()
         self._setup_qp()
         self.reset()
