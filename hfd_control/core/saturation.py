@@ -323,7 +323,7 @@ class SaturationHandler:
                  horizon: Optional[RecedingHorizon] = None, weights=(1.0, 1.0),
                  raw_limits: Optional[Tuple[float, float]] = None,
                  feedforward: Optional[np.ndarray] = None,
-                 feedback_gain: Optional[np.ndarray] = None, governor: bool = True):
+                 feedback_gain: Optional[np.ndarray] = None):
         self.null = null
         # an allocator that feeds its null-space state back (the optimal one: v = −K x + ...)
         # reacts to a correction δ; the correction's model is then the closed loop A − B K and
@@ -349,9 +349,7 @@ class SaturationHandler:
         self.raw_clamped_count = 0
         self.raw_clamp_max_N = 0.0
         self.governor: Optional[RawForceGovernor] = None
-        # governor False: the allocator holds the raw limits in its own plan (saturation.bound
-        # qp, core.optimal_bound); the final clamp stays the last guard
-        if governor and raw_limits is not None and (not self._static or np.any(null.D != 0)):
+        if raw_limits is not None and (not self._static or np.any(null.D != 0)):
             self.governor = RawForceGovernor(null, raw_limits, feedforward)
             if self._Z is None and not self._static:      # the governor's correction δ -> Δu
                 self._Z = DiscreteStateSpace(self._closed(null.A), null.B, null.C, null.D,
