@@ -63,6 +63,10 @@ cycle:                      # free-running cycle (lockstep: false): fault policy
   max_consecutive_late: 0   # cycles in a row that found the previous sample's command missing
                             # -> CYCLE_TIMING fault (torque 0, quick stop); 0 = off
   max_consecutive_missed: 0 # periods in a row in which no cycle ran -> CYCLE_TIMING; 0 = off
+  # cycle: chain (read -> update -> write): RPDOs + SYNC go out this fraction of the period
+  # after the cycle's deadline (the drives sample at the SYNC: a SYNC that moves with the
+  # chain's execution time moves the sampling instant); 0.0 = right after the chain
+  sync_phase: 0.7
   # /diagnostics levels (per cent of the period), as controller_manager's thresholds
   periodicity_mean_error_warn_pct: 5.0
   periodicity_mean_error_error_pct: 10.0

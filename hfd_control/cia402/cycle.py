@@ -82,6 +82,7 @@ class CycleStats:
         self.missed = 0
         self.late = 0
         self.overruns = 0
+        self.late_syncs = 0                 # writes that went out after the SYNC phase
         self.consecutive_late = 0
         self.consecutive_missed = 0
         self.total_interval = _Running()
@@ -149,6 +150,7 @@ class CycleStats:
         """Totals since the cycle started ([µs] for times)."""
         return {'cycles': self.cycles, 'missed_cycles': self.missed,
                 'late_commands': self.late, 'overruns': self.overruns,
+                'late_syncs': self.late_syncs,
                 'periodicity_mean_us': self.total_interval.mean * 1e6,
                 'periodicity_std_us': self.total_interval.std * 1e6,
                 'periodicity_max_us': self.total_interval.max * 1e6,
@@ -222,8 +224,12 @@ class HardwareCycle:
                  on_fault: Callable[[str], None] = lambda reason: None,
                  realtime: RealtimeRequest = RealtimeRequest(gc=GcMode.AUTO),
                  on_started: Callable[[RealtimeGrant], None] = lambda grant: None,
-                 update: Optional[Callable[[int], None]] = None):
+                 update: Optional[Callable[[int], None]] = None, sync_phase: float = 0.0):
         self.period_s = 1.0 / float(rate_hz)
+        #: with ``update``: the write goes out ``sync_phase`` periods after the cycle's
+        #: deadline (the drives sample at the SYNC: its instant must not move with the chain's
+        #: execution time); a chain that ends later writes at once (counted: ``late_syncs``)
+        self._sync_phase_s = float(sync_phase) * self.period_s
         #: read -> update -> write (ros2_control): ``update(periods)`` (read the drives' answer
         #: to the last SYNC, step the chain; ``periods`` since the last cycle, > 1 after missed
         #: ones) runs first in each cycle but the first, then ``is_late()``, then ``step()``
@@ -287,6 +293,7 @@ class HardwareCycle:
         deadline = clock()
         previous = None
         update, first = self._update, True
+        sync_phase = self._sync_phase_s if update is not None else 0.0
         try:
             while not stop.is_set():
                 now = clock()
@@ -294,13 +301,23 @@ class HardwareCycle:
                     sleep(deadline - now)
                     now = clock()
                 missed = int((now - deadline) / period) if now - deadline >= period else 0
-                deadline += (missed + 1) * period
+                deadline += missed * period         # this cycle's deadline
+                sync_at = deadline + sync_phase
+                deadline += period
                 cpu0 = cpu()
+                idle = 0.0
                 if update is not None:
                     if not first:           # sample 0 was published at enable
                         update(missed + 1)      # periods since the last cycle
                     first = False
-                    updated = clock() - now
+                    t = clock()
+                    updated = t - now
+                    if sync_phase:
+                        if t < sync_at:
+                            sleep(sync_at - t)
+                            idle = clock() - t      # not execution time
+                        elif t > sync_at + 0.1 * period:
+                            stats.late_syncs += 1
                 else:
                     updated = math.nan
                 late = self._is_late()
@@ -313,7 +330,7 @@ class HardwareCycle:
                 self._step()
                 end = clock()
                 with self.lock:
-                    stats.end(None if previous is None else now - previous, end - now,
+                    stats.end(None if previous is None else now - previous, end - now - idle,
                               cpu() - cpu0, updated)
                 previous = now
                 if manual_gc and deadline - clock() > 0.3 * period:

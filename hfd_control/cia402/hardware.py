@@ -166,7 +166,7 @@ class Cia402Hardware:
                                    CyclePolicy(self.config.cycle, self.supervisor),
                                    lambda: self.driver.k, on_fault=on_fault,
                                    realtime=self.realtime, on_started=on_started,
-                                   update=update)
+                                   update=update, sync_phase=self.config.cycle.sync_phase)
         self.driver.master.receive_in_cycle()
         self.cycle.start()
 

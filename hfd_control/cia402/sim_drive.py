@@ -54,6 +54,7 @@ import enum
 import struct
 import threading
 import time
+from array import array
 from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import canopen
@@ -68,8 +69,10 @@ from .units import AxisUnits, Cia402Config
 INJECTED_ERROR_CODE = 0x2310        # CiA 402 EMCY code "continuous over-current", for tests
 
 
-#: DriveClock.FREE: each SYNC re-phases the drives' sample grid (a SYNC-locked drive)
-SYNC_LOCKED = True
+#: DriveClock.FREE: the plant's time step [s]. The plant runs in physical time (CLOCK_MONOTONIC),
+#: so a SYNC samples the encoders and switches the torque within half of it of its instant
+#: (0.25 µm at 10 mm/s), wherever the SYNC falls in the master's period.
+SUBSTEP_S = 50e-6
 
 
 class DriveClock(enum.Enum):
@@ -263,6 +266,59 @@ class SimulatedDrive:
         return what + ', torque 0'
 
 
+class FreeTimePlant:
+    """The simulated plant stepped in :data:`SUBSTEP_S` substeps (DriveClock.FREE).
+
+    ``integrate(r, u1, u2, d)`` moves ``plant`` (its state ``x`` is the one integrated) by
+    ``r`` substeps of ``h = dt / substeps`` with the inputs held (ZOH). For the two-mass model
+    (a :class:`~hfd_control.core.plant.TwoMassPlant` exactly) the ``r``-substep maps
+    ``[A_r | B_r]`` are composed once (``A_{r+1} = A_h A_r``, ``B_{r+1} = A_h B_r + B_h``): one
+    product per call whatever ``r``; ``A_S, B_S`` equal the plant's own ZOH step. Another plant
+    (:class:`~hfd_control.core.machine.MachinePlant`: Coulomb friction, decided per step) is
+    stepped ``r`` times at ``h``.
+    """
+
+    def __init__(self, plant):
+        from hfd_control.core.machine import MachinePlant
+        from hfd_control.core.plant import TwoMassPlant
+        self.plant = plant
+        self.substeps = max(1, int(round(plant.dt / SUBSTEP_S)))
+        self.h = plant.dt / self.substeps
+        self._maps = None
+        self._fine = None
+        if type(plant) is TwoMassPlant:
+            step = TwoMassPlant(plant.params, self.h)._M
+            n = step.shape[0]
+            a_h, b_h = step[:, :n], step[:, n:]
+            maps, a, b = [None], np.eye(n), np.zeros_like(b_h)
+            for _ in range(self.substeps):
+                a, b = a_h @ a, a_h @ b + b_h
+                maps.append(np.hstack([a, b]))
+            self._maps = maps
+            self._xu = np.zeros(n + 3)
+        elif isinstance(plant, MachinePlant):
+            self._fine = MachinePlant(plant.machine, self.h)
+        else:
+            raise TypeError(f'DriveClock.FREE needs a TwoMassPlant or a MachinePlant, got '
+                            f'{type(plant).__name__}')
+
+    def integrate(self, r: int, u1: float, u2: float, d: float) -> None:
+        plant = self.plant
+        if self._maps is not None:
+            xu = self._xu
+            n = len(plant.x)
+            xu[:n] = plant.x
+            xu[n:] = (u1, u2, d)
+            plant.x = self._maps[r] @ xu
+            return
+        fine = self._fine
+        fine.x = plant.x
+        for _ in range(r):
+            fine.update(u1, u2, d)
+        plant.x = fine.x
+        plant.friction = fine.friction
+
+
 class SimulatedDrivePair:
     """Screw drive + linear motor slaves on one bus, moving one :class:`TwoMassPlant`.
 
@@ -297,6 +353,11 @@ class SimulatedDrivePair:
         self.events: List[DriveEvent] = []
         self.ticks = 0
         self._t0 = 0.0                  # [s] CLOCK_MONOTONIC of sample 0 (DriveClock.FREE)
+        self._m = 0                     # substeps integrated since t0 (DriveClock.FREE)
+        self._free = FreeTimePlant(plant) if self.clock is DriveClock.FREE else None
+        #: DriveClock.FREE, when not None: per SYNC after the run started, its CLOCK_MONOTONIC
+        #: time [s] and the samples integrated by then (``n``), appended (sim_drives --trace)
+        self.sync_trace: Optional[array] = None
 
     def start(self, notifier: bool = True) -> 'SimulatedDrivePair':
         """Open the bus and boot the drives. ``notifier`` False: no python-can notifier
@@ -355,24 +416,31 @@ class SimulatedDrivePair:
         if not self.running and all(dr.machine.torque_enabled for dr in self.drives):
             self.running = True
             self._t0 = now
+            self._m = 0
 
     def _advance(self, now: float) -> None:
-        """Integrate every sample due by ``now`` (sample n spans ``[t0 + n dt, t0 + (n+1) dt)``
-        of CLOCK_MONOTONIC, integrated once its end is within half a sample): the plant runs
-        in real time whether or not SYNCs come, and a SYNC on time finds it at its instant."""
+        """Integrate the plant up to ``now`` in physical time (DriveClock.FREE): sample n spans
+        ``[t0 + n dt, t0 + (n+1) dt)`` of CLOCK_MONOTONIC (the cut record's d[n] acts over
+        it), integrated in :data:`SUBSTEP_S` steps with the torque last set, to the substep
+        nearest ``now``. The plant runs in real time whether or not SYNCs come; a SYNC, late or
+        early, samples it at its own instant (as a real drive's encoder latch on SYNC)."""
         if not self.running:
             return
-        d = self.disturbance
-        dt = self.plant.dt
+        free, d = self._free, self.disturbance
+        sub = free.substeps
         f1, f2 = self.drives[0].force_N, self.drives[1].force_N
         # the cut needs the feed: with a drive out of operation (quick stop, fault) the
         # cutting force ends (else the record would push the stopped table on)
         cutting = d is not None and all(dr.machine.torque_enabled for dr in self.drives)
-        while self._t0 + (self.n + 1) * dt <= now + 0.5 * dt and (d is None or self.n < len(d)):
-            self.plant.update(f1, f2, float(d[self.n]) if cutting else 0.0)
-            if self.record:
-                self.forces_N.append((f1, f2))
-            self.n += 1
+        target = int((now - self._t0) / free.h + 0.5)
+        while self._m < target and (d is None or self.n < len(d)):
+            r = min(target - self._m, sub - self._m % sub)      # up to the sample's end
+            free.integrate(r, f1, f2, float(d[self.n]) if cutting else 0.0)
+            self._m += r
+            if self._m % sub == 0:
+                if self.record:
+                    self.forces_N.append((f1, f2))
+                self.n += 1
         if d is None or self.n < len(d):
             self._last_z = self.plant.output()
 
@@ -419,13 +487,6 @@ class SimulatedDrivePair:
                 # the past sample ran with the torque held; the new target acts from now on
                 now = time.monotonic()
                 self._advance(now)
-                if self.running and SYNC_LOCKED:
-                    # the drive's sample grid locks to the SYNC (as a drive's PLL on SYNC
-                    # does): this SYNC is a sample boundary, so the torque latched now acts from
-                    # the next sample and the encoders are read at this instant. Without it
-                    # the grid is the drive's own and the SYNC falls anywhere in a sample:
-                    # sampling and actuation then shift by up to half a sample each
-                    self._t0 = now - self.n * self.plant.dt
             # the run (the plant's clock, the scenario's cutting record) starts with the first
             # SYNC that finds both drives already enabled: the master's first cycle. The one
             # that enables them gives the master its sample 0, and the master's cycle may start
@@ -439,6 +500,8 @@ class SimulatedDrivePair:
             if self.clock is DriveClock.FREE:
                 if was_enabled:
                     self.start_run(now)
+                if self.sync_trace is not None and self.running:
+                    self.sync_trace.extend((now, float(self.n)))
                 z1, z2, dz1, dz2 = self._last_z
                 self.drives[0].measure(z1, dz1)
                 self.drives[1].measure(z2, dz2)

@@ -23,6 +23,7 @@ import json
 import signal
 import sys
 import time
+from array import array
 from pathlib import Path
 from typing import List, Optional
 
@@ -200,6 +201,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument('--cpus', type=parse_cpus, default=frozenset(),
                     help='CPU affinity, e.g. 1 (default: any)')
     ap.add_argument('--lock-memory', action='store_true', help='mlockall (reported)')
+    ap.add_argument('--trace', metavar='FILE', help='write the SYNC trace at exit (.npy: one '
+                    'row per SYNC after the run started: CLOCK_MONOTONIC [s], samples '
+                    'integrated by then)')
     args = ap.parse_args(argv)
     if not args.rate > 0 or args.rate > 20000:
         ap.error(f'--rate must be in (0, 20000] Hz, got {args.rate}')
@@ -215,6 +219,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     except (Cia402Error, OSError, ValueError) as exc:
         print(f'sim_drives: cannot start: {exc}', file=sys.stderr)
         return 1
+    if args.trace:
+        pair.sync_trace = array('d')
     proc = DriveProcess(pair, args.rate)
 
     def on_signal(signum, frame):
@@ -231,6 +237,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         summary = proc.summary()
         summary['rt'] = grant.as_dict()
         pair.stop()
+        if args.trace:
+            import numpy as np
+            np.save(args.trace, np.asarray(pair.sync_trace).reshape(-1, 2))
         print(json.dumps(summary), flush=True)
     return 0
 

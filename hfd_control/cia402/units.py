@@ -202,8 +202,16 @@ class CycleConfig:
     periodicity_std_error_pct: float = 25.0
     execution_time_mean_warn_pct: float = 50.0      # mean execution time / period
     execution_time_mean_error_pct: float = 80.0
+    #: read -> update -> write: the write (RPDOs + SYNC) goes out this fraction of the period
+    #: after the cycle's deadline, not when the chain is done: the drives sample and switch
+    #: the torque at the SYNC, so a SYNC that moved with the chain's execution time moved the
+    #: sampling instant (v x jitter of false following error). 0 = at once after the chain.
+    sync_phase: float = 0.7
 
     def __post_init__(self):
+        if not (isinstance(self.sync_phase, float) and 0.0 <= self.sync_phase < 1.0):
+            raise UnitsConfigError(f'cycle.sync_phase must be a float in [0, 1) (fraction of '
+                                   f'the period), got {self.sync_phase!r}')
         for name in ('max_consecutive_late', 'max_consecutive_missed'):
             v = getattr(self, name)
             if not (isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 100000):

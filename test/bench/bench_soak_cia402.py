@@ -66,7 +66,8 @@ def percentiles(x, scale=1.0):
 
 def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
          drives: str = 'process', record: str = '', channel: str = '', rt=None,
-         announce=None, handoff: str = 'intra', cycle_mode: str = 'chain') -> dict:
+         announce=None, handoff: str = 'intra', cycle_mode: str = 'chain',
+         trace: str = '') -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -101,6 +102,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             self.t_pub = np.full(n + 1, np.nan)
             self.latency = array('d')
             self.late = 0
+            self.t_write = array('d')       # (CLOCK_MONOTONIC after the SYNC went out, k)
             super().__init__(**kw)
 
         def _cycle(self):
@@ -121,6 +123,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             if self.running and (last_ns is None or last_ns < self.k * self.dt_ns):
                 self.late += 1
             super()._cycle_write()
+            self.t_write.extend((time.monotonic(), float(self.driver.k)))
 
         def _publish(self, fb):
             super()._publish(fb)
@@ -144,6 +147,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         else:
             port = free_segment()
             extra = ('--priority', str(min(rt.priority + 1, 99))) if rt and rt.priority else ()
+            if trace:
+                extra += ('--trace', trace + '_drives.npy')
             drives_proc = SimDrivesProcess(port, rate_hz, run_s, extra)
         bus = [Parameter('interface', value='hfd_udp'), Parameter('channel', value=str(port))]
     else:
@@ -217,6 +222,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         latency = np.asarray(driver.latency)
         late = driver.late
         error = driver.error
+        if trace:
+            np.save(trace + '_master.npy', np.asarray(driver.t_write).reshape(-1, 2))
     finally:
         if recorder is not None:
             recorder.finish(executor, 0, timeout_s=10.0)
@@ -384,6 +391,10 @@ def main(argv=None) -> int:
     ap.add_argument('--handoff', choices=('intra', 'dds'), default='intra',
                     help='co-located nodes hand samples over in-process (default; '
                     'docs/realtime_chain.md) or over DDS')
+    ap.add_argument('--trace', default='', metavar='PREFIX',
+                    help='write PREFIX_master.npy (per write: CLOCK_MONOTONIC after the SYNC, '
+                    'the sample k it answers) and PREFIX_drives.npy (per SYNC: time, samples '
+                    'the drives integrated)')
     ap.add_argument('--drill', action='store_true',
                     help='fault drill: SIGKILL the graph mid-move, time the drives\' stop')
     ap.add_argument('--kill-at', type=float, default=2.5, metavar='S',
@@ -406,7 +417,7 @@ def main(argv=None) -> int:
     def announce():
         print('soak: enabled at', time.monotonic(), flush=True)
     r = soak(args.duration, args.allocator, args.rate, args.drives, args.record, args.channel,
-             rt, announce if args.announce else None, args.handoff, args.cycle)
+             rt, announce if args.announce else None, args.handoff, args.cycle, args.trace)
     print(json.dumps(as_json(r)) if args.json else report(r))
     return 0
 

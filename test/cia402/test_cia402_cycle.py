@@ -7,6 +7,7 @@ import socket
 import time
 
 import can
+import numpy as np
 import pytest
 
 from hfd_control.cia402 import od
@@ -189,8 +190,8 @@ def test_no_heartbeat_seen_or_consumer_off_means_no_reaction():
 
 
 def test_free_plant_runs_in_real_time_with_the_held_torque():
-    """Sample n spans [t0 + n dt, t0 + (n+1) dt): however the ticks fall, after T seconds the
-    plant has integrated round(T / dt) samples with the torque held (no SYNC needed after the
+    """The plant runs in physical time: after T seconds it has integrated T (to the nearest
+    50 µs substep) with the torque held, however the ticks fall (no SYNC needed after the
     first cycle SYNC, which starts the run: docs/real_drives.md)."""
     pair = free_pair()
     pair.tick(4.0)                                  # enabled, but no cycle SYNC yet:
@@ -199,12 +200,29 @@ def test_free_plant_runs_in_real_time_with_the_held_torque():
     pair.tick(5.0)
     for t in (5.0004, 5.0031, 5.0032, 5.0103):      # irregular ticks
         pair.tick(t)
-    assert pair.n == 10                             # samples ending by 5.0103 + dt/2
+    assert pair.n == 10                             # whole samples by 5.0103 s
+    # reference: 10 ZOH samples of dt, then 0.3 ms (6 substeps of 50 µs) with the same torque
     ref = TwoMassPlant(PlantParams(), PERIOD)
+    rest = TwoMassPlant(PlantParams(), 0.3e-3)
     f1, f2 = (d.force_N for d in pair.drives)
     for _ in range(10):
         ref.update(f1, f2, 0.0)
-    assert pair.plant.output() == ref.output()
+    rest.x = ref.x
+    rest.update(f1, f2, 0.0)
+    # the substep maps are composed products of the 50 µs step: equal to 1e-12 relative
+    assert np.allclose(pair.plant.output(), rest.output(), rtol=1e-12, atol=0.0)
+
+
+def test_free_plant_samples_at_the_sync_instant():
+    """A SYNC 0.4 ms into a sample measures the plant there (not at the last sample boundary):
+    the substep map of 8 x 50 µs is the ZOH step of 0.4 ms (same torque), 1e-12 relative."""
+    pair = free_pair()
+    pair.start_run(0.0)
+    pair.tick(2.0e-3 + 0.4e-3)
+    ref = TwoMassPlant(PlantParams(), 2.4e-3)
+    ref.update(*(d.force_N for d in pair.drives), 0.0)
+    assert pair.n == 2
+    assert np.allclose(pair.plant.output(), ref.output(), rtol=1e-12, atol=0.0)
 
 
 def test_default_units_file_watchdog_values():
