@@ -2,11 +2,14 @@
 # thesis_table_3_2.yaml (base:). Only the rate, the nominal PID and H0's cutoff differ.
 #
 # PID: the Table 3.1 PID is stable at 2 kHz (PM 40.9 deg) but not with the extra sample of
-#   delay of a real drive. Retuned with python -m hfd_control.cia402.pid_design (ZOH plant,
-#   Tustin PID): high crossover 163 Hz, PM 64.9 deg, upper GM 12.4 dB, min|1+L| 0.58; with one
-#   extra sample of delay PM 35.5 deg, GM 4.8 dB.
+#   delay of a real drive. Selected with python -m hfd_control.cia402.pid_design --select (ZOH
+#   plant, Tustin PID) on the loop the drives make (one sample of computation delay): f_c 70 Hz,
+#   r 0.5; high crossover 94 Hz, with the drive's delay PM 48.4 deg, upper GM 9.8 dB,
+#   min|1+L| 0.33; with a late command on top PM 31.5 deg, GM 5.4 dB; without delay PM 65.3 deg,
+#   GM 18.2 dB. (Until issue 17: f_c 150 Hz, r 0.15, 6.20e6 / 4.36e4, PM 64.9 / 35.5 / 6.2 deg
+#   at +0 / +1 / +2.)
 # H0: scan of PB P_total [W] at 2 kHz: 30 Hz 12.45, 40 Hz 7.95, 50 Hz 5.73, 60 Hz 4.58,
-#   75 Hz 4.04, 100 Hz 9.51 -> 75 Hz.
+#   75 Hz 4.04, 100 Hz 9.51 -> 75 Hz (scanned with the PID before issue 17).
 # Run: python -m hfd_sim.run --scenario config/scenarios/cia402_2khz.yaml
 #      python -m hfd_sim.run --backend ros --plant cia402 --rate 2000
 base: thesis_table_3_2.yaml
@@ -15,10 +18,10 @@ description: Table 3.2 scenario at 2 kHz with the cia402 2 kHz PID preset, 50 mm
 rate_hz: 2000.0         # CANopen SYNC cycle rate (CiA 402 cyclic synchronous torque)
 
 controller:             # nominal PID on u2 (eq. 3.38), 2 kHz preset (not Table 3.1)
-  kp_N_per_m: 6.20e+6
-  ki_N_per_m_s: 6.20e+6
-  kd_N_s_per_m: 4.36e+4
-  tf_s: 1.77e-4
+  kp_N_per_m: 4.48e+6
+  ki_N_per_m_s: 4.48e+6
+  kd_N_s_per_m: 2.04e+4
+  tf_s: 3.79e-4
 
 allocator:
   optimal:

@@ -88,7 +88,7 @@ def test_same_tracking_and_power_as_plant_sim_within_quantisation(runs):
     b = quantisation_bounds(PRESETS[1000.0], 1000.0, cfg)
     hw, sim = runs['cia402'], runs['sim']
     bound_um = b.error_bound_m * 1e6
-    assert bound_um < 5.0                                       # 4.74 µm at 1 kHz
+    assert bound_um < 8.0              # 7.95 µm at 1 kHz (40 Hz preset; 4.74 µm before issue 17)
     assert abs(hw['max_err_um'] - sim['max_err_um']) <= bound_um
     assert abs(hw['rms_err_um'] - sim['rms_err_um']) <= bound_um
     tol1, tol2 = b.power_tolerance_W(runs['replica']['rms_u'],
