@@ -48,6 +48,7 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
     ``virtual`` bus, a channel unique to this run) in place of ``plant_sim``."""
     from rclpy.parameter import Parameter
 
+    from hfd_control.cia402.units import default_config_path
     from hfd_control.nodes.allocator import AllocatorNode
     from hfd_control.nodes.controller import ControllerNode
     from hfd_control.nodes.saturation import SaturationNode
@@ -60,8 +61,13 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
     extra = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
     nodes = []
     kw = {'loop': loop, 'context': context, 'intra_process': intra_process}
-    for cls in (TrajectoryNode, ControllerNode, AllocatorNode, SaturationNode):
+    for cls in (TrajectoryNode, ControllerNode, AllocatorNode):
         nodes.append(cls(parameter_overrides=params, **kw))
+    # through the driver the chain saturates to what the drives carry (the loop's scenario
+    # has those limits: run_inprocess; the node checks them against the units file)
+    units = [Parameter('units_file', value=default_config_path())] \
+        if plant_kind == 'cia402' else []
+    nodes.append(SaturationNode(parameter_overrides=params + units, **kw))
     if plant_kind == 'cia402':
         from hfd_control.nodes.cia402_driver import Cia402DriverNode
         sim = [Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
@@ -81,6 +87,9 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
     ``handoff``: intra (the nodes and the recorder share a bus) or dds. ``stats`` (a dict,
     optional) receives ``handoff``, ``cpu_s`` (the process's CPU time [s] over the plant's
     ``wall_s``: every thread) and ``bus`` (:meth:`IntraProcessBus.stats`, intra only)."""
+    if plant_kind == 'cia402':          # saturate to what the drives carry (docs/real_drives.md)
+        from hfd_control.cia402.units import limit_to_drives
+        sc = limit_to_drives(sc)[0]
     loop = build_loop(sc)
     rec = record_loop(loop)
     bus = make_bus(handoff)

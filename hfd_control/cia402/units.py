@@ -328,3 +328,33 @@ def load_config(path: Optional[str] = None) -> Cia402Config:
     except OSError as exc:
         raise UnitsConfigError(f'cannot read the cia402 units file {path!r}: {exc}') from None
     return config_from_dict(raw)
+
+
+def drive_raw_limits(raw_limit: Optional[Tuple[float, float]], config: Cia402Config,
+                     source: str = 'the units file') -> Tuple[Tuple[float, float], str]:
+    """The raw force limits [N] of a chain that feeds these drives: per axis the smaller of the
+    scenario's (``raw_limit``; None = none) and the drive's ``force_limit_N`` (what the drive
+    carries; its supervisor rejects above ``reject_factor`` times it and latches OUT_OF_RANGE).
+    Returns the limits and one line saying where each came from (``source``: the units file's
+    name), e.g. ``u2 raw limit 400 N from config/cia402.yaml, scenario asked 1000 N``."""
+    limits, parts = [], []
+    for i, axis in enumerate(config.axes):
+        asked = None if raw_limit is None else float(raw_limit[i])
+        drive = float(axis.force_limit_N)
+        if asked is None or drive < asked:
+            limits.append(drive)
+            parts.append(f'u{i + 1} raw limit {drive:g} N from {source}, scenario asked '
+                         + ('none' if asked is None else f'{asked:g} N'))
+        else:
+            limits.append(asked)
+            parts.append(f'u{i + 1} raw limit {asked:g} N from the scenario ({source} allows '
+                         f'{drive:g} N)')
+    return (limits[0], limits[1]), '; '.join(parts)
+
+
+def limit_to_drives(scenario, path: Optional[str] = None):
+    """``(scenario with the raw limits of :func:`drive_raw_limits`, the line saying so)`` for
+    the drives of units file ``path`` (default :func:`default_config_path`)."""
+    path = path or default_config_path()
+    limits, text = drive_raw_limits(scenario.saturation.raw_limit, load_config(path), path)
+    return scenario.with_raw_limit(limits), text

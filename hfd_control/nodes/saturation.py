@@ -29,10 +29,14 @@ class SaturationNode(HfdNode):
     PARAMS = [
         Param('auth_key_file', '', 'shared HMAC key file (mode 0600): sign every '
               '/hfd/force_cmd (plant_sim / cia402_driver verify); empty = off', read_only=True),
+        Param('units_file', '', 'drive units YAML of the CiA 402 drives this chain feeds (the '
+              'cia402_driver\'s): each raw force limit becomes the smaller of the scenario\'s '
+              'and the drive\'s force_limit_N; empty = the scenario\'s limits', read_only=True),
     ]
 
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
         super().__init__('saturation', loop=loop, **kwargs)
+        self._limit_to_drives(own_loop=loop is None)
         self.saturation = self.loop.saturation
         self._auth = authenticator(self.values['auth_key_file'])
         self._pub_u = self.sampled_publisher(m.TOPIC_FORCE_CMD)
@@ -45,6 +49,27 @@ class SaturationNode(HfdNode):
         sat = self.scenario.saturation
         self.log_startup(f'saturation handler for allocator {self.scenario.allocator} (force '
                          f'limit {sat.force_limit} N low-passed, raw limits {sat.raw_limit} N)')
+
+    def _limit_to_drives(self, own_loop: bool) -> None:
+        """``units_file``: saturate to what the drives carry (docs/real_drives.md). A node
+        that builds its loop builds it on the scenario with those raw limits; a loop given by
+        the caller (one Loop for the in-process graph) must have them already
+        (:func:`hfd_control.cia402.units.limit_to_drives`), else the node refuses to start."""
+        path = self.values['units_file']
+        if not path:
+            return
+        from hfd_control.cia402.units import drive_raw_limits, load_config
+        from hfd_control.core.factory import Loop
+        raw = self.scenario.saturation.raw_limit
+        limits, text = drive_raw_limits(raw, load_config(path), path)
+        if limits != raw:
+            if not own_loop:
+                raise ValueError(f'saturation: the loop given has raw limits {raw} N, above '
+                                 f'what the drives carry ({text}); build it on '
+                                 f'cia402.units.limit_to_drives(scenario, ...)')
+            self.loop = Loop(self.scenario.with_raw_limit(limits))
+            self.scenario = self.loop.scenario
+        self.get_logger().info(text)
 
     def _on_nominal(self, t_ns: int, u0) -> None:
         inputs = self._in

@@ -90,6 +90,10 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     # the simulated drives play the scenario's disturbance for the whole soak
     run_s = float(duration_s) + 30.0
     sc = load_scenario(preset_scenario(rate_hz), allocator=allocator, duration_s=run_s)
+    # the chain saturates to what the drives carry (config/cia402.yaml: 444 N, 400 N)
+    from hfd_control.cia402.units import limit_to_drives
+    sc, limits_text = limit_to_drives(sc)
+    print(f'soak: {limits_text}', file=sys.stderr)
     loop = build_loop(sc).build()
     n = sc.n_steps
     dt_ns = m.dt_to_ns(sc.dt)
@@ -174,8 +178,12 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     try:
         nodes.append(TrajectoryNode(parameter_overrides=common + [
             Parameter('trigger', value='joint_states')], **kw))
-        for cls in (ControllerNode, AllocatorNode, SaturationNode):
+        from hfd_control.cia402.units import default_config_path
+        for cls in (ControllerNode, AllocatorNode):
             nodes.append(cls(parameter_overrides=common, **kw))
+        # the chain saturates to what the drives carry (their units file)
+        nodes.append(SaturationNode(parameter_overrides=common + [
+            Parameter('units_file', value=default_config_path())], **kw))
         driver = SoakDriver(**kw, parameter_overrides=common + bus + [
             Parameter('wait_for_graph', value='own'), Parameter('settle_s', value=0.5),
             Parameter('cycle', value=cycle_mode if bus_ip is not None else 'thread'),

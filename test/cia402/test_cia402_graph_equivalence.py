@@ -105,13 +105,17 @@ def test_null_space_allocators_run_through_the_driver(allocator):
     # issue 9: with the raw limit (444 N on the screw drive, the driver's force_limit_N) PB and
     # the optimal allocator run through the driver to the end without a fault; tracking within
     # 2 % of plant_sim, power within 2 % or within the quantisation's a-priori tolerance
+    # issue 17: through the driver the chain saturates to what the drives carry
+    # (limit_to_drives: u2 400 N of config/cia402.yaml, not the scenario's 1000 N), so
+    # plant_sim runs the same scenario with those limits
+    from hfd_control.cia402.units import limit_to_drives
     from hfd_sim.graph import run_ros
-    sc = load_scenario(SCENARIO, allocator=allocator)
+    sc = limit_to_drives(load_scenario(SCENARIO, allocator=allocator))[0]
     cfg = load_config()
     hw = run_ros(sc, plant='cia402', domain_id=next_domain())
     sim = run_ros(sc, domain_id=next_domain())
     assert hw['steps'] == sim['steps'] == 5620                 # no fault stopped the run
-    assert hw['max_raw_force_N'][0] <= 444.0
+    assert hw['max_raw_force_N'][0] <= 444.0 and hw['max_raw_force_N'][1] <= 400.0
     for key in ('max_err_um', 'rms_err_um'):
         assert hw[key] == pytest.approx(sim[key], rel=0.02), key
     b = quantisation_bounds(PRESETS[1000.0], 1000.0, cfg)

@@ -106,3 +106,16 @@ def load_config_raw():
     from hfd_control.cia402.units import default_config_path
     with open(default_config_path()) as f:
         return yaml.safe_load(f)
+
+
+def test_drive_raw_limits_take_the_smaller_of_scenario_and_drive():
+    """Issue 17: config/cia402.yaml's force_limit_N (444 N screw drive, 400 N linear motor)
+    against the reference scenario's raw limits (444, 1000) N (thesis_table_3_2.yaml)."""
+    from hfd_control.cia402.units import drive_raw_limits
+    cfg = load_config()
+    limits, text = drive_raw_limits((444.0, 1000.0), cfg, 'config/cia402.yaml')
+    assert limits == (444.0, 400.0)
+    assert 'u2 raw limit 400 N from config/cia402.yaml, scenario asked 1000 N' in text
+    assert 'u1 raw limit 444 N from the scenario (config/cia402.yaml allows 444 N)' in text
+    assert drive_raw_limits(None, cfg)[0] == (444.0, 400.0)          # thesis conditions
+    assert drive_raw_limits((100.0, 100.0), cfg)[0] == (100.0, 100.0)  # tighter: kept
