@@ -40,6 +40,10 @@ class Cia402Hardware:
         self._first_command_by: Optional[float] = None
         self._cycle_args: Optional[tuple] = None
         self.start_requested_at: Optional[float] = None
+        #: the drives advance one sample per SYNC (the in-process simulated pair,
+        #: ``DriveClock.SYNC``), not with time: after missed periods the sample read is still
+        #: the next one, so its stamp advances by 1 (drives on their own clock: by the periods)
+        self.sync_clocked_drives = False
 
     # ---- inputs (any thread) ----
     def submit_command(self, reason: Optional[str], u: Tuple[float, ...]) -> Optional[str]:
@@ -137,8 +141,9 @@ class Cia402Hardware:
         self.driver.write()
 
     def read(self, timeout_s: float, periods: int = 1) -> Optional[Feedback]:
-        """The read half of a split cycle (:meth:`Cia402Driver.read`)."""
-        return self.driver.read(timeout_s, periods)
+        """The read half of a split cycle (:meth:`Cia402Driver.read`); ``periods`` since the
+        last read (1 for :attr:`sync_clocked_drives`)."""
+        return self.driver.read(timeout_s, 1 if self.sync_clocked_drives else periods)
 
     def arm_cycle(self, now: float, wait_s: float, step: Callable[[], None],
                   is_late: Callable[[], bool], on_fault: Callable[[str], None],

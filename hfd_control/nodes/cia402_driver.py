@@ -163,6 +163,7 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
                 self.config, self.loop.plant, self.loop.disturbance[:self.n_steps],
                 interface=self.driver.master.interface, channel=self.driver.master.channel)
             self.sim.start()
+            self.hardware.sync_clocked_drives = True    # DriveClock.SYNC: one sample a SYNC
         self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref, m.SAMPLED_QOS,
                                  raw=True)
         self.create_subscription(Bool, TOPIC_ESTOP, self._on_estop_topic, 10)

@@ -56,7 +56,7 @@ class ControllerNode(HfdNode):
             if self._waits_for_u():
                 return
             self._step()
-        elif not self.lockstep and self._in.has('ref'):
+        elif not self.lockstep:
             # free-running, the trajectory triggered by joint states: when it answered the
             # previous one, the reference of this sample is on its way (it is computed from
             # this joint state, so it arrives after it): step when it comes. Stepping now on
@@ -64,10 +64,14 @@ class ControllerNode(HfdNode):
             # samples the chain never saw (feedback lost) it jumps back by as many: a kick of
             # the PID's derivative (hundreds of N at 10 mm/s). A reference that did not come by
             # the next joint state is stale: that one steps at once (hold logic in _step).
-            if not self._deferred and self._in.stamp['ref'] == previous:
+            # The first joint state (sample 0, no reference yet) waits for its reference too:
+            # stepping needs one, and the driver starts its cycle on the answer to sample 0.
+            ref_ns = self._in.stamp['ref']
+            if not self._deferred and (ref_ns is None or ref_ns == previous):
                 self._deferred = True
                 return
-            self._step()
+            if ref_ns is not None:
+                self._step()
 
     def _on_reference(self, t_ns: int, ref) -> None:
         if self._in.put('ref', t_ns, ref) and (self.lockstep or self._deferred):
