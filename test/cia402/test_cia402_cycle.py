@@ -288,3 +288,30 @@ def test_the_cycle_gives_the_collector_and_switch_interval_back():
     assert gc.get_freeze_count() == 0          # unfrozen (was > 0 while the cycle ran)
     assert gc.isenabled()
     assert sys.getswitchinterval() == switch   # 5 ms default, exactly as before
+
+
+def test_stamp_advance_after_missed_periods_follows_the_drives_clock():
+    """Issue 17: after missed periods a free-running drive pair has run on (the sample read
+    is ``periods`` later: stamp k + periods); a SYNC-clocked pair (the in-process simulated
+    drives) integrates one sample per SYNC however long it took, so the stamp advances 1
+    (Cia402Hardware.sync_clocked_drives). Real canopen stacks on python-can's virtual bus."""
+    from hfd_control.cia402.hardware import Cia402Hardware
+    from cia402_rig import unique_channel
+    cfg = load_config()
+    channel = unique_channel('advance')
+    pair = SimulatedDrivePair(cfg, TwoMassPlant(PlantParams(), PERIOD), None,
+                              channel=channel).start()
+    hw = Cia402Hardware(cfg, 1.0 / PERIOD, interface='virtual', channel=channel)
+    try:
+        hw.configure()
+        assert hw.enable().k == 0
+        hw.driver.master.receive_in_cycle()         # as the cycle thread does
+        for sync_clocked, want in ((False, 3), (True, 4)):
+            hw.sync_clocked_drives = sync_clocked
+            hw.write()
+            fb = hw.read(0.5, periods=3)           # two periods missed
+            assert fb is not None and fb.k == want
+        assert pair.n == 2                          # two SYNCs after enable: two samples
+    finally:
+        hw.shutdown()
+        pair.stop()
