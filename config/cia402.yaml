@@ -66,7 +66,7 @@ cycle:                      # free-running cycle (lockstep: false): fault policy
   # cycle: chain (read -> update -> write): RPDOs + SYNC go out this fraction of the period
   # after the cycle's deadline (the drives sample at the SYNC: a SYNC that moves with the
   # chain's execution time moves the sampling instant); 0.0 = right after the chain
-  sync_phase: 0.7
+  sync_phase: 0.5
   # /diagnostics levels (per cent of the period), as controller_manager's thresholds
   periodicity_mean_error_warn_pct: 5.0
   periodicity_mean_error_error_pct: 10.0

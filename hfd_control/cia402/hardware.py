@@ -44,6 +44,7 @@ class Cia402Hardware:
         #: ``DriveClock.SYNC``), not with time: after missed periods the sample read is still
         #: the next one, so its stamp advances by 1 (drives on their own clock: by the periods)
         self.sync_clocked_drives = False
+        self._seen_k: Optional[int] = None      # the last sample read with feedback
 
     # ---- inputs (any thread) ----
     def submit_command(self, reason: Optional[str], u: Tuple[float, ...]) -> Optional[str]:
@@ -114,7 +115,9 @@ class Cia402Hardware:
 
     def enable(self) -> Feedback:
         """Both drives to *operation enabled*; the sample."""
-        return self.driver.enable()
+        fb = self.driver.enable()
+        self._seen_k = fb.k
+        return fb
 
     def halt(self) -> None:
         """Stop the cycle; torque 0 and both drives disabled (if they were enabled)."""
@@ -140,10 +143,22 @@ class Cia402Hardware:
         """The write half of a split cycle (:meth:`Cia402Driver.write`)."""
         self.driver.write()
 
-    def read(self, timeout_s: float, periods: int = 1) -> Optional[Feedback]:
+    def read(self, timeout_s: float, periods: int = 1, max_lead: int = 0
+             ) -> Optional[Feedback]:
         """The read half of a split cycle (:meth:`Cia402Driver.read`); ``periods`` since the
-        last read (1 for :attr:`sync_clocked_drives`)."""
-        return self.driver.read(timeout_s, 1 if self.sync_clocked_drives else periods)
+        last read (1 for :attr:`sync_clocked_drives`). ``max_lead`` > 0 [samples]: the stamp
+        is never more than that ahead of the last sample *with* feedback (the last one the
+        chain saw): the chain's ``StampGate`` drops a sample further ahead as ``future``, and
+        every later one with it (the chain went deaf after a stall that followed lost feedback:
+        the cap was taken from the driver's count, which runs on without feedback)."""
+        if self.sync_clocked_drives:
+            periods = 1
+        elif max_lead > 0 and self._seen_k is not None:
+            periods = max(1, min(periods, self._seen_k + max_lead - self.driver.k))
+        fb = self.driver.read(timeout_s, periods)
+        if fb is not None:
+            self._seen_k = fb.k
+        return fb
 
     def arm_cycle(self, now: float, wait_s: float, step: Callable[[], None],
                   is_late: Callable[[], bool], on_fault: Callable[[str], None],

@@ -206,7 +206,9 @@ class CycleConfig:
     #: after the cycle's deadline, not when the chain is done: the drives sample and switch
     #: the torque at the SYNC, so a SYNC that moved with the chain's execution time moved the
     #: sampling instant (v x jitter of false following error). 0 = at once after the chain.
-    sync_phase: float = 0.7
+    #: 0.5 leaves half the period for the chain and the rest (plus the read's 0.8 period
+    #: wait) for the drives' answer: at 0.7 a 60 s soak lost it 3 times in a row (load 10).
+    sync_phase: float = 0.5
 
     def __post_init__(self):
         if not (isinstance(self.sync_phase, float) and 0.0 <= self.sync_phase < 1.0):

@@ -437,11 +437,11 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         intra-process bus, synchronously: its ``/hfd/force_cmd`` k is taken before the write."""
         if not self.running or not self.context.ok():
             return
-        # the stamp follows the periods that passed, but never further ahead than the chain's
-        # StampGate takes (max_stamp_lead_s): a longer gap would make every later sample
-        # 'future' to the chain's nodes and leave it deaf for good
-        lead = int(self.values['max_stamp_lead_s'] * self.rate_hz) + self.k - self.driver.k
-        fb = self.hardware.read(READ_WAIT_PERIODS / self.rate_hz, max(1, min(periods, lead)))
+        # the stamp follows the periods that passed, but never further ahead of the last
+        # sample the chain saw than its StampGate takes (max_stamp_lead_s): a longer gap
+        # would make every later sample 'future' to the chain's nodes and leave it deaf
+        fb = self.hardware.read(READ_WAIT_PERIODS / self.rate_hz, periods,
+                                int(self.values['max_stamp_lead_s'] * self.rate_hz))
         self._on_fault_change()
         self._publish(fb)
         self.intra_process.run_inline()

@@ -315,3 +315,30 @@ def test_stamp_advance_after_missed_periods_follows_the_drives_clock():
     finally:
         hw.shutdown()
         pair.stop()
+
+
+def test_stamp_cap_counts_from_the_last_sample_with_feedback():
+    """Issue 17: the stamp may run at most max_lead samples ahead of the last sample the chain
+    saw (its StampGate drops a sample further ahead as 'future', and every later one: the 60 s
+    soak went deaf at 45 s, 13,943 joint states dropped). Reads without feedback (no SYNC sent
+    here, so no TPDO) advance the driver's count but not that reference."""
+    from hfd_control.cia402.hardware import Cia402Hardware
+    from cia402_rig import unique_channel
+    cfg = load_config()
+    channel = unique_channel('cap')
+    pair = SimulatedDrivePair(cfg, TwoMassPlant(PlantParams(), PERIOD), None,
+                              channel=channel).start()
+    hw = Cia402Hardware(cfg, 1.0 / PERIOD, interface='virtual', channel=channel)
+    try:
+        hw.configure()
+        assert hw.enable().k == 0
+        hw.driver.master.receive_in_cycle()
+        for _ in range(2):                          # feedback lost twice, 4 periods each
+            assert hw.read(0.01, periods=4, max_lead=10) is None
+        assert hw.driver.k == 8
+        hw.write()
+        fb = hw.read(0.5, periods=20, max_lead=10)
+        assert fb is not None and fb.k == 10        # 0 + max_lead, not 8 + 20 or 8 + 10
+    finally:
+        hw.shutdown()
+        pair.stop()
