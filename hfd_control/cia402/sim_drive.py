@@ -21,8 +21,8 @@ file) share one :class:`~hfd_control.core.plant.TwoMassPlant`. They answer what 
 
 So the torque computed from the TPDOs of SYNC ``n`` acts over ``[n dt, (n + 1) dt)`` exactly as
 in the lock-step simulation (zero computation delay). A real drive applies a synchronous target
-at the next SYNC and so adds up to one cycle of delay; the 1 kHz / 2 kHz presets keep their
-margins with it (see ``config/scenarios/cia402_*.yaml``).
+at the next SYNC and so adds up to one cycle of delay; the 1 kHz / 2 kHz presets are selected
+on the loop with it (:mod:`hfd_control.cia402.pid_design`).
 
 Measurements are quantised as the encoders are (floor of position / resolution), forces as the
 drive is (per mille of the rated torque): that is the only difference from ``plant_sim``.
@@ -33,9 +33,10 @@ them in their own process): the plant runs in real time, sample n over ``[t0 + n
 t0 + (n + 1) dt)`` of CLOCK_MONOTONIC (t0: the first SYNC that finds both drives enabled,
 i.e. the master's first cycle after the enabling one), with the torque *last* set,
 whether or not a SYNC came (:meth:`SimulatedDrivePair.tick`, called on the drives' own clock,
-integrates what is due). A SYNC first brings the plant up to its instant with the torque held,
-then latches the new controlword / target torque (acting from then on) and samples the
-encoders for the TPDOs: the torque computed from SYNC n's feedback acts from SYNC n + 1, one
+integrates up to its instant in :data:`SUBSTEP_S` substeps: physical time, so a SYNC samples the
+plant at its own instant wherever it falls; docs/real_drives.md). A SYNC first brings the
+plant up to its instant with the torque held, then latches the new controlword / target
+torque (acting from then on) and samples the encoders for the TPDOs: the torque computed from SYNC n's feedback acts from SYNC n + 1, one
 sample of computation delay as on a real drive, and a late command leaves the old torque on.
 The cutting disturbance acts only while both drives are in *operation enabled* (the cut needs
 the feed): a quick-stopped table is not pushed on by the record.

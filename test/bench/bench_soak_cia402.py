@@ -52,6 +52,8 @@ RATES = (1000.0, 2000.0)
 #: fault drill: seconds after the kill the drives keep running before they report (coasting)
 DRILL_COAST_S = 2.0
 DRILL_PORT = 47300
+#: the chain's max_stamp_lead_s [s] in the soak (the nodes' default is 0.01)
+MAX_STAMP_LEAD_S = 0.1
 #: SCHED_FIFO priority tried by default (the drives process gets one more)
 DEFAULT_PRIORITY = 50
 
@@ -166,6 +168,11 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
                args=['--ros-args', '--params-file', config_file()])
     common = [Parameter(k, value=v) for k, v in scenario_parameters(sc).items()]
     common.append(Parameter('lockstep', value=False))
+    # a stall of the graph's process (seen: 13-34 ms on this shared machine) must not push a
+    # sample beyond the chain's stamp gate: the driver caps the stamp advance at it, and a
+    # capped stamp lags the drives' clock for good (a false following error: 265 um at
+    # 0.4 s with the default 10 ms); the controller steps through the gap (docs/real_drives.md)
+    common.append(Parameter('max_stamp_lead_s', value=MAX_STAMP_LEAD_S))
     executor = EventsExecutor(context=ctx)
     from hfd_sim.inprocess import make_bus
     bus_ip = make_bus(handoff)          # intra-process hand-off between the co-located nodes

@@ -49,8 +49,8 @@ def test_the_presets_before_issue_17_fail_the_rule():
     f_c 150 Hz, r 0.15) with the drive's delay: below 45 deg (pid_design docstring)."""
     assert rule_gains(60.0, 0.5) == (3.29e6, 3.29e6, 1.75e4, 4.42e-4)
     assert not admissible(rule_gains(60.0, 0.5), 1000.0)
-    assert margins(rule_gains(60.0, 0.5), 1000.0, 1).high_crossover[1] == pytest.approx(31.3,
-                                                                                       abs=0.2)
+    pm = margins(rule_gains(60.0, 0.5), 1000.0, 1).high_crossover[1]
+    assert pm == pytest.approx(31.3, abs=0.2)
     assert not admissible(rule_gains(150.0, 0.15), 2000.0)
 
 
