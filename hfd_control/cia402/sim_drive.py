@@ -36,8 +36,9 @@ whether or not a SYNC came (:meth:`SimulatedDrivePair.tick`, called on the drive
 integrates up to its instant in :data:`SUBSTEP_S` substeps: physical time, so a SYNC samples the
 plant at its own instant wherever it falls; docs/real_drives.md). A SYNC first brings the
 plant up to its instant with the torque held, then latches the new controlword / target
-torque (acting from then on) and samples the encoders for the TPDOs: the torque computed from SYNC n's feedback acts from SYNC n + 1, one
-sample of computation delay as on a real drive, and a late command leaves the old torque on.
+torque (acting from then on) and samples the encoders for the TPDOs: the torque computed
+from SYNC n's feedback acts from SYNC n + 1, one sample of computation delay as on a real
+drive, and a late command leaves the old torque on.
 The cutting disturbance acts only while both drives are in *operation enabled* (the cut needs
 the feed): a quick-stopped table is not pushed on by the record.
 
