@@ -342,3 +342,45 @@ def test_stamp_cap_counts_from_the_last_sample_with_feedback():
     finally:
         hw.shutdown()
         pair.stop()
+
+
+def test_split_cycle_writes_at_the_sync_phase():
+    """Issue 17: the SYNC (the drives' sampling instant) goes out ``sync_phase`` periods after
+    the cycle's deadline, not when the chain is done; the idle wait is not execution time; a
+    chain that ends after the phase writes at once and is counted (``late_syncs``). 100 Hz
+    (10 ms) so that a loaded machine's wake-up latency (~1 ms) stays small against the phase."""
+    from hfd_control.cia402.cycle import CyclePolicy, HardwareCycle
+    from hfd_control.cia402.realtime import GcMode, RealtimeRequest
+    sup = SafetySupervisor(load_config().safety, (1000.0, 1000.0))
+    times, slow = [], {'on': False}
+
+    def update(periods):
+        times.append(['u', time.monotonic()])
+        if slow['on']:
+            time.sleep(0.008)                       # the chain ends after the 5 ms phase
+
+    def step():
+        times.append(['w', time.monotonic()])
+    cyc = HardwareCycle(100.0, step, lambda: False, CyclePolicy(CycleConfig(), sup), lambda: 0,
+                        realtime=RealtimeRequest(gc=GcMode.AUTO), update=update,
+                        sync_phase=0.5)
+    cyc.start()
+    try:
+        deadline = time.monotonic() + 10.0
+        while len(times) < 20 and time.monotonic() < deadline:
+            time.sleep(0.005)
+        fast_exec_s = cyc.stats.total_exec.mean     # the 5 ms waits are not execution time
+        slow['on'] = True
+        n = len(times)
+        while len(times) < n + 10 and time.monotonic() < deadline:
+            time.sleep(0.005)
+    finally:
+        cyc.stop()
+    gaps = [b[1] - a[1] for a, b in zip(times, times[1:]) if a[0] == 'u' and b[0] == 'w']
+    fast, late = gaps[:8], gaps[-3:]
+    # the write waits for the phase: >= 5 ms after the update started (minus its own start's
+    # lateness behind the deadline, bounded here by 1 ms); the slow chain writes at once
+    assert all(g >= 0.004 for g in fast), fast
+    assert all(0.008 <= g < 0.0095 for g in late), late
+    assert fast_exec_s < 0.002, fast_exec_s         # (with them it would be >= 5 ms)
+    assert cyc.stats.late_syncs >= 3
