@@ -69,7 +69,7 @@ def percentiles(x, scale=1.0):
 def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
          drives: str = 'process', record: str = '', channel: str = '', rt=None,
          announce=None, handoff: str = 'intra', cycle_mode: str = 'chain',
-         trace: str = '') -> dict:
+         trace: str = '', sync_phase=None) -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -161,6 +161,17 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         bus = [Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
                Parameter('channel', value=f'soak_{os.getpid()}')]
 
+    if sync_phase is not None:          # a copy of the units file with cycle.sync_phase set
+        import yaml
+        from hfd_control.cia402.units import default_config_path, load_config
+        with open(default_config_path(), encoding='utf-8') as f:
+            units = yaml.safe_load(f)
+        units.setdefault('cycle', {})['sync_phase'] = float(sync_phase)
+        units_path = os.path.join(tempfile.mkdtemp(prefix='hfd_soak_'), 'cia402.yaml')
+        with open(units_path, 'w', encoding='utf-8') as f:
+            yaml.safe_dump(units, f)
+        load_config(units_path)             # refused here if the value is not allowed
+        bus.append(Parameter('units_file', value=units_path))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     ctx = Context()
@@ -237,6 +248,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         latency = np.asarray(driver.latency)
         late = driver.late
         error = driver.error
+        phase = driver.config.cycle.sync_phase
         if trace:
             np.save(trace + '_master.npy', np.asarray(driver.t_write).reshape(-1, 2))
     finally:
@@ -260,7 +272,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             'latency': latency, 'late_commands': late, 'faults': faults, 'error': error,
             'drives': drives, 'rt': grant.as_dict(), 'record': record or None,
             'handoff': handoff, 'cycle': cycle_mode if bus_ip is not None else 'thread',
-            'driver_cycle': diag,
+            'driver_cycle': diag, 'sync_phase': phase,
             'drives_process': {k: drives_summary.get(k) for k in ('ticks', 'overruns',
                                                                   'syncs', 'rt')}
             if drives_summary else None}
@@ -273,7 +285,7 @@ def _p(x, q, scale=1e6):
 def as_json(r: dict) -> dict:
     keys = ('rate_hz', 'allocator', 'duration_s', 'cycles', 'expected_cycles', 'missed_cycles',
             'late_cycles', 'late_commands', 'faults', 'error', 'drives', 'rt', 'record', 'handoff',
-            'cycle', 'driver_cycle', 'drives_process')
+            'cycle', 'sync_phase', 'driver_cycle', 'drives_process')
     out = {k: r[k] for k in keys}
     out.update(latency_p50_us=_p(r['latency'], 50), latency_p99_us=_p(r['latency'], 99),
                latency_max_us=_p(r['latency'], 100), jitter_p50_us=_p(r['jitter'], 50),
@@ -406,6 +418,9 @@ def main(argv=None) -> int:
     ap.add_argument('--handoff', choices=('intra', 'dds'), default='intra',
                     help='co-located nodes hand samples over in-process (default; '
                     'docs/realtime_chain.md) or over DDS')
+    ap.add_argument('--sync-phase', type=float, default=None, metavar='F',
+                    help='cycle chain: RPDOs + SYNC at F periods after the deadline (a copy of '
+                    'the units file with cycle.sync_phase = F; default: the file\'s)')
     ap.add_argument('--trace', default='', metavar='PREFIX',
                     help='write PREFIX_master.npy (per write: CLOCK_MONOTONIC after the SYNC, '
                     'the sample k it answers) and PREFIX_drives.npy (per SYNC: time, samples '
@@ -432,7 +447,8 @@ def main(argv=None) -> int:
     def announce():
         print('soak: enabled at', time.monotonic(), flush=True)
     r = soak(args.duration, args.allocator, args.rate, args.drives, args.record, args.channel,
-             rt, announce if args.announce else None, args.handoff, args.cycle, args.trace)
+             rt, announce if args.announce else None, args.handoff, args.cycle, args.trace,
+             args.sync_phase)
     print(json.dumps(as_json(r)) if args.json else report(r))
     return 0
 
