@@ -347,8 +347,8 @@ def test_stamp_cap_counts_from_the_last_sample_with_feedback():
 def test_split_cycle_writes_at_the_sync_phase():
     """Issue 17: the SYNC (the drives' sampling instant) goes out ``sync_phase`` periods after
     the cycle's deadline, not when the chain is done; the idle wait is not execution time; a
-    chain that ends after the phase writes at once and is counted (``late_syncs``). 100 Hz
-    (10 ms) so that a loaded machine's wake-up latency (~1 ms) stays small against the phase."""
+    chain that ends after the phase writes at once and is counted (``late_syncs``). 50 Hz
+    (20 ms) so that a loaded machine's wake-up latency (ms) stays small against the phase."""
     from hfd_control.cia402.cycle import CyclePolicy, HardwareCycle
     from hfd_control.cia402.realtime import GcMode, RealtimeRequest
     sup = SafetySupervisor(load_config().safety, (1000.0, 1000.0))
@@ -357,11 +357,11 @@ def test_split_cycle_writes_at_the_sync_phase():
     def update(periods):
         times.append(['u', time.monotonic()])
         if slow['on']:
-            time.sleep(0.008)                       # the chain ends after the 5 ms phase
+            time.sleep(0.015)                       # the chain ends after the 10 ms phase
 
     def step():
         times.append(['w', time.monotonic()])
-    cyc = HardwareCycle(100.0, step, lambda: False, CyclePolicy(CycleConfig(), sup), lambda: 0,
+    cyc = HardwareCycle(50.0, step, lambda: False, CyclePolicy(CycleConfig(), sup), lambda: 0,
                         realtime=RealtimeRequest(gc=GcMode.AUTO), update=update,
                         sync_phase=0.5)
     cyc.start()
@@ -369,7 +369,7 @@ def test_split_cycle_writes_at_the_sync_phase():
         deadline = time.monotonic() + 10.0
         while len(times) < 20 and time.monotonic() < deadline:
             time.sleep(0.005)
-        fast_exec_s = cyc.stats.total_exec.mean     # the 5 ms waits are not execution time
+        fast_exec_s = cyc.stats.total_exec.mean     # the 10 ms waits are not execution time
         slow['on'] = True
         n = len(times)
         while len(times) < n + 10 and time.monotonic() < deadline:
@@ -378,10 +378,10 @@ def test_split_cycle_writes_at_the_sync_phase():
         cyc.stop()
     gaps = [b[1] - a[1] for a, b in zip(times, times[1:]) if a[0] == 'u' and b[0] == 'w']
     fast, late = sorted(gaps[:8]), gaps[-3:]
-    # the write waits for the phase: 5 ms after the deadline, i.e. >= 4 ms after the update
-    # started when the cycle woke within 1 ms of it (most do; a cycle that woke late has less
-    # of the phase left: the median); the slow chain writes at once, after its 8 ms
-    assert fast[len(fast) // 2] >= 0.004, fast
-    assert all(g >= 0.008 for g in late), late
-    assert fast_exec_s < 0.003, fast_exec_s         # (with the waits it would be >= 5 ms)
+    # the write waits for the phase: 10 ms after the deadline, i.e. >= 8 ms after the update
+    # started when the cycle woke within 2 ms of it (most do; a cycle that woke late has less
+    # of the phase left: the median); the slow chain writes at once, after its 15 ms
+    assert fast[len(fast) // 2] >= 0.008, fast
+    assert all(g >= 0.015 for g in late), late
+    assert fast_exec_s < 0.005, fast_exec_s         # (with the waits it would be >= 10 ms)
     assert cyc.stats.late_syncs >= 3
