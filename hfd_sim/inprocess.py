@@ -69,8 +69,8 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
         nodes.append(cls(parameter_overrides=params, **kw))
     # through the driver the chain saturates to what the drives carry (the loop's scenario
     # has those limits: run_inprocess; the node checks them against the units file)
-    units = [Parameter('units_file', value=default_config_path())] \
-        if plant_kind == 'cia402' else []
+    units_file = (overrides or {}).get('units_file') or default_config_path()
+    units = [Parameter('units_file', value=units_file)] if plant_kind == 'cia402' else []
     nodes.append(SaturationNode(parameter_overrides=params + units, **kw))
     if plant_kind == 'cia402':
         from hfd_control.cia402.virtual_drives import VIRTUAL, start_virtual_drives
@@ -98,7 +98,7 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
     ``wall_s``: every thread) and ``bus`` (:meth:`IntraProcessBus.stats`, intra only)."""
     if plant_kind == 'cia402':          # saturate to what the drives carry (docs/real_drives.md)
         from hfd_control.cia402.units import limit_to_drives
-        sc = limit_to_drives(sc)[0]
+        sc = limit_to_drives(sc, (plant_overrides or {}).get('units_file'))[0]
     loop = build_loop(sc)
     rec = record_loop(loop)
     bus = make_bus(handoff)
