@@ -100,6 +100,11 @@ class DriverRun:
         self.dt_ns = int(dt_ns)
         self.port = port
         self.driver, self.supervisor = hardware.driver, hardware.supervisor
+        # on python-can's in-process bus the drives are the simulated pair beside the driver
+        # (virtual_drives: DriveClock.SYNC, one sample per SYNC): after missed periods the
+        # stamp advances 1, not by the periods (drives on their own clock)
+        from .virtual_drives import VIRTUAL
+        hardware.sync_clocked_drives = self.driver.master.interface == VIRTUAL
         #: CLOCK_MONOTONIC of the last enable and of the last published sample [s]
         self.enabled_at = self.published_at = time.monotonic()
 
@@ -204,13 +209,14 @@ class DriverRun:
         synchronously: its ``/hfd/force_cmd`` k is taken before the write. The stamp follows
         the ``periods`` that passed, but never further ahead than the chain's StampGate takes
         (``max_stamp_lead_s``): a longer gap would make every later sample 'future' to the
-        chain's nodes and leave it deaf for good."""
+        chain's nodes and leave it deaf for good. The lead counts from the last sample *with*
+        feedback (:meth:`Cia402Hardware.read`): the chain saw no sample in between."""
         port = self.port
         if not port.active():
             return
         rate = self.hardware.rate_hz
-        lead = int(port.values['max_stamp_lead_s'] * rate) + port.k - self.driver.k
-        fb = self.hardware.read(READ_WAIT_PERIODS / rate, max(1, min(periods, lead)))
+        fb = self.hardware.read(READ_WAIT_PERIODS / rate, periods,
+                                int(port.values['max_stamp_lead_s'] * rate))
         self.check_faults()
         port.publish_sample(fb)
         port.step_chain()

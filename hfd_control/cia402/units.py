@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Optional
+from typing import Any, Mapping, Optional, Tuple
 
 import yaml
 
@@ -202,8 +202,18 @@ class CycleConfig:
     periodicity_std_error_pct: float = 25.0
     execution_time_mean_warn_pct: float = 50.0      # mean execution time / period
     execution_time_mean_error_pct: float = 80.0
+    #: read -> update -> write: the write (RPDOs + SYNC) goes out this fraction of the period
+    #: after the cycle's deadline, not when the chain is done: the drives sample and switch
+    #: the torque at the SYNC, so a SYNC that moved with the chain's execution time moved the
+    #: sampling instant (v x jitter of false following error). 0 = at once after the chain.
+    #: 0.5 leaves half the period for the chain and the rest (plus the read's 0.8 period
+    #: wait) for the drives' answer: at 0.7 a 60 s soak lost it 3 times in a row (load 10).
+    sync_phase: float = 0.5
 
     def __post_init__(self):
+        if not (isinstance(self.sync_phase, float) and 0.0 <= self.sync_phase < 1.0):
+            raise UnitsConfigError(f'cycle.sync_phase must be a float in [0, 1) (fraction of '
+                                   f'the period), got {self.sync_phase!r}')
         for name in ('max_consecutive_late', 'max_consecutive_missed'):
             v = getattr(self, name)
             if not (isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 100000):
@@ -320,3 +330,33 @@ def load_config(path: Optional[str] = None) -> Cia402Config:
     except OSError as exc:
         raise UnitsConfigError(f'cannot read the cia402 units file {path!r}: {exc}') from None
     return config_from_dict(raw)
+
+
+def drive_raw_limits(raw_limit: Optional[Tuple[float, float]], config: Cia402Config,
+                     source: str = 'the units file') -> Tuple[Tuple[float, float], str]:
+    """The raw force limits [N] of a chain that feeds these drives: per axis the smaller of the
+    scenario's (``raw_limit``; None = none) and the drive's ``force_limit_N`` (what the drive
+    carries; its supervisor rejects above ``reject_factor`` times it and latches OUT_OF_RANGE).
+    Returns the limits and one line saying where each came from (``source``: the units file's
+    name), e.g. ``u2 raw limit 400 N from config/cia402.yaml, scenario asked 1000 N``."""
+    limits, parts = [], []
+    for i, axis in enumerate(config.axes):
+        asked = None if raw_limit is None else float(raw_limit[i])
+        drive = float(axis.force_limit_N)
+        if asked is None or drive < asked:
+            limits.append(drive)
+            parts.append(f'u{i + 1} raw limit {drive:g} N from {source}, scenario asked '
+                         + ('none' if asked is None else f'{asked:g} N'))
+        else:
+            limits.append(asked)
+            parts.append(f'u{i + 1} raw limit {asked:g} N from the scenario ({source} allows '
+                         f'{drive:g} N)')
+    return (limits[0], limits[1]), '; '.join(parts)
+
+
+def limit_to_drives(scenario, path: Optional[str] = None):
+    """``(scenario with the raw limits of :func:`drive_raw_limits`, the line saying so)`` for
+    the drives of units file ``path`` (default :func:`default_config_path`)."""
+    path = path or default_config_path()
+    limits, text = drive_raw_limits(scenario.saturation.raw_limit, load_config(path), path)
+    return scenario.with_raw_limit(limits), text

@@ -52,6 +52,8 @@ RATES = (1000.0, 2000.0)
 #: fault drill: seconds after the kill the drives keep running before they report (coasting)
 DRILL_COAST_S = 2.0
 DRILL_PORT = 47300
+#: the chain's max_stamp_lead_s [s] in the soak (the nodes' default is 0.01)
+MAX_STAMP_LEAD_S = 0.1
 #: SCHED_FIFO priority tried by default (the drives process gets one more)
 DEFAULT_PRIORITY = 50
 
@@ -66,7 +68,8 @@ def percentiles(x, scale=1.0):
 
 def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
          drives: str = 'process', record: str = '', channel: str = '', rt=None,
-         announce=None, handoff: str = 'intra', cycle_mode: str = 'chain') -> dict:
+         announce=None, handoff: str = 'intra', cycle_mode: str = 'chain',
+         trace: str = '', sync_phase=None) -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -90,6 +93,10 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     # the simulated drives play the scenario's disturbance for the whole soak
     run_s = float(duration_s) + 30.0
     sc = load_scenario(preset_scenario(rate_hz), allocator=allocator, duration_s=run_s)
+    # the chain saturates to what the drives carry (config/cia402.yaml: 444 N, 400 N)
+    from hfd_control.cia402.units import limit_to_drives
+    sc, limits_text = limit_to_drives(sc)
+    print(f'soak: {limits_text}', file=sys.stderr)
     loop = build_loop(sc).build()
     n = sc.n_steps
     dt_ns = m.dt_to_ns(sc.dt)
@@ -114,6 +121,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             if self.port.running and self.command_late():
                 self.port.late += 1
             super().cycle_write()
+            self.port.t_write.extend((time.monotonic(), float(self.driver.k)))
 
     class SoakDriver(Cia402DriverNode):
         """The driver node with time stamps taken in its own callbacks."""
@@ -125,6 +133,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             self.t_pub = np.full(n + 1, np.nan)
             self.latency = array('d')
             self.late = 0
+            self.t_write = array('d')       # (CLOCK_MONOTONIC after the SYNC went out, k)
             super().__init__(**kw)
 
         def publish_sample(self, fb):
@@ -149,6 +158,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         else:
             port = free_segment()
             extra = ('--priority', str(min(rt.priority + 1, 99))) if rt and rt.priority else ()
+            if trace:
+                extra += ('--trace', trace + '_drives.npy')
             drives_proc = SimDrivesProcess(port, rate_hz, run_s, extra)
         bus = [Parameter('interface', value='hfd_udp'), Parameter('channel', value=str(port))]
     else:                               # in-process drives beside the driver (it starts none)
@@ -157,6 +168,17 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         virtual_drives = start_virtual_drives(loop, virtual)
         bus = [Parameter('interface', value=VIRTUAL), Parameter('channel', value=virtual)]
 
+    if sync_phase is not None:          # a copy of the units file with cycle.sync_phase set
+        import yaml
+        from hfd_control.cia402.units import default_config_path, load_config
+        with open(default_config_path(), encoding='utf-8') as f:
+            units = yaml.safe_load(f)
+        units.setdefault('cycle', {})['sync_phase'] = float(sync_phase)
+        units_path = os.path.join(tempfile.mkdtemp(prefix='hfd_soak_'), 'cia402.yaml')
+        with open(units_path, 'w', encoding='utf-8') as f:
+            yaml.safe_dump(units, f)
+        load_config(units_path)             # refused here if the value is not allowed
+        bus.append(Parameter('units_file', value=units_path))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     ctx = Context()
@@ -164,6 +186,11 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
                args=['--ros-args', '--params-file', config_file()])
     common = [Parameter(k, value=v) for k, v in scenario_parameters(sc).items()]
     common.append(Parameter('lockstep', value=False))
+    # a stall of the graph's process (seen: 13-34 ms on this shared machine) must not push a
+    # sample beyond the chain's stamp gate: the driver caps the stamp advance at it, and a
+    # capped stamp lags the drives' clock for good (a false following error: 265 um at
+    # 0.4 s with the default 10 ms); the controller steps through the gap (docs/real_drives.md)
+    common.append(Parameter('max_stamp_lead_s', value=MAX_STAMP_LEAD_S))
     executor = EventsExecutor(context=ctx)
     from hfd_sim.inprocess import make_bus
     bus_ip = make_bus(handoff)          # intra-process hand-off between the co-located nodes
@@ -176,8 +203,12 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     try:
         nodes.append(TrajectoryNode(parameter_overrides=common + [
             Parameter('trigger', value='joint_states')], **kw))
-        for cls in (ControllerNode, AllocatorNode, SaturationNode):
+        from hfd_control.cia402.units import default_config_path
+        for cls in (ControllerNode, AllocatorNode):
             nodes.append(cls(parameter_overrides=common, **kw))
+        # the chain saturates to what the drives carry (their units file)
+        nodes.append(SaturationNode(parameter_overrides=common + [
+            Parameter('units_file', value=default_config_path())], **kw))
         driver = SoakDriver(**kw, parameter_overrides=common + bus + [
             Parameter('wait_for_graph', value='own'), Parameter('settle_s', value=0.5),
             Parameter('cycle', value=cycle_mode if bus_ip is not None else 'thread'),
@@ -224,6 +255,9 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         latency = np.asarray(driver.latency)
         late = driver.late
         error = driver.error
+        phase = driver.config.cycle.sync_phase
+        if trace:
+            np.save(trace + '_master.npy', np.asarray(driver.t_write).reshape(-1, 2))
     finally:
         if recorder is not None:
             recorder.finish(executor, 0, timeout_s=10.0)
@@ -247,7 +281,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             'latency': latency, 'late_commands': late, 'faults': faults, 'error': error,
             'drives': drives, 'rt': grant.as_dict(), 'record': record or None,
             'handoff': handoff, 'cycle': cycle_mode if bus_ip is not None else 'thread',
-            'driver_cycle': diag,
+            'driver_cycle': diag, 'sync_phase': phase,
             'drives_process': {k: drives_summary.get(k) for k in ('ticks', 'overruns',
                                                                   'syncs', 'rt')}
             if drives_summary else None}
@@ -260,7 +294,7 @@ def _p(x, q, scale=1e6):
 def as_json(r: dict) -> dict:
     keys = ('rate_hz', 'allocator', 'duration_s', 'cycles', 'expected_cycles', 'missed_cycles',
             'late_cycles', 'late_commands', 'faults', 'error', 'drives', 'rt', 'record', 'handoff',
-            'cycle', 'driver_cycle', 'drives_process')
+            'cycle', 'sync_phase', 'driver_cycle', 'drives_process')
     out = {k: r[k] for k in keys}
     out.update(latency_p50_us=_p(r['latency'], 50), latency_p99_us=_p(r['latency'], 99),
                latency_max_us=_p(r['latency'], 100), jitter_p50_us=_p(r['jitter'], 50),
@@ -393,6 +427,13 @@ def main(argv=None) -> int:
     ap.add_argument('--handoff', choices=('intra', 'dds'), default='intra',
                     help='co-located nodes hand samples over in-process (default; '
                     'docs/realtime_chain.md) or over DDS')
+    ap.add_argument('--sync-phase', type=float, default=None, metavar='F',
+                    help='cycle chain: RPDOs + SYNC at F periods after the deadline (a copy of '
+                    'the units file with cycle.sync_phase = F; default: the file\'s)')
+    ap.add_argument('--trace', default='', metavar='PREFIX',
+                    help='write PREFIX_master.npy (per write: CLOCK_MONOTONIC after the SYNC, '
+                    'the sample k it answers) and PREFIX_drives.npy (per SYNC: time, samples '
+                    'the drives integrated)')
     ap.add_argument('--drill', action='store_true',
                     help='fault drill: SIGKILL the graph mid-move, time the drives\' stop')
     ap.add_argument('--kill-at', type=float, default=2.5, metavar='S',
@@ -415,7 +456,8 @@ def main(argv=None) -> int:
     def announce():
         print('soak: enabled at', time.monotonic(), flush=True)
     r = soak(args.duration, args.allocator, args.rate, args.drives, args.record, args.channel,
-             rt, announce if args.announce else None, args.handoff, args.cycle)
+             rt, announce if args.announce else None, args.handoff, args.cycle, args.trace,
+             args.sync_phase)
     print(json.dumps(as_json(r)) if args.json else report(r))
     return 0
 
