@@ -15,7 +15,7 @@ import numpy as np
 
 from hfd_control.core.allocator_design import design_pb
 from hfd_control.core.errors import HfdError
-from hfd_control.core.input_checks import check_design
+from hfd_control.core.factory import check_design
 from hfd_control.core.ratio import (beta_causal, efficiency_ratio, feedforward_zeros, kff_min,
                                     proxy_factors)
 from hfd_control.core.scenario import load_scenario

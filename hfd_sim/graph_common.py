@@ -1,5 +1,6 @@
 """What the two graph runners share: the error, the parameter file, the ROS environment, the
-node parameters of a scenario, the recorder node and the graph keys of the run's JSON."""
+node parameters of a scenario, the recorder node and the graph keys of the run's JSON, and
+the check of a ``--record`` path."""
 from __future__ import annotations
 
 import os
@@ -21,6 +22,15 @@ def config_file() -> str:
         return str(repo)
     from ament_index_python.packages import get_package_share_directory
     return str(Path(get_package_share_directory('hfd_control')) / 'config' / 'hfd.yaml')
+
+
+def check_new_bag(path: str) -> None:
+    """Refuse an existing, non-empty ``--record`` path before the graph starts."""
+    from hfd_control.core.errors import ConfigError
+    p = Path(path)
+    if p.exists() and (not p.is_dir() or any(p.iterdir())):
+        raise ConfigError(f'--record {path}: exists and is not an empty directory; a bag needs '
+                          'a new (or empty) directory')
 
 
 def ros_env(domain_id: Optional[int] = None) -> Dict[str, str]:

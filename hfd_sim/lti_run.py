@@ -63,7 +63,7 @@ def main_lti(args, ap) -> int:
     from hfd_control.bag.errors import BagError
     from hfd_control.core.errors import HfdError
     from hfd_control.mimo import table
-    from hfd_sim.run import _check_new_bag
+    from hfd_sim.graph_common import check_new_bag
     from hfd_sim.signals import Interrupted, deferred, stop_on_signals
     given = [flag for name, flag in HFD_ONLY if getattr(args, name)]
     if args.plant != PlantKind.SIM:
@@ -83,8 +83,8 @@ def main_lti(args, ap) -> int:
     try:
         if args.record:
             for kind in allocators:
-                _check_new_bag(args.record if len(allocators) == 1
-                               else f'{args.record.rstrip("/")}/{kind}')
+                check_new_bag(args.record if len(allocators) == 1
+                              else f'{args.record.rstrip("/")}/{kind}')
         with stop_on_signals(), deferred():
             out = run_lti(args.scenario, allocators, args.backend, args.record, args.domain_id,
                           args.duration)

@@ -25,7 +25,8 @@ from hfd_control.core.choices import (ALLOCATORS, CONTROLLER_CHOICES, Backend, F
                                       Handoff, PlantKind)
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
-from hfd_control.core.input_checks import check_design
+from hfd_control.core.factory import check_design
+from hfd_sim.graph_common import check_new_bag
 from hfd_sim.signals import Interrupted, stop_on_signals
 
 # thesis Table 3.2 (simulation): max err, RMS err [µm], P1, P2, P_total [W]
@@ -208,7 +209,7 @@ def main(argv=None) -> int:
                                                                       len(rows) > 1 else '')
                         record = args.record if len(rows) == 1 else \
                             f'{args.record.rstrip("/")}/{allocator}{suffix}'
-                        _check_new_bag(record)
+                        check_new_bag(record)
                     m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
                                 domain_id=args.domain_id, handoff=args.handoff)
                 m['backend'] = args.backend
@@ -248,17 +249,6 @@ def run_offline_timed(sc) -> Dict[str, Any]:
     log = run_loop(loop)
     wall = time.perf_counter() - t0
     return loop_metrics(loop, log, wall)
-
-
-def _check_new_bag(path: str) -> None:
-    """Refuse an existing, non-empty ``--record`` path before the graph starts."""
-    from pathlib import Path
-
-    from hfd_control.core.errors import ConfigError
-    p = Path(path)
-    if p.exists() and (not p.is_dir() or any(p.iterdir())):
-        raise ConfigError(f'--record {path}: exists and is not an empty directory; a bag needs '
-                          'a new (or empty) directory')
 
 
 #: Runs longer than this many samples print their memory/time estimate first (1 min at 10 kHz).

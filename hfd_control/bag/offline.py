@@ -67,7 +67,7 @@ def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> d
 
 def main(argv: list[str] | None = None) -> int:
     """Command line (see module doc)."""
-    from hfd_control.core.input_checks import check_design
+    from hfd_control.core.factory import check_design
     from hfd_control.core.scenario import load_scenario
 
     parser = argparse.ArgumentParser(prog='python -m hfd_control.bag.offline',

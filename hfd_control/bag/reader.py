@@ -20,7 +20,7 @@ from hfd_control.bag import integrity
 from hfd_control.bag.audit import TopicAudit, audit_sequences
 from hfd_control.bag.errors import BagReadError
 from hfd_control.bag.msgdefs import full_type, message_class, message_definition
-from hfd_control.bag.writer import AUDIT_KEY, RUN_RECORD
+from hfd_control.bag.metadata import AUDIT_KEY, RUN_RECORD
 
 
 class RawMessage(NamedTuple):

@@ -31,7 +31,7 @@ from mcap.writer import Writer
 from hfd_control.bag.audit import audit_sequences
 from hfd_control.bag.errors import BagReadError, RecoveryError
 from hfd_control.bag.integrity import scan
-from hfd_control.bag.writer import (
+from hfd_control.bag.metadata import (
     AUDIT_KEY, DEFAULT_CHUNK_SIZE, ROSBAG2_RECORD, RUN_RECORD, TopicInfo, bag_file_name,
     bag_information, write_metadata_yaml)
 

@@ -18,37 +18,23 @@ import struct
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
-import yaml
 from mcap import __version__ as MCAP_VERSION
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from hfd_control.bag.audit import SequenceAudit, TopicAudit
 from hfd_control.bag.errors import BagWriteError
+from hfd_control.bag.metadata import (
+    AUDIT_KEY, AUDIT_RECORD, DEFAULT_CHUNK_SIZE, RELIABLE_KEEP_ALL, ROSBAG2_RECORD, RUN_RECORD,
+    TopicInfo, bag_file_name, bag_information, dump_yaml, write_metadata_yaml)
 from hfd_control.bag.msgdefs import full_type, message_definition, type_hash
 
-#: MCAP chunk size [byte]: small, so a crash loses little (rosbag2 default is 768 KiB).
-DEFAULT_CHUNK_SIZE = 128 * 1024
 #: Flush (end the chunk and write it out) after this many messages [1] ...
 DEFAULT_FLUSH_EVERY = 100
 #: ... or after this much wall time since the last flush [s].
 DEFAULT_FLUSH_PERIOD_S = 0.2
-#: ``custom_data`` key of the per-topic audit (JSON), and the MCAP metadata record names.
-AUDIT_KEY = 'hfd.audit'
-RUN_RECORD = 'hfd_run'
-AUDIT_RECORD = 'hfd_audit'
-ROSBAG2_RECORD = 'rosbag2'
-#: Infinite duration as rosbag2 writes it in QoS profiles.
-_INFINITE = {'sec': 2147483647, 'nsec': 4294967295}
-
-#: The recorder's own QoS (RELIABLE, KEEP_ALL, VOLATILE) as a metadata version 9 profile.
-RELIABLE_KEEP_ALL = {
-    'history': 'keep_all', 'depth': 0, 'reliability': 'reliable', 'durability': 'volatile',
-    'deadline': _INFINITE, 'lifespan': _INFINITE, 'liveliness': 'automatic',
-    'liveliness_lease_duration': _INFINITE, 'avoid_ros_namespace_conventions': False,
-}
 
 
 #: MCAP Message record head: opcode 0x05, record length, channel id, sequence, log and publish
@@ -113,33 +99,6 @@ class ChunkWriter(Writer):
         buf.write(data)
         if buf.tell() > self._Writer__chunk_size:
             self._Writer__finalize_chunk()
-
-
-class _NoAliasDumper(yaml.SafeDumper):
-    """Safe YAML dumper that writes repeated values in full (no ``&id001`` anchors)."""
-
-    def ignore_aliases(self, data: Any) -> bool:
-        return True
-
-
-def dump_yaml(data: Any) -> str:
-    """YAML text of ``data`` in document order, without anchors or aliases."""
-    return yaml.dump(data, Dumper=_NoAliasDumper, sort_keys=False)
-
-
-class TopicInfo(NamedTuple):
-    """One recorded topic."""
-
-    name: str
-    msgtype: str            # pkg/msg/Type
-    channel_id: int
-    offered_qos_profiles: list[dict[str, Any]]
-    type_hash: str
-
-
-def bag_file_name(path: Path) -> str:
-    """rosbag2's file name for the first (only) storage file of bag directory ``path``."""
-    return f'{path.name}_0.mcap'
 
 
 class FileSink:
@@ -465,40 +424,3 @@ class BagWriter:
     def _check_open(self) -> None:
         if self.closed:
             raise BagWriteError(f'bag {self.path} is already closed')
-
-
-def bag_information(path: Path, topics: Sequence[TopicInfo], counts: Mapping[str, int],
-                    t_min: int | None, t_max: int | None,
-                    custom_data: Mapping[str, str]) -> dict[str, Any]:
-    """The ``rosbag2_bagfile_information`` mapping of metadata.yaml version 9."""
-    start = t_min or 0
-    duration = (t_max - t_min) if t_min is not None and t_max is not None else 0
-    total = sum(counts.values())
-    file_name = bag_file_name(path)
-    return {
-        'version': 9,
-        'storage_identifier': 'mcap',
-        'duration': {'nanoseconds': duration},
-        'starting_time': {'nanoseconds_since_epoch': start},
-        'message_count': total,
-        'topics_with_message_count': [
-            {'topic_metadata': {'name': t.name, 'type': t.msgtype, 'serialization_format': 'cdr',
-                                'offered_qos_profiles': t.offered_qos_profiles,
-                                'type_description_hash': t.type_hash},
-             'message_count': counts.get(t.name, 0)}
-            for t in topics],
-        'compression_format': '',
-        'compression_mode': '',
-        'relative_file_paths': [file_name],
-        'files': [{'path': file_name, 'starting_time': {'nanoseconds_since_epoch': start},
-                   'duration': {'nanoseconds': duration}, 'message_count': total}],
-        'custom_data': dict(custom_data),
-        'ros_distro': 'jazzy',
-    }
-
-
-def write_metadata_yaml(path: Path, info: Mapping[str, Any]) -> None:
-    """Write ``path/metadata.yaml`` atomically (temporary file + rename)."""
-    tmp = path / 'metadata.yaml.tmp'
-    tmp.write_text(dump_yaml({'rosbag2_bagfile_information': dict(info)}))
-    tmp.replace(path / 'metadata.yaml')

@@ -24,17 +24,19 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from dataclasses import dataclass
-from typing import Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
 from .allocator_design import PbDesignResult, discrete_pb_blocks
 from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
-from .choices import ForecastKind
+from .choices import AllocatorKind, ForecastKind
 from .disturbance import disturbance_sequence
 from .errors import ConfigError
 from .filters import lowpass_block
+from .input_checks import check_sampling
 from .excitation import ExcitedController, excitation_sequence
 from .lti import DiscreteStateSpace
 from .machine import scenario_machine_plant
@@ -44,6 +46,7 @@ from .nullspace import dynamic_null_space, static_null_space, zero_map
 from .optimal import NominalLoop, OptimalAllocator, null_space_lq
 from .plant import TwoMassPlant
 from .protocols import Allocator, Controller
+from .sample_order import run_loop
 from .saturation import ForceLimits, RecedingHorizon, SaturationHandler
 from .trajectory import TrajectoryGenerator, profile
 
@@ -73,10 +76,9 @@ def build_controller(sc, check: bool = True) -> Controller:
     """The nominal controller: :class:`~.nominal.NominalController` (Table 3.1) or a Ch. 2
     :class:`~.nominal_ch2.Ch2Controller` (a state feedback is designed here, ~30 s); with an
     ``excitation:`` its known signal is added to ``u0`` (:mod:`.excitation`). ``check``: refuse
-    a PID that makes the nominal loop unstable (:func:`~.input_checks.check_controller_design`;
+    a PID that makes the nominal loop unstable (:func:`check_controller_design`;
     False only for searches that need unstable loops)."""
     if check:
-        from .input_checks import check_controller_design
         check_controller_design(sc)
     ctrl = build_nominal(sc)
     if getattr(sc, 'excitation', None) is None:
@@ -103,10 +105,9 @@ def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] 
                     check: bool = True) -> Tuple[Allocator, Optional[PbDesignResult]]:
     """``(allocator, design)`` for ``sc.allocator`` around the null-space map ``null`` (default
     :func:`build_null_map`); ``design`` is PB's (K_AL, θ roots), else None. ``check``: refuse
-    an unstable allocator loop first (:func:`~.input_checks.check_allocator_design`; False
+    an unstable allocator loop first (:func:`check_allocator_design`; False
     only for searches that need unstable loops, core.robust.stability_margin)."""
     if check:
-        from .input_checks import check_allocator_design
         check_allocator_design(sc)
     if null is None:
         null = build_null_map(sc, model)
@@ -169,7 +170,6 @@ def calibrate(sc) -> Optional[Calibration]:
     10 kHz); None without a force limit (nothing to fit)."""
     if sc.saturation.force_limit is None:
         return None
-    from .simulation import run_loop
     cal = calibration_scenario(sc)
     log = run_loop(Loop(cal))
     return Calibration(key=repr(cal), u0=log.u0, v=log.v[:, 0])
@@ -213,7 +213,8 @@ class Loop:
     build runs it. A block may be replaced by assignment (a recording or test wrapper).
     """
 
-    #: run :func:`~.input_checks.check_design` when the allocator is built
+    #: run the design checks (:func:`check_controller_design`, :func:`check_allocator_design`)
+    #: when the controller and the allocator are built
     check_design = True
 
     def __init__(self, scenario, calibration: Optional[Calibration] = None,
@@ -294,3 +295,106 @@ def build_loop(sc, calibration: Optional[Calibration] = None, check_design: bool
     """The :class:`Loop` of ``sc`` (its blocks are built on first use; ``check_design``: see
     :func:`build_allocator`)."""
     return Loop(sc, calibration, check_design)
+
+
+# ---------------------------------------------------------------------------------------------
+# design checks: the nominal and the allocator loop stable at the scenario's rate (spectral
+# radius of the closed-loop state matrix); here, where the designs are built
+def spectral_radius(A: np.ndarray) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+
+
+#: An allocator loop is refused when its spectral radius exceeds 1 by more than this (round-off
+#: of the eigenvalues of the ~30-state matrix). Measured radii: PB 0.99993 at 10 kHz, 0.99893
+#: at 1 kHz (presets); the smallest instability of interest, the θ root at +0.48 rad/s of
+#: K_AL = 270 (docs/design_basis.md §3), is exp(0.48 dt) - 1 = 4.8e-5 above 1 at 10 kHz.
+RADIUS_TOL = 1e-8
+
+
+def controller_loop_radius(sc) -> float:
+    """Spectral radius of the nominal loop: ZOH two-mass plant, Tustin PID from -z2 to u2 (the
+    feedforward is outside the loop)."""
+    plant = TwoMassPlant(sc.plant, sc.dt).model
+    pid = NominalController(sc.plant, sc.controller, sc.dt).pid
+    Ap, Bp2, C2 = plant.A, plant.B[:, 1:2], plant.C[1:2, :]
+    Ac, Bc, Cc, Dc = pid.A, pid.B, pid.C, pid.D
+    A = np.block([[Ap - Bp2 @ Dc @ C2, Bp2 @ Cc], [-Bc @ C2, Ac]])
+    return spectral_radius(A)
+
+
+def allocator_loop_radius(sc) -> float:
+    """Spectral radius of the allocator closed with its null-space map (``u = u0 + N v``, the
+    proxy of ``u`` fed back, eq. 3.20 in discrete time); 0 for ``none`` and for kinds this
+    check does not know (their own design code must check them)."""
+    if sc.allocator not in (AllocatorKind.SMB, AllocatorKind.PB):
+        return 0.0
+    model = build_plant(sc)
+    null = build_null_map(sc, model)
+    # the concrete SmbAllocator / ProxyAllocator's matrices, not the per-sample Protocol
+    alloc: Any = build_allocator(sc, model, null, check=False)[0]
+    if sc.allocator == AllocatorKind.SMB:
+        # w[k+1] = w - (g1, g2) . B_perp w, B_perp = [1, -1]/sqrt(2) (static null space)
+        return abs(1.0 - (alloc._g1 - alloc._g2) / math.sqrt(2.0))
+    n = alloc._n
+    A, B = alloc._M[:n, :n], alloc._M[:n, n:]
+    Acl = np.block([[A, B[:, 2:4] @ null.C], [null.B @ alloc._Cv[None, :], null.A]])
+    return spectral_radius(Acl)
+
+
+#: (part, repr) of the scenarios a design check passed (most recent last): an entry point checks,
+#: then builds, and the build's own check is free
+_PASSED: Dict[Tuple[str, str], None] = {}
+_PASSED_MAX = 128
+
+
+def _once(part: str, sc, check) -> None:
+    key = (part, repr(sc))
+    if key in _PASSED:
+        return
+    check(sc)
+    _PASSED[key] = None
+    while len(_PASSED) > _PASSED_MAX:
+        del _PASSED[next(iter(_PASSED))]
+
+
+def check_design(sc) -> None:
+    """Refuse an unstable nominal loop or allocator loop at the scenario's rate (the continuous
+    θ(s) check of :func:`~.allocator_design.design_pb` runs inside the allocator build). The
+    factories run each half where they build (:func:`check_controller_design` in
+    ``build_controller``, :func:`check_allocator_design` in ``build_allocator``), so library
+    callers are checked too; a scenario that passed once is not checked again."""
+    check_sampling(sc)
+    check_controller_design(sc)
+    check_allocator_design(sc)
+
+
+def check_controller_design(sc) -> None:
+    """Refuse a PID (``controller:``) that makes the nominal loop unstable at the rate."""
+    _once('controller', sc, _check_controller)
+
+
+def check_allocator_design(sc) -> None:
+    """Refuse an allocator loop (SMB, PB) that is unstable at the rate; reads nothing of
+    ``controller:`` (the agnostic optimal allocator must not)."""
+    _once('allocator', sc, _check_allocator)
+
+
+def _check_controller(sc) -> None:
+    r = controller_loop_radius(sc)
+    if not r < 1.0:
+        raise ConfigError(
+            f'controller: the PID (kp {sc.controller.kp:.3g}, ki {sc.controller.ki:.3g}, kd '
+            f'{sc.controller.kd:.3g}, tf {sc.controller.tf:.3g}) makes the nominal loop unstable '
+            f'at rate_hz {sc.rate_hz:g} Hz (closed-loop spectral radius {r:.6f}, allowed < 1); '
+            'use gains designed for this rate (config/scenarios/cia402_1khz.yaml, '
+            'cia402_2khz.yaml) or a higher rate')
+
+
+def _check_allocator(sc) -> None:
+    r = allocator_loop_radius(sc)
+    if not r < 1.0 + RADIUS_TOL:
+        raise ConfigError(
+            f'allocator.{sc.allocator}: the allocator loop is unstable at rate_hz '
+            f'{sc.rate_hz:g} Hz (closed-loop spectral radius {r:.9f}, allowed <= 1); '
+            + ('lower allocator.smb.kz' if sc.allocator == AllocatorKind.SMB
+               else 'lower allocator.pb.k_al (null = automatic) or raise rate_hz'))

@@ -10,8 +10,8 @@ is allowed (issue 13, "bad input").
   (``.nan``, ``nan`` strings included) or in a scenario built in code.
 * :func:`check_sampling` — every frequency the scenario asks the discrete blocks to realise is
   below the Nyquist frequency, and the run has at least one sample.
-* :func:`check_design` — the nominal loop (ZOH plant + Tustin PID) and the allocator loop are
-  stable at the scenario's rate (spectral radius of the closed-loop state matrix < 1).
+* the design checks (the nominal and the allocator loop stable at the scenario's rate) run where
+  the designs are built: :func:`hfd_control.core.factory.check_design`.
 * :func:`check_resources` — the memory a run needs, estimated from measured bytes per sample,
   against the memory available; a time estimate for long runs.
 * :func:`check_graph_rate` — the node graph stamps sample k at ``k·dt`` in whole nanoseconds.
@@ -25,7 +25,6 @@ import math
 from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
 
-import numpy as np
 import yaml
 
 from .choices import AllocatorKind, Backend
@@ -190,7 +189,7 @@ def check_finite_fields(obj: Any, where: str = '') -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# sampling and design
+# sampling
 def _frequencies(sc) -> Dict[str, float]:
     """Every frequency [Hz] a discrete block of ``sc`` realises (by the file's field names)."""
     out = {'disturbance.noise_cutoff_hz': sc.disturbance.noise_cutoff}
@@ -232,109 +231,6 @@ def check_sampling(sc) -> None:
     if sc.n_steps < 1:
         raise ConfigError(f'duration {sc.duration:g} s is shorter than one sample (dt = '
                           f'{sc.dt:g} s at {sc.rate_hz:g} Hz); allowed: duration_s >= {sc.dt:g} s')
-
-
-def spectral_radius(A: np.ndarray) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
-
-
-#: An allocator loop is refused when its spectral radius exceeds 1 by more than this (round-off
-#: of the eigenvalues of the ~30-state matrix). Measured radii: PB 0.99993 at 10 kHz, 0.99893
-#: at 1 kHz (presets); the smallest instability of interest, the θ root at +0.48 rad/s of
-#: K_AL = 270 (docs/design_basis.md §3), is exp(0.48 dt) - 1 = 4.8e-5 above 1 at 10 kHz.
-RADIUS_TOL = 1e-8
-
-
-def controller_loop_radius(sc) -> float:
-    """Spectral radius of the nominal loop: ZOH two-mass plant, Tustin PID from -z2 to u2 (the
-    feedforward is outside the loop)."""
-    from .nominal import NominalController
-    from .plant import TwoMassPlant
-    plant = TwoMassPlant(sc.plant, sc.dt).model
-    pid = NominalController(sc.plant, sc.controller, sc.dt).pid
-    Ap, Bp2, C2 = plant.A, plant.B[:, 1:2], plant.C[1:2, :]
-    Ac, Bc, Cc, Dc = pid.A, pid.B, pid.C, pid.D
-    A = np.block([[Ap - Bp2 @ Dc @ C2, Bp2 @ Cc], [-Bc @ C2, Ac]])
-    return spectral_radius(A)
-
-
-def allocator_loop_radius(sc) -> float:
-    """Spectral radius of the allocator closed with its null-space map (``u = u0 + N v``, the
-    proxy of ``u`` fed back, eq. 3.20 in discrete time); 0 for ``none`` and for kinds this
-    check does not know (their own design code must check them)."""
-    if sc.allocator not in (AllocatorKind.SMB, AllocatorKind.PB):
-        return 0.0
-    from .factory import build_allocator, build_null_map, build_plant
-    model = build_plant(sc)
-    null = build_null_map(sc, model)
-    # the concrete SmbAllocator / ProxyAllocator's matrices, not the per-sample Protocol
-    alloc: Any = build_allocator(sc, model, null, check=False)[0]
-    if sc.allocator == AllocatorKind.SMB:
-        # w[k+1] = w - (g1, g2) . B_perp w, B_perp = [1, -1]/sqrt(2) (static null space)
-        return abs(1.0 - (alloc._g1 - alloc._g2) / math.sqrt(2.0))
-    n = alloc._n
-    A, B = alloc._M[:n, :n], alloc._M[:n, n:]
-    Acl = np.block([[A, B[:, 2:4] @ null.C], [null.B @ alloc._Cv[None, :], null.A]])
-    return spectral_radius(Acl)
-
-
-#: (part, repr) of the scenarios a design check passed (most recent last): an entry point checks,
-#: then builds, and the build's own check is free
-_PASSED: Dict[Tuple[str, str], None] = {}
-_PASSED_MAX = 128
-
-
-def _once(part: str, sc, check) -> None:
-    key = (part, repr(sc))
-    if key in _PASSED:
-        return
-    check(sc)
-    _PASSED[key] = None
-    while len(_PASSED) > _PASSED_MAX:
-        del _PASSED[next(iter(_PASSED))]
-
-
-def check_design(sc) -> None:
-    """Refuse an unstable nominal loop or allocator loop at the scenario's rate (the continuous
-    θ(s) check of :func:`~.allocator_design.design_pb` runs inside the allocator build). The
-    factories run each half where they build (:func:`check_controller_design` in
-    ``build_controller``, :func:`check_allocator_design` in ``build_allocator``), so library
-    callers are checked too; a scenario that passed once is not checked again."""
-    check_sampling(sc)
-    check_controller_design(sc)
-    check_allocator_design(sc)
-
-
-def check_controller_design(sc) -> None:
-    """Refuse a PID (``controller:``) that makes the nominal loop unstable at the rate."""
-    _once('controller', sc, _check_controller)
-
-
-def check_allocator_design(sc) -> None:
-    """Refuse an allocator loop (SMB, PB) that is unstable at the rate; reads nothing of
-    ``controller:`` (the agnostic optimal allocator must not)."""
-    _once('allocator', sc, _check_allocator)
-
-
-def _check_controller(sc) -> None:
-    r = controller_loop_radius(sc)
-    if not r < 1.0:
-        raise ConfigError(
-            f'controller: the PID (kp {sc.controller.kp:.3g}, ki {sc.controller.ki:.3g}, kd '
-            f'{sc.controller.kd:.3g}, tf {sc.controller.tf:.3g}) makes the nominal loop unstable '
-            f'at rate_hz {sc.rate_hz:g} Hz (closed-loop spectral radius {r:.6f}, allowed < 1); '
-            'use gains designed for this rate (config/scenarios/cia402_1khz.yaml, '
-            'cia402_2khz.yaml) or a higher rate')
-
-
-def _check_allocator(sc) -> None:
-    r = allocator_loop_radius(sc)
-    if not r < 1.0 + RADIUS_TOL:
-        raise ConfigError(
-            f'allocator.{sc.allocator}: the allocator loop is unstable at rate_hz '
-            f'{sc.rate_hz:g} Hz (closed-loop spectral radius {r:.9f}, allowed <= 1); '
-            + ('lower allocator.smb.kz' if sc.allocator == AllocatorKind.SMB
-               else 'lower allocator.pb.k_al (null = automatic) or raise rate_hz'))
 
 
 # ---------------------------------------------------------------------------------------------

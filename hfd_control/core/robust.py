@@ -168,7 +168,7 @@ def diverges(sc) -> bool:
     are lifted for the check: a clamped unstable loop settles into a bounded limit cycle
     (measured: m2 -95 % rings at 1000 N with < 1 µm of error) that no error bound sees."""
     from .factory import build_loop
-    from .simulation import run_loop
+    from .sample_order import run_loop
     with np.errstate(all='ignore'):
         try:
             log = run_loop(build_loop(sc.with_raw_limit(None), check_design=False))

@@ -465,7 +465,7 @@ def load_scenario(path=None, allocator: Optional[str] = None,
     ``allocator`` and ``force_limit`` [N] override the file; other keyword arguments replace
     top-level fields (``rate_hz``, ``seed``, ``duration_s``). Data only: the file's shapes,
     values and sampling are checked, but no block is designed; the design checks (stability of
-    the nominal and the allocator loop) are :func:`~.input_checks.check_design`, the explicit
+    the nominal and the allocator loop) are :func:`~.factory.check_design`, the explicit
     step every entry point runs before it builds a run.
     """
     p = Path(path) if path is not None else _find_default()

@@ -10,10 +10,11 @@ One sample ``k`` (docs/design_basis.md §4)::
     allocator.update(*u0, u1, u2, v̂)
     plant.update(u1, u2, d[k])               # integrate to k+1
 
-The blocks come from their factories (:mod:`.factory`, :class:`~.factory.Loop`); this module
-runs them. A run's JSON object is assembled by :func:`run_metrics` alone, whoever made the run
-(this loop, the node graph, a bag read back by ``hfd_control.analyze``): the metrics of its
-:class:`SampleLog` plus the counters. The core reads no clock; ``wall_s`` is the runner's.
+The blocks come from their factories (:mod:`.factory`, :class:`~.factory.Loop`); the sample
+loop itself is :func:`~.sample_order.run_loop` (re-exported here). A run's JSON object is
+assembled by :func:`run_metrics` alone, whoever made the run (this loop, the node graph, a bag
+read back by ``hfd_control.analyze``): the metrics of its :class:`SampleLog` plus the counters.
+The core reads no clock; ``wall_s`` is the runner's.
 """
 from __future__ import annotations
 
@@ -28,66 +29,14 @@ from .factory import Loop, build_loop  # noqa: F401 - the loop's blocks (re-expo
 from .metrics import compute_metrics
 from .plant import TwoMassPlant
 from .robust import leak_metrics
+from .sample_order import SampleLog, run_loop  # noqa: F401 - the sample loop (re-exported)
 from .saturation import SaturationHandler
-
-
-@dataclass
-class SampleLog:
-    """Signals of one run, one row per sample (SI units)."""
-
-    t: np.ndarray
-    y_d: np.ndarray
-    z: np.ndarray        # (n, 4): z1, z2, ż1, ż2
-    u0: np.ndarray       # (n, 2)
-    u: np.ndarray        # (n, 2)
-    v: np.ndarray        # (n, 2): v, v̂
-    proxy: np.ndarray    # (n, 2): u_D0, u_D
-    d: np.ndarray
 
 
 @dataclass
 class RunResult:
     metrics: Dict[str, object]
     log: SampleLog
-
-
-def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) -> SampleLog:
-    """Run every sample of ``loop`` in the reference order; returns the log."""
-    n = loop.n_steps
-    t = np.arange(n) * loop.dt
-    y_d, z, u0, u, v, proxy = [], [], [], [], [], []
-    plant, traj, ctrl = loop.plant, loop.trajectory, loop.controller
-    alloc, sat = loop.allocator, loop.saturation
-    d = loop.disturbance
-    d_list = d.tolist()
-    chunk = max(1, n // 20)
-    full_state = getattr(ctrl, 'full_state', False)     # Ch. 2 state feedback needs all of z
-    applied = getattr(ctrl, 'null_motion', None) is not None and ctrl.applied
-    for k in range(n):
-        zk = plant.output()
-        yd, vd, ad = traj.sample(k)
-        if full_state:
-            u01, u02 = ctrl.step_z(yd, vd, ad, zk)
-        else:
-            u01, u02 = ctrl.step(yd, vd, ad, zk[1])
-        vk = alloc.output(zk)
-        u1, u2, va = sat.step(u01, u02, vk)
-        if applied:
-            applied(u1, u2)
-        alloc.update(u01, u02, u1, u2, va, zk)
-        plant.update(u1, u2, d_list[k])
-        y_d.append(yd)
-        z.append(zk)
-        u0.append((u01, u02))
-        u.append((u1, u2))
-        v.append((vk, va))
-        proxy.append(alloc.proxy)
-        if progress is not None and (k + 1) % chunk == 0:
-            progress(k + 1, n)
-    return SampleLog(t=t, y_d=np.array(y_d), z=np.array(z).reshape(-1, 4),
-                     u0=np.array(u0).reshape(-1, 2), u=np.array(u).reshape(-1, 2),
-                     v=np.array(v).reshape(-1, 2), proxy=np.array(proxy).reshape(-1, 2),
-                     d=d.copy())
 
 
 def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:

@@ -120,7 +120,7 @@ def help_text(executable: str, summary: str, params: Sequence[Param],
 
 def scenario_from_params(values: Dict[str, Any]):
     """The core ``Scenario`` selected by the common parameters (one place for every node)."""
-    from hfd_control.core.input_checks import check_design
+    from hfd_control.core.factory import check_design
     from hfd_control.core.scenario import load_scenario
     overrides = {'duration_s': float(values['duration_s'])} if values['duration_s'] else {}
     sc = load_scenario(path=values['scenario_file'] or None, allocator=values['allocator'],

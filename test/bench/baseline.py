@@ -11,6 +11,7 @@ The cases (each a CLI of the package, run in a child process with this interpret
 * ``hfd_sim.run --allocator optimal --rate 1000 --json`` (config/scenarios/cia402_1khz.yaml);
 * ``hfd_sim.run --backend ros --allocator optimal --json`` (the in-process graph, 5.62 s);
 * ``hfd_control.mimo --json`` on thesis_4_4_step.yaml and thesis_4_4_sine.yaml (§4.4);
+* ``hfd_sim.run --scenario ... --json`` on the same two files (the lti plant through the runner);
 * ``hfd_control.analyze --json`` of the committed reference bag ``bags/reference``.
 
 Wall-clock figures (``wall_s``, ``rtf`` and any key naming wall or elapsed time) are dropped
@@ -58,6 +59,9 @@ def cases() -> List[Tuple[str, List[str]]]:
     for name in ('thesis_4_4_step', 'thesis_4_4_sine'):
         out.append((f'mimo_{name}', ['hfd_control.mimo', '--scenario',
                                      str(SCENARIOS / f'{name}.yaml'), '--json']))
+    for name in ('thesis_4_4_step', 'thesis_4_4_sine'):    # the lti plant through the runner
+        out.append((f'run_lti_{name}', ['hfd_sim.run', '--scenario',
+                                        str(SCENARIOS / f'{name}.yaml'), '--json']))
     out.append(('analyze_reference_bag', ['hfd_control.analyze', str(ROOT / 'bags' / 'reference'),
                                           '--json', '--no-progress']))
     return out

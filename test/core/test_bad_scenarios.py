@@ -9,7 +9,7 @@ import tracemalloc
 
 import pytest
 
-from hfd_control.core import input_checks as ic
+from hfd_control.core import factory, input_checks as ic
 from hfd_control.core.errors import ConfigError, DesignError
 from hfd_control.core.scenario import load_scenario
 from hfd_sim import run
@@ -79,7 +79,7 @@ def test_loading_is_data_only_and_the_design_check_is_its_own_step(tmp_path):
     sc = load_scenario(scenario(tmp_path, 'allocator: {pb: {k_al: 270.0}}\n'), allocator='pb')
     assert sc.pb.k_al == 270.0
     with pytest.raises(DesignError, match='θ\\(s\\) unstable'):
-        ic.check_design(sc)
+        factory.check_design(sc)
     from hfd_control.nodes.params import scenario_from_params
     values = {'scenario_file': str(sc.source), 'allocator': 'pb', 'force_limit_N': 0.0,
               'duration_s': 0.0}
@@ -177,7 +177,7 @@ def test_loop_radius_agrees_with_python_control():
         sc = load_scenario(allocator='none').replace(
             rate_hz=rate, controller=load_scenario().controller.__class__(kp, ki, kd, tf),
             pb=load_scenario().pb.__class__(h0_cutoff_hz=60.0))
-        assert ic.controller_loop_radius(sc) == pytest.approx(ref, abs=1e-6)
+        assert factory.controller_loop_radius(sc) == pytest.approx(ref, abs=1e-6)
         assert (ref < 1.0) == (rate != 1000.0 or gains == PRESETS[1000.0])
 
 
@@ -188,8 +188,8 @@ def test_shipped_scenarios_pass_the_design_checks():
                                                     'cia402_1khz.yaml': 1000.0,
                                                     'cia402_2khz.yaml': 2000.0}[name]),
                                allocator=alloc)
-            assert ic.controller_loop_radius(sc) < 1.0
-            assert ic.allocator_loop_radius(sc) < 1.0
+            assert factory.controller_loop_radius(sc) < 1.0
+            assert factory.allocator_loop_radius(sc) < 1.0
 
 
 def test_nan_in_code_built_scenario():

@@ -4,9 +4,8 @@ import dataclasses
 
 import pytest
 
-from hfd_control.core import input_checks as ic
 from hfd_control.core.errors import ConfigError
-from hfd_control.core.factory import build_loop, calibration_scenario
+from hfd_control.core.factory import build_loop, calibration_scenario, controller_loop_radius
 from hfd_control.core.machine import MachineParams
 from hfd_control.core.plant import PlantParams
 from hfd_control.core.scenario import load_scenario
@@ -14,11 +13,11 @@ from hfd_control.core.scenario import load_scenario
 
 def test_a_library_caller_building_an_unstable_design_is_refused():
     # the default PID at 1 kHz: the nominal loop is unstable (spectral radius > 1,
-    # input_checks.controller_loop_radius); loading is data-only (issue 20), so the refusal
+    # factory.controller_loop_radius); loading is data-only (issue 20), so the refusal
     # must come from the build itself
     sc = load_scenario(allocator='pb', rate_hz=1000.0).replace(
         pb=dataclasses.replace(load_scenario().pb, h0_cutoff_hz=60.0))
-    assert ic.controller_loop_radius(sc) > 1.0
+    assert controller_loop_radius(sc) > 1.0
     with pytest.raises(ConfigError, match='controller: the PID .* makes the nominal loop '
                                           'unstable at rate_hz 1000 Hz'):
         build_loop(sc).controller
