@@ -31,8 +31,8 @@ setup(
             'saturation = hfd_control.nodes.saturation:main',
             'plant_sim = hfd_sim.plant_node:main',
             'cia402_driver = hfd_control.nodes.cia402_driver:main',
-            'recorder = hfd_control.bag.recorder:main',
-            'player = hfd_control.bag.player:main',
+            'recorder = hfd_control.nodes.recorder:main',
+            'player = hfd_control.nodes.player:main',
         ],
         # python-can finds the loopback-only UDP bus by name: can.Bus(interface='hfd_udp')
         'can.interface': [

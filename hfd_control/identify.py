@@ -4,7 +4,7 @@
 
 The bag is one recorded by ``python -m hfd_sim.run --scenario
 config/scenarios/identify_excitation.yaml --backend ros --record DIR`` (or written by
-``python -m hfd_control.bag.offline``): forces ``/hfd/force_cmd``, positions and velocities
+``python -m hfd_control.runs.offline``): forces ``/hfd/force_cmd``, positions and velocities
 ``/hfd/joint_states``, the planned move ``/hfd/reference``, and the run description with the
 scenario's ``excitation:``, which is regenerated as the estimator's instrument. The math is in
 :mod:`hfd_control.core.identification` (docs/machine_and_identification.md).

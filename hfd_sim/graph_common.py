@@ -57,8 +57,8 @@ def scenario_parameters(sc) -> Dict[str, Any]:
 def recorder_node(sc, record: str, ctx, intra_process: Any = None):
     """The bag recorder of a run of ``sc`` into directory ``record``, on context ``ctx``
     (``intra_process``: the bus of the graph it shares an executor with, or None)."""
-    from hfd_control.bag.recorder import RecorderNode
-    from hfd_control.bag.run_data import run_data
+    from hfd_control.nodes.recorder import RecorderNode
+    from hfd_control.runs.run_data import run_data
     return RecorderNode(output=record, run_data=run_data(sc), context=ctx,
                         sequence_source='stamp',   # the EventsExecutor passes no message info
                         intra_process=intra_process)

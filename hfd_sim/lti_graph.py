@@ -83,8 +83,8 @@ def run_lti_inprocess(system, kind: str, record: Optional[str] = None,
                   LtiAllocatorNode(parameter_overrides=params, **kw),
                   LtiPlantSimNode(parameter_overrides=plant_params, **kw)]
         if record:
-            from hfd_control.bag.recorder import RecorderNode
-            from hfd_control.bag.run_data import lti_run_data
+            from hfd_control.nodes.recorder import RecorderNode
+            from hfd_control.runs.run_data import lti_run_data
             recorders.append(RecorderNode(output=record, run_data=lti_run_data(sc, kind, source),
                                           context=ctx, sequence_source='stamp',
                                           intra_process=bus))

@@ -1,7 +1,7 @@
-"""The import rule of the package (docs/architecture.md, "Layout"): core <- contract <- bag,
-analyze <- nodes <- hfd_sim. Checked on the source (every ``import``, also those inside
-functions), not by importing it: a lazy import up a layer is as much a dependency as one at the
-top."""
+"""The import rule of the package (docs/architecture.md, "Layout"): core <- contract <- bag
+(the file format) <- runs (runs read back), analyze <- nodes (the recorder and player too) <-
+hfd_sim. Checked on the source (every ``import``, also those inside functions), not by importing
+it: a lazy import up a layer is as much a dependency as one at the top."""
 import ast
 import pathlib
 
@@ -9,14 +9,15 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / 'hfd_control'
-#: The bag modules that are ROS nodes (they need rclpy and may import the nodes' QoS).
-BAG_NODES = ('hfd_control.bag.recorder', 'hfd_control.bag.player')
 #: module prefix -> the layers (first two name components) its imports may reach
 ALLOWED = {
     'hfd_control.core': {'hfd_control.core'},
     'hfd_control.contract': set(),
     'hfd_control.bag': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag'},
-    'hfd_control.analyze': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag'},
+    'hfd_control.runs': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag',
+                         'hfd_control.runs'},
+    'hfd_control.analyze': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag',
+                            'hfd_control.runs'},
     'hfd_control.cia402': {'hfd_control.core', 'hfd_control.cia402'},
 }
 
@@ -53,7 +54,7 @@ def test_the_scan_sees_imports():
     found = {name: set(_imports(name, is_pkg, path)) for name, is_pkg, path in _modules()}
     assert 'hfd_control.contract' in found['hfd_control.nodes.messages']
     assert 'hfd_control.core.errors' in found['hfd_control.bag.errors']
-    assert 'hfd_control.core.simulation' in found['hfd_control.analyze']   # inside a function
+    assert 'hfd_control.core.simulation' in found['hfd_control.runs.feed_drive']  # in a function
     assert 'hfd_control.core.errors' in found['hfd_control.core.scenario']  # relative import
 
 
@@ -67,7 +68,7 @@ def test_no_module_of_hfd_control_imports_hfd_sim():
 def test_layer_imports_only_from_below(prefix):
     bad = []
     for name, is_pkg, path in _modules():
-        if not (name == prefix or name.startswith(prefix + '.')) or name in BAG_NODES:
+        if not (name == prefix or name.startswith(prefix + '.')):
             continue
         for m in _imports(name, is_pkg, path):
             if m.split('.')[0] in ('hfd_control', 'hfd_sim') and m != 'hfd_control' \

@@ -5,9 +5,9 @@ import math
 import pytest
 
 from hfd_control import analyze
-from hfd_control.bag.offline import write_offline_bag
+from hfd_control.runs.offline import write_offline_bag
 from hfd_control.bag.reader import BagReader
-from hfd_control.bag.recorder import stamp_from_cdr
+from hfd_control.nodes.recorder import stamp_from_cdr
 
 REL_TOL = 1e-9   # issue 4: metrics from the bag equal the run's JSON within 1e-9 relative
 

@@ -16,7 +16,7 @@ import pytest
 
 from hfd_control import analyze
 from hfd_control import contract as c
-from hfd_control.bag.offline import write_offline_bag
+from hfd_control.runs.offline import write_offline_bag
 from hfd_control.bag.reader import BagReader
 from hfd_control.bag.writer import BagWriter
 
@@ -42,8 +42,10 @@ sys.meta_path.insert(0, NoRos())
 CHILD = BLOCK + '''
 import hfd_control.contract, hfd_control.analyze
 import hfd_control.bag.audit, hfd_control.bag.integrity, hfd_control.bag.msgdefs
-import hfd_control.bag.offline, hfd_control.bag.reader, hfd_control.bag.recover
-import hfd_control.bag.run_data, hfd_control.bag.writer
+import hfd_control.bag.metadata, hfd_control.bag.reader, hfd_control.bag.recover
+import hfd_control.bag.writer
+import hfd_control.runs.feed_drive, hfd_control.runs.lti, hfd_control.runs.offline
+import hfd_control.runs.run_data, hfd_control.runs.samples
 from hfd_control import analyze
 code = analyze.main(sys.argv[1:] + ['--json', '--no-progress'])
 loaded = sorted(m for m in sys.modules if sys.modules[m] is not None and ros(m))

@@ -16,7 +16,8 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import breakup_chunk
 
 from hfd_control import analyze
-from hfd_control.bag import integrity, player
+from hfd_control.bag import integrity
+from hfd_control.nodes import player
 from hfd_control.bag.errors import BagCorruptError
 from hfd_control.bag.reader import BagReader
 from hfd_control.bag.recover import recover
@@ -189,7 +190,7 @@ def test_recorder_on_a_full_disk_reports_error_and_keeps_running(ros, capfd, tmp
     from sensor_msgs.msg import JointState
 
     from bag_helpers import spin_until
-    from hfd_control.bag.recorder import RECORDER_QOS, RecorderNode
+    from hfd_control.nodes.recorder import RECORDER_QOS, RecorderNode
 
     out = tmp_path / 'rec'
     rec = RecorderNode(output=str(out), topics={TOPIC: 'sensor_msgs/msg/JointState'},

@@ -6,7 +6,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from bag_helpers import spin_until
 from hfd_control.bag.reader import BagReader
-from hfd_control.bag.recorder import RecorderNode, stamp_from_cdr
+from hfd_control.nodes.recorder import RecorderNode, stamp_from_cdr
 
 N_SAMPLES = 10_000          # 1 s of simulated time at 10 kHz
 DT_NS = 100_000             # 10 kHz

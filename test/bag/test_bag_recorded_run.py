@@ -5,7 +5,7 @@ import math
 from bag_helpers import next_domain
 from hfd_control import analyze
 from hfd_control.bag.reader import BagReader
-from hfd_control.bag.recorder import SAMPLED_TOPICS, stamp_from_cdr
+from hfd_control.nodes.recorder import SAMPLED_TOPICS, stamp_from_cdr
 
 REL_TOL = 1e-9   # issue 4
 NOT_FROM_BAG = {'wall_s', 'rtf', 'backend'}   # wall-clock facts of the run, not signals

@@ -7,7 +7,7 @@ import pytest
 
 from bag_helpers import spin_until
 from hfd_control.bag.reader import BagReader, deserialize
-from hfd_control.bag.run_data import scenario_from_run_data
+from hfd_control.runs.run_data import scenario_from_run_data
 
 REFERENCE = Path(__file__).resolve().parents[2] / 'bags' / 'reference'
 
@@ -25,8 +25,8 @@ def replay_into_nodes(ros, bag):
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
-    from hfd_control.bag.player import PlayerNode
-    from hfd_control.bag.recorder import RECORDER_QOS
+    from hfd_control.nodes.player import PlayerNode
+    from hfd_control.nodes.recorder import RECORDER_QOS
     from hfd_control.core.simulation import build_loop
     from hfd_control.nodes.allocator import AllocatorNode
     from hfd_control.nodes.saturation import SaturationNode
@@ -93,7 +93,7 @@ def assert_replay_close(ros, bag, rtol=CROSS_MACHINE_RTOL):
 
 
 def test_replay_of_a_fresh_offline_bag_reproduces_force_commands_bit_for_bit(ros, tmp_path):
-    from hfd_control.bag.offline import write_offline_bag
+    from hfd_control.runs.offline import write_offline_bag
     from hfd_control.core.scenario import load_scenario
     bag = tmp_path / 'pb'
     write_offline_bag(load_scenario(allocator='pb', duration_s=0.1), bag)

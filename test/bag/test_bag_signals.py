@@ -10,7 +10,7 @@ from mcap.reader import make_reader
 from bag_helpers import spin_until
 from hfd_control.bag.reader import BagReader
 from hfd_control.bag.recover import recover
-from hfd_control.bag.recorder import RECORDER_QOS, stamp_from_cdr
+from hfd_control.nodes.recorder import RECORDER_QOS, stamp_from_cdr
 
 TOPIC = '/hfd/joint_states'
 BURST = 10_000           # messages
@@ -18,7 +18,7 @@ BURST_RATE_HZ = 50_000   # target publish rate
 
 
 def start_recorder(bag, *params):
-    args = [sys.executable, '-m', 'hfd_control.bag.recorder', '--ros-args',
+    args = [sys.executable, '-m', 'hfd_control.nodes.recorder', '--ros-args',
             '-p', f'output:={bag}', '-p', 'discover:=false', *sum((['-p', p] for p in params), [])]
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from hfd_control.bag.errors import BagReadError
-from hfd_control.bag.run_data import is_lti_run, lti_run_data, lti_scenario_from_run_data
+from hfd_control.runs.run_data import is_lti_run, lti_run_data, lti_scenario_from_run_data
 from hfd_control.core.mimo.scenario import is_lti_file, load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'

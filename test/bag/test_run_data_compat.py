@@ -4,7 +4,7 @@ A bag stores its scenario's repr and the rebuild must match it. Fields added lat
 allocator's design, the raw force limits of issue 9, the Ch. 2 nominal controller) are left out
 of the repr at their pre-existing meaning, so an older bag's stored repr still matches.
 """
-from hfd_control.bag.run_data import PREFIX, run_data, scenario_from_run_data
+from hfd_control.runs.run_data import PREFIX, run_data, scenario_from_run_data
 from hfd_control.core.scenario import load_scenario
 
 

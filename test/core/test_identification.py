@@ -132,7 +132,7 @@ def test_no_excitation_and_too_short_records_are_refused():
 
 
 def test_cli_names_what_a_bag_lacks(tmp_path, capsys):
-    from hfd_control.bag.offline import write_offline_bag
+    from hfd_control.runs.offline import write_offline_bag
     from hfd_control.identify import main
     bag = tmp_path / 'plain'
     write_offline_bag(load_scenario(allocator='none', duration_s=0.02), bag)

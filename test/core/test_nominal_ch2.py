@@ -104,7 +104,7 @@ def test_neo_ff_with_pid_in_the_sampled_loop():
 def test_bag_run_data_keeps_the_controller_override():
     # a run recorded with --controller rebuilds to the same scenario (the bag audit compares
     # scenario_repr); the default scenario's repr is the one of bags recorded before Ch. 2
-    from hfd_control.bag.run_data import run_data, scenario_from_run_data
+    from hfd_control.runs.run_data import run_data, scenario_from_run_data
     sc = with_controller(load_scenario(CH2, allocator='pb', duration_s=0.1), 'ee_indirect')
     data = run_data(sc)
     assert data['hfd.controller'] == 'ee_indirect'

@@ -103,7 +103,7 @@ def test_lockstep_graph_with_a_reader_elsewhere_records_every_sample_once(ros, t
     from rclpy.context import Context
 
     from hfd_control.bag.reader import BagReader
-    from hfd_control.bag.recorder import SAMPLED_TOPICS, stamp_from_cdr
+    from hfd_control.nodes.recorder import SAMPLED_TOPICS, stamp_from_cdr
     from hfd_control.core.simulation import build_loop, loop_metrics, run_offline
     from hfd_control.nodes.base import spin_for
     from hfd_sim.graph_common import recorder_node

@@ -1,6 +1,6 @@
 """Write the bag of an offline core run, laid out as the recorder writes a lock-step run.
 
-``python -m hfd_control.bag.offline OUT [--duration S] [--allocator pb] [--force-limit N]``
+``python -m hfd_control.runs.offline OUT [--duration S] [--allocator pb] [--force-limit N]``
 
 Per sample k, in the order the graph publishes them: ``/clock``, ``/hfd/joint_states``,
 ``/hfd/disturbance``, ``/hfd/reference``, ``/hfd/nominal_force``, ``/hfd/allocation``,
@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from hfd_control import contract as c
-from hfd_control.bag.run_data import run_data
+from hfd_control.runs.run_data import run_data
 from hfd_control.bag.writer import BagWriter
 from hfd_control.core.choices import AllocatorKind
 
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     from hfd_control.core.factory import check_design
     from hfd_control.core.scenario import load_scenario
 
-    parser = argparse.ArgumentParser(prog='python -m hfd_control.bag.offline',
+    parser = argparse.ArgumentParser(prog='python -m hfd_control.runs.offline',
                                      description='Bag of an offline core run.')
     parser.add_argument('out', help='bag directory to create')
     parser.add_argument('--scenario', help='scenario YAML (default: the reference scenario)')

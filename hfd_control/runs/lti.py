@@ -1,8 +1,9 @@
 """The run of a generic LTI plant (``plant.kind: lti``, thesis §4.4) read back from its bag.
 
 A bag recorded by ``python -m hfd_sim.run --scenario <lti file> --backend ros --record DIR``
-carries :func:`hfd_control.bag.run_data.lti_run_data`; the signals are read by sample index
-``k = stamp / dt`` with the channel names of the scenario
+carries :func:`hfd_control.runs.run_data.lti_run_data`; the signals are read by sample index
+``k = stamp / dt`` (:func:`hfd_control.runs.samples.read_samples`, the feed drive's reader too)
+with the channel names of the scenario
 (:data:`hfd_control.contract.LTI_TOPICS`): y from ``/hfd/joint_states``, u0 from
 ``/hfd/nominal_force``, Δu from ``/hfd/allocation``, u from ``/hfd/force_cmd``, u_D from
 ``/hfd/proxy`` (PB). Table 4.1's columns (:func:`hfd_control.core.mimo.loop.loop_metrics`):
@@ -19,9 +20,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from hfd_control import contract as c
-from hfd_control.bag.errors import BagReadError
 from hfd_control.bag.reader import BagReader
-from hfd_control.bag.run_data import lti_scenario_from_run_data
+from hfd_control.runs.run_data import lti_scenario_from_run_data
+from hfd_control.runs.samples import Signal, read_samples
 
 #: topic -> run key (run_per_sample's); the REQUIRED ones must hold every sample once
 SIGNALS = {c.TOPIC_JOINT_STATES: 'y', c.TOPIC_FORCE_CMD: 'u', c.TOPIC_NOMINAL_FORCE: 'u0',
@@ -41,7 +42,7 @@ class LtiBagRun(NamedTuple):
 
 def is_lti_bag(path: str | Path) -> bool:
     """Whether the bag at ``path`` is the run of an lti plant."""
-    from hfd_control.bag.run_data import is_lti_run
+    from hfd_control.runs.run_data import is_lti_run
     with BagReader(path, verify=False) as bag:
         return is_lti_run(bag.run_data())
 
@@ -63,32 +64,13 @@ def load_lti_run(path: str | Path) -> LtiBagRun:
             warnings.simplefilter('ignore')          # scipy's BadCoefficients on W_d's tf2ss
             system = build_system(sc)
         codecs = c.lti_codecs(system_channels(system))
-        n, dt_ns = sc.n_steps, round(sc.dt * 1e9)
+        n = sc.n_steps
+        signals = {topic: Signal(codecs[topic], name) for topic, name in SIGNALS.items()}
         present = set(bag.topics())
-        missing = [t for t in REQUIRED if t not in present]
-        if missing:
-            raise BagReadError(f'{path}: required topic(s) {missing} not in the bag')
-        wanted = [t for t in SIGNALS if t in present]
-        arrays, counts = {}, {}
-        for topic in wanted:
-            arrays[SIGNALS[topic]] = np.full((n, len(codecs[topic].names)), np.nan)
-            counts[topic] = np.zeros(n, dtype=np.int64)
-        for raw in bag.messages(wanted):
-            reason, stamp, values = codecs[raw.topic].decode(raw.data)
-            if reason is not None:
-                raise BagReadError(f'{path}: a {raw.topic} message is {reason} for the '
-                                   f'channels of the scenario')
-            k, rest = divmod(stamp, dt_ns)
-            if rest or not 0 <= k < n:
-                continue
-            arrays[SIGNALS[raw.topic]][k] = values
-            counts[raw.topic][k] += 1
+        arrays = {name: np.full((n, len(codecs[topic].names)), np.nan)
+                  for topic, name in SIGNALS.items() if topic in present}
+        read_samples(bag, path, n, round(sc.dt * 1e9), signals, arrays, REQUIRED)
         messages = dict(sorted(bag.message_counts().items()))
-    for topic in REQUIRED:
-        bad = np.flatnonzero(counts[topic] != 1)
-        if bad.size:
-            raise BagReadError(f'{path}: {topic} has {counts[topic][bad[0]]} message(s) for '
-                               f'sample {bad[0]} ({bad.size} samples not exactly once)')
     run = dict(arrays, t=np.arange(n) * sc.dt)
     if 'u_D' in run and np.isnan(run['u_D']).any():
         del run['u_D']                # no (complete) proxy: loop_metrics filters u by β

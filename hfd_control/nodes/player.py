@@ -1,7 +1,7 @@
 """Player node: republish a bag's topics.
 
 ``ros2 run hfd_control player BAG [--topics T ...] [--rate R | --lockstep ACK_TOPIC] [--loop]``
-(or ``python -m hfd_control.bag.player``). Messages go out as recorded (raw CDR bytes, no
+(or ``python -m hfd_control.nodes.player``). Messages go out as recorded (raw CDR bytes, no
 decoding), in receive-time order, on publishers with the recorder's QoS (RELIABLE, KEEP_ALL).
 ``/clock`` is republished from the bag like any topic when selected, so nodes with
 ``use_sim_time`` follow the recorded simulated time.
@@ -10,7 +10,7 @@ Timing:
 
 * ``--rate R``: the recorded receive-time gaps divided by ``R`` (1 = as recorded);
 * ``--lockstep ACK_TOPIC``: as fast as the graph takes it. Messages are grouped by their stamp
-  (first field ``Header``/``Time``, see :func:`~hfd_control.bag.recorder.stamp_from_cdr`); before
+  (first field ``Header``/``Time``, see :func:`~hfd_control.nodes.recorder.stamp_from_cdr`); before
   the first message of a later stamp goes out, the player waits until a message on
   ``ACK_TOPIC`` stamped at least the previous stamp has arrived (e.g. ``/hfd/force_cmd`` when
   ``/hfd/nominal_force`` is replayed into the allocator and saturation nodes).
@@ -30,7 +30,7 @@ from rclpy.node import Node
 from hfd_control.bag.errors import BagError
 from hfd_control.bag.msgdefs import message_class
 from hfd_control.bag.reader import BagReader, RawMessage
-from hfd_control.bag.recorder import RECORDER_QOS, stamp_from_cdr
+from hfd_control.nodes.recorder import RECORDER_QOS, stamp_from_cdr
 from hfd_control.contract import JOINT_STATE_TYPE
 
 DISCOVERY_TIMEOUT_S = 10.0

@@ -1,7 +1,7 @@
 """Recorder node: every ``/hfd/*`` topic and ``/clock`` into a rosbag2 MCAP bag.
 
 ``ros2 run hfd_control recorder --ros-args -p output:=bags/run1`` (or
-``python -m hfd_control.bag.recorder``). Subscriptions are RELIABLE, KEEP_ALL and ``raw=True``:
+``python -m hfd_control.nodes.recorder``). Subscriptions are RELIABLE, KEEP_ALL and ``raw=True``:
 the CDR bytes are written as published, nothing is decoded on the way. Each message's receive
 and send times and its publication sequence number come from the rmw message info; the sequence
 numbers give the per-topic audit (:mod:`hfd_control.bag.audit`). The topics of the contract are
@@ -97,7 +97,7 @@ class RecorderNode(Node):
     Args:
         output: bag directory (default: parameter ``output``, else :func:`default_output`).
         topics: topic -> type to subscribe at start (default: :data:`CONTRACT_TOPICS`).
-        run_data: run description stored in the bag (:func:`hfd_control.bag.run_data.run_data`).
+        run_data: run description stored in the bag (:func:`hfd_control.runs.run_data.run_data`).
         intra_process: the :class:`~hfd_control.nodes.intra_process.IntraProcessBus` of the
             nodes it shares an executor with (``sequence_source='stamp'`` only): their samples
             come from the bus, and DDS carries none to this recorder (docs/realtime_chain.md).
