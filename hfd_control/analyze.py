@@ -28,7 +28,9 @@ from typing import Any
 import numpy as np
 
 from hfd_control.bag.errors import BagError
-from hfd_control.runs.feed_drive import BagRun, load_run, run_metrics
+from hfd_control.core.choices import PlantModel
+from hfd_control.plant_kinds import of_bag
+from hfd_control.runs.feed_drive import BagRun, load_run, run_metrics  # noqa: F401 - the API
 
 
 def plot_runs(runs: list[BagRun], outdir: str | Path) -> list[Path]:
@@ -96,21 +98,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--plot', metavar='DIR', help='write the PNG figures into DIR')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = parser.parse_args(argv)
-    from hfd_control.runs.lti import is_lti_bag, lti_bag_metrics, load_lti_run
     runs, results, lti = [], [], []
     for bag in args.bags:
         try:
-            if is_lti_bag(bag):            # a generic LTI plant (thesis §4.4): Table 4.1
-                res = lti_bag_metrics(load_lti_run(bag))
-                results.append(res)
-                lti.append((bag, res))
-                continue
-            run = load_run(bag, progress=not args.no_progress)
+            kind = of_bag(bag)             # the plant kind named by the bag's run description
+            run, res = kind.read_back(bag, not args.no_progress)
         except (BagError, OSError) as exc:
             print(f'{bag}: {exc}', file=sys.stderr)
             return 1
+        if kind.kind == PlantModel.LTI:    # a generic LTI plant (thesis §4.4): Table 4.1
+            results.append(res)
+            lti.append((bag, res))
+            continue
         runs.append(run)
-        results.append({k: _json_value(v) for k, v in run_metrics(run).items()})
+        results.append({k: _json_value(v) for k, v in res.items()})
     if args.json:
         print(json.dumps(results[0] if len(results) == 1 else results, indent=2))
     else:

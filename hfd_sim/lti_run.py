@@ -1,22 +1,23 @@
-"""``python -m hfd_sim.run --scenario FILE`` for a generic LTI plant (``plant.kind: lti``,
-thesis §4.4): the runs without allocation, with SMB and with PB (or ``--allocator``), offline
-(:func:`hfd_control.core.mimo.loop.run_per_sample`, the graph's sample order) or through the
+"""The runner of a generic LTI plant (``plant.kind: lti``, thesis §4.4) behind
+``python -m hfd_sim.run --scenario FILE`` (``hfd_sim.run.RUNNERS``; the plant kind's load and
+offline loop from :data:`hfd_control.plant_kinds.KINDS`): the runs without allocation, with SMB
+and with PB (or ``--allocator``), offline (:func:`hfd_control.core.mimo.loop.run_per_sample`,
+the graph's sample order) or through the
 lock-step node graph (``--backend ros``, :mod:`hfd_sim.lti_graph`, optionally ``--record DIR``),
 with Table 4.1's columns per allocator: ``max_dy`` (against the offline run without
 allocation), ``P_bar_total_W``, ``P_W`` (steady state per input), ``P_total_W``.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 import warnings
 from typing import Any, Dict, Optional, Sequence
 
-from hfd_control.core.choices import AllocatorKind, Backend, PlantKind
-from hfd_control.core.mimo.loop import build_mimo_loop, loop_metrics, run_per_sample
-from hfd_control.core.mimo.scenario import load_scenario
+from hfd_control.core.choices import AllocatorKind, Backend, PlantKind, PlantModel
+from hfd_control.core.mimo.loop import loop_metrics
 from hfd_control.core.mimo.simulation import ALLOCATORS, build_system
+from hfd_control.plant_kinds import KINDS
 
 #: hfd_sim.run options that describe the two-mass feed drive only.
 HFD_ONLY = (('force_limit', '--force-limit'), ('raw_limit', '--raw-limit'),
@@ -30,13 +31,12 @@ def run_lti(path: str, allocators: Sequence[str] = ALLOCATORS, backend: str = 'o
     """Design the scenario's blocks, run each allocator, return the JSON-ready result (one row
     per allocator, keyed by its name). ``record`` with several allocators: ``record/<name>``."""
     from hfd_control.mimo import design_json
-    sc = load_scenario(path)
-    if duration is not None:
-        sc = dataclasses.replace(sc, duration=float(duration))
+    lti = KINDS[PlantModel.LTI]
+    sc = lti.load(path, **({} if duration is None else {'duration': float(duration)}))
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')          # scipy's BadCoefficients on W_d's tf2ss
         system = build_system(sc)
-    ref = run_per_sample(build_mimo_loop(system, 'none'))
+    ref = lti.offline(system, AllocatorKind.NONE)
     out: Dict[str, Any] = {'scenario': sc.name, 'plant': 'lti', 'backend': backend,
                            'dt_s': sc.dt, 'duration_s': sc.duration, 'steps': sc.n_steps,
                            'steady_window_s': min(sc.steady_window, sc.duration),
@@ -44,8 +44,7 @@ def run_lti(path: str, allocators: Sequence[str] = ALLOCATORS, backend: str = 'o
     for kind in allocators:
         extra: Dict[str, Any] = {}
         if backend == Backend.OFFLINE:
-            run = (ref if kind == AllocatorKind.NONE
-                   else run_per_sample(build_mimo_loop(system, kind)))
+            run = ref if kind == AllocatorKind.NONE else lti.offline(system, kind)
         else:
             from hfd_sim.lti_graph import run_lti_inprocess
             bag = None

@@ -7,8 +7,9 @@
 Without ``--allocator`` the four rows of thesis Table 3.2 run (none, SMB, PB, PB at ±100 N),
 then the optimal allocator without and with the ±100 N limit. An offline row's ``wall_s`` is its
 sample loop, timed here (:func:`run_offline_timed`); a graph row's is the runner's
-(:mod:`hfd_sim.graph`). A scenario with ``plant.kind: lti`` (a generic over-actuated LTI plant,
-thesis §4.4) runs none, SMB and PB (:mod:`hfd_sim.lti_run`).
+(:mod:`hfd_sim.graph`). The scenario's plant kind (:mod:`hfd_control.plant_kinds`) picks the
+runner (:data:`RUNNERS`): a scenario with ``plant.kind: lti`` (a generic over-actuated LTI
+plant, thesis §4.4) runs none, SMB and PB (:mod:`hfd_sim.lti_run`).
 """
 from __future__ import annotations
 
@@ -22,8 +23,9 @@ from typing import Any, Dict, List, Optional, Tuple
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
 from hfd_control.core.choices import (ALLOCATORS, CONTROLLER_CHOICES, Backend, ForecastKind,
-                                      Handoff, PlantKind)
+                                      Handoff, PlantKind, PlantModel)
 from hfd_control.core.scenario import load_scenario
+from hfd_control.plant_kinds import KINDS, of_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
 from hfd_control.core.factory import check_design
 from hfd_sim.graph_common import check_new_bag
@@ -95,6 +97,15 @@ def preset_scenario(rate_hz: float) -> str:
 
 
 def main(argv=None) -> int:
+    """Parse the command line and hand it to the runner of the scenario's plant kind
+    (:data:`RUNNERS`, by :func:`hfd_control.plant_kinds.of_scenario`)."""
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    return RUNNERS[of_scenario(args.scenario).kind](args, ap)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The options of every plant kind (a kind's runner refuses those it has no use for)."""
     ap = argparse.ArgumentParser(prog='python -m hfd_sim.run', description=__doc__.split('\n')[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog='example: python -m hfd_sim.run --allocator pb --json')
@@ -139,11 +150,56 @@ def main(argv=None) -> int:
     ap.add_argument('--rate', type=float, choices=sorted(RATE_PRESETS), metavar='HZ',
                     help='scenario preset of this rate: 1000 or 2000 (cia402 PID presets, '
                     'config/scenarios/cia402_*.yaml) or 10000 (Table 3.2)')
-    args = ap.parse_args(argv)
-    from hfd_control.core.mimo.scenario import is_lti_file
-    if args.scenario and is_lti_file(args.scenario):     # thesis Ch. 4: a generic LTI plant
-        from hfd_sim.lti_run import main_lti
-        return main_lti(args, ap)
+    return ap
+
+
+def run_two_mass(args, ap) -> int:
+    """The runner of the two-mass feed drive: each row of :func:`table_rows` offline or
+    through the node graph, then the table (or JSON)."""
+    check_two_mass_args(args, ap)
+    rows = table_rows(args)
+    results = []
+    record = None
+    label = ''
+    t_start = time.monotonic()
+    try:
+        with stop_on_signals():
+            for allocator, limit, raw in rows:
+                label = _label(allocator, limit)
+                sc = row_scenario(args, allocator, limit, raw)
+                label = _label(allocator, limit, sc.saturation.raw_limit)
+                record = record_path(args, allocator, limit, raw, len(rows))
+                m = run_row(args, sc, label, record)
+                results.append(m)
+                record = None
+                if not args.json:
+                    print(f'  ran {label}: {m["wall_s"]:.2f} s wall', file=sys.stderr)
+    except HfdError as exc:                 # the one root: core, bag and CiA 402 errors
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    except Interrupted as exc:
+        print(interrupted_line(exc, label, time.monotonic() - t_start, args, record),
+              file=sys.stderr)
+        return exc.exit_code
+    if args.json:
+        out = results[0] if len(results) == 1 else results
+        print(json.dumps(out, indent=None if len(results) == 1 else 1, default=_jsonable))
+    else:
+        print(format_table(results))
+    return 0
+
+
+def _run_lti(args, ap) -> int:
+    from hfd_sim.lti_run import main_lti
+    return main_lti(args, ap)
+
+
+#: plant kind -> its runner ``(args, parser) -> exit code``
+RUNNERS = {PlantModel.TWO_MASS: run_two_mass, PlantModel.LTI: _run_lti}
+
+
+def check_two_mass_args(args, ap) -> None:
+    """Refuse option combinations the feed-drive runner cannot run (``ap.error``: exit 2)."""
     if args.rate is not None and args.scenario:
         ap.error('--rate picks a preset scenario; give --rate or --scenario, not both')
     if args.plant != PlantKind.SIM and args.backend != Backend.ROS:
@@ -165,71 +221,69 @@ def main(argv=None) -> int:
                                        or not all(x > 0 for x in args.raw_limit)):
         ap.error('--raw-limit needs two numbers > 0 N and excludes --no-raw-limit, got '
                  f'{args.raw_limit}')
-    rows = ROWS if args.allocator is None else [(args.allocator, args.force_limit, True)]
-    if args.allocator is None and args.scenario and _has_excitation(args.scenario):
+
+
+def table_rows(args) -> List[Tuple[str, Optional[float], bool]]:
+    """``(allocator, force limit, raw limits on)`` of each run: the table's :data:`ROWS`, the
+    one ``--allocator``, or an identification run's own allocator."""
+    if args.allocator is not None:
+        return [(args.allocator, args.force_limit, True)]
+    if args.scenario and _has_excitation(args.scenario):
         # an identification run (core.excitation): its own allocator only, not the table rows
-        rows = [(load_scenario(args.scenario).allocator, args.force_limit, True)]
-    results = []
-    record = None
-    label = ''
-    t_start = time.monotonic()
-    try:
-        with stop_on_signals():
-            for allocator, limit, raw in rows:
-                label = _label(allocator, limit)
-                kw = {} if args.duration is None else {'duration_s': args.duration}
-                if args.seed is not None:
-                    kw['seed'] = args.seed
-                sc = load_scenario(args.scenario, allocator=allocator, **kw)
-                check_design(sc)
-                sc = sc.with_force_limit(limit)
-                if args.controller:
-                    from hfd_control.core.nominal_ch2 import with_controller
-                    sc = with_controller(sc, args.controller)
-                if args.forecast:
-                    sc = sc.replace(optimal=dataclasses.replace(sc.optimal,
-                                                                forecast=args.forecast))
-                if args.no_raw_limit or not raw or args.raw_limit is not None:
-                    lim = tuple(args.raw_limit) if args.raw_limit is not None and raw else None
-                    sc = sc.with_raw_limit(lim)
-                label = _label(allocator, limit, sc.saturation.raw_limit)
-                backend = args.backend + ('-processes' if args.processes else '')
-                if args.backend == Backend.ROS:
-                    check_graph_rate(sc)
-                estimate = check_resources(sc, backend)
-                if sc.n_steps > LONG_RUN_SAMPLES:
-                    print(f'  {label}: {estimate}', file=sys.stderr)
-                if args.backend == Backend.OFFLINE:
-                    m = run_offline_timed(sc)
-                else:
-                    from hfd_sim.graph import run_ros
-                    record = None
-                    if args.record:
-                        suffix = (f'_{limit:g}N' if limit else '') + ('_raw' if raw and
-                                                                      len(rows) > 1 else '')
-                        record = args.record if len(rows) == 1 else \
-                            f'{args.record.rstrip("/")}/{allocator}{suffix}'
-                        check_new_bag(record)
-                    m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
-                                domain_id=args.domain_id, handoff=args.handoff)
-                m['backend'] = args.backend
-                results.append(m)
-                record = None
-                if not args.json:
-                    print(f'  ran {label}: {m["wall_s"]:.2f} s wall', file=sys.stderr)
-    except HfdError as exc:                 # the one root: core, bag and CiA 402 errors
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    except Interrupted as exc:
-        print(interrupted_line(exc, label, time.monotonic() - t_start, args, record),
-              file=sys.stderr)
-        return exc.exit_code
-    if args.json:
-        out = results[0] if len(results) == 1 else results
-        print(json.dumps(out, indent=None if len(results) == 1 else 1, default=_jsonable))
+        return [(load_scenario(args.scenario).allocator, args.force_limit, True)]
+    return ROWS
+
+
+def row_scenario(args, allocator: str, limit: Optional[float], raw: bool):
+    """The scenario of one row: the file with the row's allocator and limits and the command
+    line's overrides, its design checked (:func:`hfd_control.core.factory.check_design`)."""
+    kw = {} if args.duration is None else {'duration_s': args.duration}
+    if args.seed is not None:
+        kw['seed'] = args.seed
+    sc = KINDS[PlantModel.TWO_MASS].load(args.scenario, allocator=allocator, **kw)
+    check_design(sc)
+    sc = sc.with_force_limit(limit)
+    if args.controller:
+        from hfd_control.core.nominal_ch2 import with_controller
+        sc = with_controller(sc, args.controller)
+    if args.forecast:
+        sc = sc.replace(optimal=dataclasses.replace(sc.optimal, forecast=args.forecast))
+    if args.no_raw_limit or not raw or args.raw_limit is not None:
+        lim = tuple(args.raw_limit) if args.raw_limit is not None and raw else None
+        sc = sc.with_raw_limit(lim)
+    return sc
+
+
+def record_path(args, allocator: str, limit: Optional[float], raw: bool,
+                n_rows: int) -> Optional[str]:
+    """The bag directory of one row (``--record`` itself for one row, else a directory per
+    row inside it); None without ``--record`` or offline."""
+    if args.backend != Backend.ROS or not args.record:
+        return None
+    if n_rows == 1:
+        return args.record
+    suffix = (f'_{limit:g}N' if limit else '') + ('_raw' if raw else '')
+    return f'{args.record.rstrip("/")}/{allocator}{suffix}'
+
+
+def run_row(args, sc, label: str, record: Optional[str]) -> Dict[str, Any]:
+    """One row's run (offline, or the node graph recording into ``record``): its JSON object."""
+    backend = args.backend + ('-processes' if args.processes else '')
+    if args.backend == Backend.ROS:
+        check_graph_rate(sc)
+    estimate = check_resources(sc, backend)
+    if sc.n_steps > LONG_RUN_SAMPLES:
+        print(f'  {label}: {estimate}', file=sys.stderr)
+    if args.backend == Backend.OFFLINE:
+        m = run_offline_timed(sc)
     else:
-        print(format_table(results))
-    return 0
+        from hfd_sim.graph import run_ros
+        if record is not None:
+            check_new_bag(record)
+        m = run_ros(sc, processes=args.processes, record=record, plant=args.plant,
+                    domain_id=args.domain_id, handoff=args.handoff)
+    m['backend'] = args.backend
+    return m
 
 
 def _has_excitation(path: str) -> bool:

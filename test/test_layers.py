@@ -16,8 +16,10 @@ ALLOWED = {
     'hfd_control.bag': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag'},
     'hfd_control.runs': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag',
                          'hfd_control.runs'},
+    'hfd_control.plant_kinds': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag',
+                                'hfd_control.runs'},
     'hfd_control.analyze': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag',
-                            'hfd_control.runs'},
+                            'hfd_control.runs', 'hfd_control.plant_kinds'},
     'hfd_control.cia402': {'hfd_control.core', 'hfd_control.cia402'},
 }
 

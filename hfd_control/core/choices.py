@@ -107,6 +107,14 @@ class PlantKind(Choice):
     CIA402 = 'cia402'      # the cia402_driver node with simulated CiA 402 drives
 
 
+class PlantModel(Choice):
+    """The plant a scenario file describes (its ``plant.kind``; the registry of what each kind
+    loads, runs, publishes and reads back is :mod:`hfd_control.plant_kinds`)."""
+
+    TWO_MASS = 'two_mass'  # the hybrid feed drive (core.scenario; the files give no plant.kind)
+    LTI = 'lti'            # a generic over-actuated LTI plant (core.mimo.scenario, thesis §4.4)
+
+
 class Backend(Choice):
     """Where a run executes (``hfd_sim.run --backend``)."""
 

@@ -40,13 +40,6 @@ class LtiBagRun(NamedTuple):
     messages: dict           # messages per topic in the bag
 
 
-def is_lti_bag(path: str | Path) -> bool:
-    """Whether the bag at ``path`` is the run of an lti plant."""
-    from hfd_control.runs.run_data import is_lti_run
-    with BagReader(path, verify=False) as bag:
-        return is_lti_run(bag.run_data())
-
-
 def load_lti_run(path: str | Path) -> LtiBagRun:
     """Read the LTI run of bag ``path`` (signals by sample; the design rebuilt from the
     scenario text in the bag).
