@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from typing import Any, Dict, Optional
 
+from hfd_control.core.choices import PlantKind
 from hfd_sim.graph_common import SimulationError, config_file, ros_env, scenario_parameters
 from hfd_sim.inprocess import build_nodes, run_inprocess
 from hfd_sim.processes import NODE_MODULES, run_processes, start_node_process, stop_processes
@@ -43,7 +44,7 @@ def run_ros(scenario, processes: bool = False, record: Optional[str] = None,
 
 
 def _run_ros(scenario, processes, record, domain_id, plant, handoff):
-    if plant == 'cia402':
+    if plant == PlantKind.CIA402:
         if processes:
             raise SimulationError('--plant cia402 runs in one process only (the simulated '
                                   'drives share the python-can virtual bus of the process)')

@@ -17,7 +17,7 @@ import sys
 import time
 from typing import Any, Callable, Dict, List, Optional, Tuple
 
-from hfd_control.core.choices import Handoff
+from hfd_control.core.choices import Handoff, PlantKind
 from hfd_control.core.simulation import build_loop, loop_metrics
 from hfd_control.nodes.base import spin_for
 from hfd_sim.graph_common import (SimulationError, config_file, graph_metrics, recorder_node,
@@ -62,7 +62,7 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
     kw = {'loop': loop, 'context': context, 'intra_process': intra_process}
     for cls in (TrajectoryNode, ControllerNode, AllocatorNode, SaturationNode):
         nodes.append(cls(parameter_overrides=params, **kw))
-    if plant_kind == 'cia402':
+    if plant_kind == PlantKind.CIA402:
         from hfd_control.nodes.cia402_driver import Cia402DriverNode
         sim = [Parameter('simulate_drives', value=True), Parameter('interface', value='virtual'),
                Parameter('channel', value=f'hfd_graph_{os.getpid()}_{time.monotonic_ns()}')]

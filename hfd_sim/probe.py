@@ -14,7 +14,7 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-from hfd_control.core.choices import AllocatorKind
+from hfd_control.core.choices import PROXY_ALLOCATORS
 from hfd_control.core.simulation import counters_from_values
 from hfd_sim.recording import blank_log
 
@@ -46,7 +46,7 @@ class Probe:
         sub(JointState, m.TOPIC_JOINT_STATES, self._on_z, m.SAMPLED_QOS, raw=True)
         sub(JointState, m.TOPIC_FORCE_CMD, self._on_u, m.SAMPLED_QOS, raw=True)
         sub(JointState, m.TOPIC_NOMINAL_FORCE, self._on_u0, m.SAMPLED_QOS, raw=True)
-        self.want_proxy = sc.allocator == AllocatorKind.PB
+        self.want_proxy = sc.allocator in PROXY_ALLOCATORS
         # always subscribed: plant_sim waits for `extra_subscribers` on the proxy too
         sub(JointState, m.TOPIC_PROXY, self._on_proxy, m.SAMPLED_QOS, raw=True)
         sub(DiagnosticArray, m.TOPIC_DIAGNOSTICS, self._on_diag, m.DIAGNOSTICS_QOS)

@@ -56,6 +56,12 @@ class AllocatorKind(Choice):
 
 #: allocators with a dynamic null space, i.e. the ones the constraint handler can correct
 NULL_SPACE_ALLOCATORS: Tuple[AllocatorKind, ...] = (AllocatorKind.PB, AllocatorKind.OPTIMAL)
+#: The allocators that read the plant state of every sample (``needs_state``: the plant waits
+#: for them on ``/hfd/joint_states``, nodes.time_owner.state_readers).
+STATE_ALLOCATORS: Tuple[AllocatorKind, ...] = (AllocatorKind.OPTIMAL,)
+#: The allocators that publish a proxy (``u_D0``, ``u_D`` on ``/hfd/proxy``; its energy is a
+#: metric of the run).
+PROXY_ALLOCATORS: Tuple[AllocatorKind, ...] = (AllocatorKind.PB,)
 #: the allocator values as a tuple (``Scenario.allocator``, ``--allocator``)
 ALLOCATORS: Tuple[str, ...] = AllocatorKind.values()
 

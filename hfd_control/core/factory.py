@@ -32,7 +32,7 @@ import numpy as np
 
 from .allocator_design import PbDesignResult, discrete_pb_blocks
 from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
-from .choices import AllocatorKind, ForecastKind
+from .choices import NULL_SPACE_ALLOCATORS, AllocatorKind, ForecastKind
 from .disturbance import disturbance_sequence
 from .errors import ConfigError
 from .filters import lowpass_block
@@ -94,9 +94,9 @@ def build_disturbance(sc) -> np.ndarray:
 def build_null_map(sc, model: TwoMassPlant) -> DiscreteStateSpace:
     """The null-space map ``v -> u − u0`` of ``sc.allocator``'s design on the plant ``model``:
     the exact discrete one (PB, optimal), SMB's static ``B⊥``, or zero (none)."""
-    if sc.allocator in ('pb', 'optimal'):
+    if sc.allocator in NULL_SPACE_ALLOCATORS:
         return dynamic_null_space(model, sc.pb.hv_order, sc.pb.hv_cutoff_hz)
-    if sc.allocator == 'smb':
+    if sc.allocator == AllocatorKind.SMB:
         return static_null_space(sc.dt)
     return zero_map(sc.dt)
 
@@ -111,13 +111,13 @@ def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] 
         check_allocator_design(sc)
     if null is None:
         null = build_null_map(sc, model)
-    if sc.allocator == 'optimal' and sc.optimal.forecast == ForecastKind.AGNOSTIC:
+    if sc.allocator == AllocatorKind.OPTIMAL and sc.optimal.forecast == ForecastKind.AGNOSTIC:
         # reads nothing of sc.controller / sc.nominal: the controller is identified from data
         return OptimalAllocator.agnostic(null, sc.motors.R, model.model, planned_reference(sc),
                                          sc.optimal,
                                          model_recovery=sc.saturation.force_limit is not None
                                          ), None
-    if sc.allocator == 'optimal':
+    if sc.allocator == AllocatorKind.OPTIMAL:
         if not sc.nominal.is_thesis_ch3:
             raise ConfigError(
                 'allocator optimal forecasts u0 with a model of the nominal loop and supports the '
@@ -129,9 +129,9 @@ def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] 
         return OptimalAllocator(null, sc.motors.R, NominalLoop.build(model.model, ctrl),
                                 planned_reference(sc), sc.optimal,
                                 model_recovery=sc.saturation.force_limit is not None), None
-    if sc.allocator == 'none':
+    if sc.allocator == AllocatorKind.NONE:
         return NoAllocator(), None
-    if sc.allocator == 'smb':
+    if sc.allocator == AllocatorKind.SMB:
         return SmbAllocator(sc.motors.R, sc.smb.kz, sc.dt), None
     blocks, design = discrete_pb_blocks(model, sc.motors, sc.pb)
     # the anti-windup copy only acts when v is bounded (v̂ = v otherwise): leave it out then
@@ -183,7 +183,7 @@ def build_saturation(sc, null: DiscreteStateSpace,
     raw = dict(raw_limits=cfg.raw_limit,
                feedforward=NominalController(sc.plant, sc.controller, sc.dt).feedforward(
                    planned_reference(sc, extra=1)) if cfg.raw_limit is not None else None)
-    if sc.allocator == 'optimal' and cfg.force_limit is None:
+    if sc.allocator == AllocatorKind.OPTIMAL and cfg.force_limit is None:
         # it sees v̂ and feeds its null-space state back (v = −K x + ...): model its reaction
         raw['feedback_gain'] = null_space_lq(null, sc.motors.R, sc.optimal.epsilon)[0]
     if cfg.force_limit is None:

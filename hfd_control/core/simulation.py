@@ -24,7 +24,8 @@ from typing import Callable, Dict, Mapping, Optional
 import numpy as np
 
 from .causal_limit import causal_limit
-from .choices import NULL_SPACE_ALLOCATORS
+from .choices import (NULL_SPACE_ALLOCATORS, PROXY_ALLOCATORS, AllocatorKind, FeedbackKind,
+                      FeedforwardKind)
 from .factory import Loop, build_loop  # noqa: F401 - the loop's blocks (re-exported)
 from .metrics import compute_metrics
 from .plant import TwoMassPlant
@@ -42,13 +43,15 @@ class RunResult:
 def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:
     """The metrics of the run's signals ``log`` (the first keys of :func:`run_metrics`)."""
     m = compute_metrics(sc, log.t, log.y_d, log.z[:, 1], log.u,
-                        proxy=log.proxy[:, 1] if sc.allocator == 'pb' else None, plant=plant)
+                        proxy=log.proxy[:, 1] if sc.allocator in PROXY_ALLOCATORS else None,
+                        plant=plant)
     head = {'allocator': sc.allocator, 'force_limit_N': sc.saturation.force_limit,
             'rate_hz': sc.rate_hz, 'seed': sc.seed, 'steps': len(log.t)}
     if not sc.nominal.is_thesis_ch3:                # Ch. 2 nominal controller: name it
         n = sc.nominal
-        head['feedforward'] = n.feedforward if n.feedforward == 'rb' else f'neo_{n.k_ff:g}'
-        head['feedback'] = 'pid' if n.feedback == 'pid' else \
+        head['feedforward'] = (n.feedforward if n.feedforward == FeedforwardKind.RB
+                               else f'neo_{n.k_ff:g}')
+        head['feedback'] = 'pid' if n.feedback == FeedbackKind.PID else \
             ('given_K' if n.K is not None else n.gains)
     head.update(m)
     raw = sc.saturation.raw_limit
@@ -69,7 +72,7 @@ def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None
     """``P_causal`` of the run (:mod:`~hfd_control.core.causal_limit`), or None where the logged
     ``u0`` is not the nominal loop's (SMB's static ``B⊥`` is not an exact null space) or a
     sample is missing from the log."""
-    if sc.allocator == 'smb' or len(log.t) < 16 or not np.all(np.isfinite(log.d)):
+    if sc.allocator == AllocatorKind.SMB or len(log.t) < 16 or not np.all(np.isfinite(log.d)):
         return None
     return float(causal_limit(sc, log.u0, log.d, plant, info_lag=LOOP_INFO_LAG)['P_causal_W'])
 
@@ -126,7 +129,7 @@ def allocator_counters(alloc) -> Dict[str, object]:
     identified last [Hz]; with ``forecast: agnostic`` also how often it switched to a newly
     identified controller and how many controller fits a free-running node applied a sample
     late (their worker was not done by the fit delay; 0 offline and in lock-step)."""
-    if getattr(alloc, 'kind', None) != 'optimal':
+    if getattr(alloc, 'kind', None) != AllocatorKind.OPTIMAL:
         return {}
     out = {'u0_model_mismatches': int(alloc.mismatches),
            'harmonics_hz': [round(float(f), 3) for f in alloc.last_frequencies]}

@@ -27,6 +27,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from hfd_control.nodes import messages as m
+from hfd_control.core.choices import STATE_ALLOCATORS
 from hfd_control.nodes.auth import authenticator
 from hfd_control.nodes.base import HfdNode
 from hfd_control.nodes.guard import (DEFAULT_COMMAND_WRITER, DEFAULT_RESET_OPERATORS,
@@ -37,7 +38,7 @@ from hfd_control.nodes.params import Param
 def state_readers(scenario) -> int:
     """Subscribers of ``/hfd/joint_states`` in the graph besides the controller: the optimal
     allocator reads the plant state of every sample (``core.optimal``: ``needs_state``)."""
-    return 1 if scenario.allocator == 'optimal' else 0
+    return 1 if scenario.allocator in STATE_ALLOCATORS else 0
 
 
 class CommandGate:

@@ -21,7 +21,7 @@ from typing import Any
 from hfd_control import contract as c
 from hfd_control.runs.run_data import run_data
 from hfd_control.bag.writer import BagWriter
-from hfd_control.core.choices import AllocatorKind
+from hfd_control.core.choices import PROXY_ALLOCATORS
 
 
 def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> dict[str, Any]:
@@ -37,7 +37,7 @@ def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> d
     log = res.log
     trajectory = TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps)
     clock = c.ClockCodec()
-    pb = sc.allocator == AllocatorKind.PB
+    pb = sc.allocator in PROXY_ALLOCATORS
     topics = [c.TOPIC_CLOCK, c.TOPIC_JOINT_STATES, c.TOPIC_DISTURBANCE, c.TOPIC_REFERENCE,
               c.TOPIC_NOMINAL_FORCE, c.TOPIC_ALLOCATION, c.TOPIC_FORCE_CMD,
               c.TOPIC_ALLOCATION_APPLIED] + ([c.TOPIC_PROXY] if pb else [])

@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 
 from hfd_control.bag.errors import BagReadError
+from hfd_control.core.choices import PlantModel
 
 PREFIX = 'hfd.'
 
@@ -85,7 +86,7 @@ def lti_run_data(scenario: Any, allocator: str, source: str | Path = '') -> dict
     the scenario file's text, the allocator and the duration [s] it ran."""
     source = Path(source) if source else None
     data = {
-        'plant_kind': 'lti',
+        'plant_kind': PlantModel.LTI.value,
         'scenario_yaml': source.read_text() if source is not None and source.is_file() else '',
         'scenario_source': str(source or ''),
         'scenario_name': scenario.name,
@@ -99,7 +100,7 @@ def lti_run_data(scenario: Any, allocator: str, source: str | Path = '') -> dict
 
 def is_lti_run(data: Mapping[str, str]) -> bool:
     """Whether a stored run description is one of :func:`lti_run_data`."""
-    return data.get(PREFIX + 'plant_kind') == 'lti'
+    return data.get(PREFIX + 'plant_kind') == PlantModel.LTI
 
 
 def lti_scenario_from_run_data(data: Mapping[str, str]) -> tuple[Any, str]:

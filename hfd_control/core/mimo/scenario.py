@@ -12,6 +12,7 @@ from typing import Any, Dict
 
 import numpy as np
 
+from ..choices import PlantModel
 from ..errors import ConfigError
 from ..input_checks import read_yaml_file
 from .design import MimoPbDesign
@@ -127,7 +128,7 @@ def scenario_from_dict(data: Dict[str, Any], source: str = '<dict>') -> LtiScena
     _known(data, source, ('name', 'plant', 'disturbance', 'run', 'nominal', 'allocator'))
     p = data.get('plant') or {}
     _known(p, 'plant', ('kind', 'A', 'B', 'C', 'D', 'R', 'Bd', 'Dd', 'disturbance_input'))
-    if p.get('kind') != 'lti':
+    if p.get('kind') != PlantModel.LTI:
         raise ConfigError(f"plant.kind must be 'lti' for this runner, got {p.get('kind')!r}")
     A = _matrix(p.get('A'), 'plant.A')
     n = A.shape[0]
@@ -225,4 +226,4 @@ def is_lti_file(path) -> bool:
     except ConfigError:
         return False
     return isinstance(data, dict) and isinstance(data.get('plant'), dict) and \
-        data['plant'].get('kind') == 'lti'
+        data['plant'].get('kind') == PlantModel.LTI
