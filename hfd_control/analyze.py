@@ -30,7 +30,7 @@ import numpy as np
 from hfd_control.bag.errors import BagError
 from hfd_control.core.choices import PlantModel
 from hfd_control.plant_kinds import of_bag
-from hfd_control.runs.feed_drive import BagRun, load_run, run_metrics  # noqa: F401 - the API
+from hfd_control.runs.feed_drive import BagRun
 
 
 def plot_runs(runs: list[BagRun], outdir: str | Path) -> list[Path]:

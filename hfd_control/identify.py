@@ -81,7 +81,7 @@ def _jsonable(value: Any) -> Any:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line (see module doc)."""
-    from hfd_control.analyze import load_run
+    from hfd_control.runs.feed_drive import load_run
     from hfd_control.core.identification import identify_log, plant_keys, plant_yaml
 
     parser = argparse.ArgumentParser(prog='python -m hfd_control.identify',

@@ -3,7 +3,7 @@ and ``analyze`` gives the run's own JSON back (issue 4, must show)."""
 import math
 
 from bag_helpers import next_domain
-from hfd_control import analyze
+from hfd_control.runs import feed_drive
 from hfd_control.bag.reader import BagReader
 from hfd_control.nodes.recorder import SAMPLED_TOPICS, stamp_from_cdr
 
@@ -35,7 +35,7 @@ def test_recorded_run_bag_matches_the_run(tmp_path, monkeypatch):
     assert SAMPLED_TOPICS <= set(stamps)
     for topic, a in audit.items():
         assert a.published == a.written and a.lost == 0, (topic, a)
-    got = analyze.run_metrics(analyze.load_run(bag, progress=False))
+    got = feed_drive.run_metrics(feed_drive.load_run(bag, progress=False))
     assert set(got) == set(expected) - NOT_FROM_BAG | {'wall_s'}
     for key, value in expected.items():
         if key in NOT_FROM_BAG or (key == 'infeasible_samples' and got[key] is None):
