@@ -9,7 +9,8 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-EXECUTABLES = ['trajectory', 'controller', 'allocator', 'saturation', 'plant_sim']
+EXECUTABLES = ['trajectory', 'controller', 'allocator', 'saturation', 'plant_sim', 'recorder',
+               'player']
 
 
 def _checkout_copy(dest: Path) -> None:
@@ -46,6 +47,11 @@ def test_colcon_build_gives_executables_and_ament_index(tmp_path):
     assert (prefix / 'share' / 'hfd_control' / 'package.xml').is_file()
     # the installed allocator answers --help from the installed copy of the package
     site = next((prefix / 'lib').glob('python3*/site-packages'))
+    # every package of the source is installed (a folder without __init__.py is not found by
+    # find_packages: hfd_control.bag was missing from the install before issue 20)
+    for module in ('hfd_control/bag/writer.py', 'hfd_control/runs/samples.py',
+                   'hfd_control/nodes/recorder.py', 'hfd_control/plant_kinds.py'):
+        assert (site / module).is_file(), f'{module} not installed'
     run_env = dict(env, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(prefix))
     out = subprocess.run([str(lib / 'allocator'), '--help'], cwd=tmp_path, env=run_env,
                          capture_output=True, text=True, timeout=120)
