@@ -22,7 +22,8 @@ from hfd_control.plant_kinds import KINDS
 #: hfd_sim.run options that describe the two-mass feed drive only.
 HFD_ONLY = (('force_limit', '--force-limit'), ('raw_limit', '--raw-limit'),
             ('no_raw_limit', '--no-raw-limit'), ('seed', '--seed'),
-            ('controller', '--controller'), ('rate', '--rate'), ('processes', '--processes'))
+            ('controller', '--controller'), ('rate', '--rate'), ('processes', '--processes'),
+            ('bound', '--bound'))
 
 
 def run_lti(path: str, allocators: Sequence[str] = ALLOCATORS, backend: str = 'offline',

@@ -7,6 +7,7 @@ import socket
 import time
 
 import can
+import numpy as np
 import pytest
 
 from hfd_control.cia402 import od
@@ -189,8 +190,8 @@ def test_no_heartbeat_seen_or_consumer_off_means_no_reaction():
 
 
 def test_free_plant_runs_in_real_time_with_the_held_torque():
-    """Sample n spans [t0 + n dt, t0 + (n+1) dt): however the ticks fall, after T seconds the
-    plant has integrated round(T / dt) samples with the torque held (no SYNC needed after the
+    """The plant runs in physical time: after T seconds it has integrated T (to the nearest
+    50 µs substep) with the torque held, however the ticks fall (no SYNC needed after the
     first cycle SYNC, which starts the run: docs/real_drives.md)."""
     pair = free_pair()
     pair.tick(4.0)                                  # enabled, but no cycle SYNC yet:
@@ -199,12 +200,29 @@ def test_free_plant_runs_in_real_time_with_the_held_torque():
     pair.tick(5.0)
     for t in (5.0004, 5.0031, 5.0032, 5.0103):      # irregular ticks
         pair.tick(t)
-    assert pair.n == 10                             # samples ending by 5.0103 + dt/2
+    assert pair.n == 10                             # whole samples by 5.0103 s
+    # reference: 10 ZOH samples of dt, then 0.3 ms (6 substeps of 50 µs) with the same torque
     ref = TwoMassPlant(PlantParams(), PERIOD)
+    rest = TwoMassPlant(PlantParams(), 0.3e-3)
     f1, f2 = (d.force_N for d in pair.drives)
     for _ in range(10):
         ref.update(f1, f2, 0.0)
-    assert pair.plant.output() == ref.output()
+    rest.x = ref.x
+    rest.update(f1, f2, 0.0)
+    # the substep maps are composed products of the 50 µs step: equal to 1e-12 relative
+    assert np.allclose(pair.plant.output(), rest.output(), rtol=1e-12, atol=0.0)
+
+
+def test_free_plant_samples_at_the_sync_instant():
+    """A SYNC 0.4 ms into a sample measures the plant there (not at the last sample boundary):
+    the substep map of 8 x 50 µs is the ZOH step of 0.4 ms (same torque), 1e-12 relative."""
+    pair = free_pair()
+    pair.start_run(0.0)
+    pair.tick(2.0e-3 + 0.4e-3)
+    ref = TwoMassPlant(PlantParams(), 2.4e-3)
+    ref.update(*(d.force_N for d in pair.drives), 0.0)
+    assert pair.n == 2
+    assert np.allclose(pair.plant.output(), ref.output(), rtol=1e-12, atol=0.0)
 
 
 def test_default_units_file_watchdog_values():
@@ -270,3 +288,100 @@ def test_the_cycle_gives_the_collector_and_switch_interval_back():
     assert gc.get_freeze_count() == 0          # unfrozen (was > 0 while the cycle ran)
     assert gc.isenabled()
     assert sys.getswitchinterval() == switch   # 5 ms default, exactly as before
+
+
+def test_stamp_advance_after_missed_periods_follows_the_drives_clock():
+    """Issue 17: after missed periods a free-running drive pair has run on (the sample read
+    is ``periods`` later: stamp k + periods); a SYNC-clocked pair (the in-process simulated
+    drives) integrates one sample per SYNC however long it took, so the stamp advances 1
+    (Cia402Hardware.sync_clocked_drives). Real canopen stacks on python-can's virtual bus."""
+    from hfd_control.cia402.hardware import Cia402Hardware
+    from cia402_rig import unique_channel
+    cfg = load_config()
+    channel = unique_channel('advance')
+    pair = SimulatedDrivePair(cfg, TwoMassPlant(PlantParams(), PERIOD), None,
+                              channel=channel).start()
+    hw = Cia402Hardware(cfg, 1.0 / PERIOD, interface='virtual', channel=channel)
+    try:
+        hw.configure()
+        assert hw.enable().k == 0
+        hw.driver.master.receive_in_cycle()         # as the cycle thread does
+        for sync_clocked, want in ((False, 3), (True, 4)):
+            hw.sync_clocked_drives = sync_clocked
+            hw.write()
+            fb = hw.read(0.5, periods=3)           # two periods missed
+            assert fb is not None and fb.k == want
+        assert pair.n == 2                          # two SYNCs after enable: two samples
+    finally:
+        hw.shutdown()
+        pair.stop()
+
+
+def test_stamp_cap_counts_from_the_last_sample_with_feedback():
+    """Issue 17: the stamp may run at most max_lead samples ahead of the last sample the chain
+    saw (its StampGate drops a sample further ahead as 'future', and every later one: the 60 s
+    soak went deaf at 45 s, 13,943 joint states dropped). Reads without feedback (no SYNC sent
+    here, so no TPDO) advance the driver's count but not that reference."""
+    from hfd_control.cia402.hardware import Cia402Hardware
+    from cia402_rig import unique_channel
+    cfg = load_config()
+    channel = unique_channel('cap')
+    pair = SimulatedDrivePair(cfg, TwoMassPlant(PlantParams(), PERIOD), None,
+                              channel=channel).start()
+    hw = Cia402Hardware(cfg, 1.0 / PERIOD, interface='virtual', channel=channel)
+    try:
+        hw.configure()
+        assert hw.enable().k == 0
+        hw.driver.master.receive_in_cycle()
+        for _ in range(2):                          # feedback lost twice, 4 periods each
+            assert hw.read(0.01, periods=4, max_lead=10) is None
+        assert hw.driver.k == 8
+        hw.write()
+        fb = hw.read(0.5, periods=20, max_lead=10)
+        assert fb is not None and fb.k == 10        # 0 + max_lead, not 8 + 20 or 8 + 10
+    finally:
+        hw.shutdown()
+        pair.stop()
+
+
+def test_split_cycle_writes_at_the_sync_phase():
+    """Issue 17: the SYNC (the drives' sampling instant) goes out ``sync_phase`` periods after
+    the cycle's deadline, not when the chain is done; the idle wait is not execution time; a
+    chain that ends after the phase writes at once and is counted (``late_syncs``). 50 Hz
+    (20 ms) so that a loaded machine's wake-up latency (ms) stays small against the phase."""
+    from hfd_control.cia402.cycle import CyclePolicy, HardwareCycle
+    from hfd_control.cia402.realtime import GcMode, RealtimeRequest
+    sup = SafetySupervisor(load_config().safety, (1000.0, 1000.0))
+    times, slow = [], {'on': False}
+
+    def update(periods):
+        times.append(['u', time.monotonic()])
+        if slow['on']:
+            time.sleep(0.015)                       # the chain ends after the 10 ms phase
+
+    def step():
+        times.append(['w', time.monotonic()])
+    cyc = HardwareCycle(50.0, step, lambda: False, CyclePolicy(CycleConfig(), sup), lambda: 0,
+                        realtime=RealtimeRequest(gc=GcMode.AUTO), update=update,
+                        sync_phase=0.5)
+    cyc.start()
+    try:
+        deadline = time.monotonic() + 10.0
+        while len(times) < 20 and time.monotonic() < deadline:
+            time.sleep(0.005)
+        fast_exec_s = cyc.stats.total_exec.mean     # the 10 ms waits are not execution time
+        slow['on'] = True
+        n = len(times)
+        while len(times) < n + 10 and time.monotonic() < deadline:
+            time.sleep(0.005)
+    finally:
+        cyc.stop()
+    gaps = [b[1] - a[1] for a, b in zip(times, times[1:]) if a[0] == 'u' and b[0] == 'w']
+    fast, late = sorted(gaps[:8]), gaps[-3:]
+    # the write waits for the phase: 10 ms after the deadline, i.e. >= 8 ms after the update
+    # started when the cycle woke within 2 ms of it (most do; a cycle that woke late has less
+    # of the phase left: the median); the slow chain writes at once, after its 15 ms
+    assert fast[len(fast) // 2] >= 0.008, fast
+    assert all(g >= 0.015 for g in late), late
+    assert fast_exec_s < 0.005, fast_exec_s         # (with the waits it would be >= 10 ms)
+    assert cyc.stats.late_syncs >= 3
