@@ -8,9 +8,12 @@
 #   top PM 30.2 deg, GM 4.1 dB; without delay (lock-step simulation) PM 76.8 deg, GM 17.3 dB.
 #   (Until issue 17: f_c 60 Hz, 3.30e6 / 1.75e4, PM 61.7 / 31.3 / 1.0 deg at +0 / +1 / +2.)
 # H0: the 10 kHz cutoff (100 Hz) is 1/5 of Nyquist here; the ZOH feedforward then amplifies
-#   instead of inverting (PB 50.6 W). Scan of PB P_total [W] at 1 kHz: 30 Hz 7.66, 40 Hz 5.22,
-#   50 Hz 4.16, 60 Hz 3.95, 75 Hz 5.72, 100 Hz 50.6 -> 60 Hz (scanned with the PID before
-#   issue 17; not repeated with the 40 Hz one).
+#   instead of inverting. Scan of PB P_total [W] at 1 kHz with this PID (offline,
+#   --allocator pb --no-raw-limit): 30 Hz 2.451, 40 Hz 1.775, 45 Hz 1.624, 50 Hz 1.566,
+#   55 Hz 1.588, 60 Hz 1.681, 70 Hz 2.119, 75 Hz 2.554, 80 Hz 3.284, 90 Hz 6.698, 100 Hz 16.70
+#   -> 50 Hz (with the default raw limit 444/1000 N: 50 Hz 1.603, 60 Hz 3.318). (Until issue
+#   17, with the f_c 60 Hz PID: 30 Hz 7.66, 40 Hz 5.22, 50 Hz 4.16, 60 Hz 3.95, 75 Hz 5.72,
+#   100 Hz 50.6 -> 60 Hz.)
 # Run: python -m hfd_sim.run --scenario config/scenarios/cia402_1khz.yaml
 #      python -m hfd_sim.run --backend ros --plant cia402 --rate 1000
 base: thesis_table_3_2.yaml
@@ -30,4 +33,4 @@ allocator:
                         # fit costs ~3 ms of CPU at 1 kHz on the worker thread, off the
                         # hardware cycle (docs/optimal_allocator_agnostic.md)
   pb:
-    h0_cutoff_hz: 60.0
+    h0_cutoff_hz: 50.0     # scan in the header (60 Hz until 2026-12-18)

@@ -8,8 +8,11 @@
 #   min|1+L| 0.33; with a late command on top PM 31.5 deg, GM 5.4 dB; without delay PM 65.3 deg,
 #   GM 18.2 dB. (Until issue 17: f_c 150 Hz, r 0.15, 6.20e6 / 4.36e4, PM 64.9 / 35.5 / 6.2 deg
 #   at +0 / +1 / +2.)
-# H0: scan of PB P_total [W] at 2 kHz: 30 Hz 12.45, 40 Hz 7.95, 50 Hz 5.73, 60 Hz 4.58,
-#   75 Hz 4.04, 100 Hz 9.51 -> 75 Hz (scanned with the PID before issue 17).
+# H0: scan of PB P_total [W] at 2 kHz with this PID (offline, --allocator pb --no-raw-limit):
+#   30 Hz 10.63, 40 Hz 6.746, 50 Hz 4.854, 60 Hz 3.902, 70 Hz 3.532, 75 Hz 3.531, 80 Hz 3.686,
+#   90 Hz 4.808, 100 Hz 8.381 -> 75 Hz, unchanged (70 Hz within 0.001 W; with the default raw
+#   limit 444/1000 N 50 Hz 4.843 is lowest, 75 Hz 9.748). (Until issue 17, with the f_c 150 Hz
+#   PID: 30 Hz 12.45, 40 Hz 7.95, 50 Hz 5.73, 60 Hz 4.58, 75 Hz 4.04, 100 Hz 9.51 -> 75 Hz.)
 # Run: python -m hfd_sim.run --scenario config/scenarios/cia402_2khz.yaml
 #      python -m hfd_sim.run --backend ros --plant cia402 --rate 2000
 base: thesis_table_3_2.yaml
