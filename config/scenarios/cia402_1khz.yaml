@@ -11,9 +11,9 @@
 #   instead of inverting. Scan of PB P_total [W] at 1 kHz with this PID (offline,
 #   --allocator pb --no-raw-limit): 30 Hz 2.451, 40 Hz 1.775, 45 Hz 1.624, 50 Hz 1.566,
 #   55 Hz 1.588, 60 Hz 1.681, 70 Hz 2.119, 75 Hz 2.554, 80 Hz 3.284, 90 Hz 6.698, 100 Hz 16.70
-#   -> 50 Hz (with the default raw limit 444/1000 N: 50 Hz 1.603, 60 Hz 3.318). (Until issue
-#   17, with the f_c 60 Hz PID: 30 Hz 7.66, 40 Hz 5.22, 50 Hz 4.16, 60 Hz 3.95, 75 Hz 5.72,
-#   100 Hz 50.6 -> 60 Hz.)
+#   -> 50 Hz (with the default raw limit 444/1000 N: 45 Hz 1.589, 50 Hz 1.603, 60 Hz 3.318).
+#   (Until issue 17, with the f_c 60 Hz PID: 30 Hz 7.66, 40 Hz 5.22, 50 Hz 4.16, 60 Hz 3.95,
+#   75 Hz 5.72, 100 Hz 50.6 -> 60 Hz.)
 # Run: python -m hfd_sim.run --scenario config/scenarios/cia402_1khz.yaml
 #      python -m hfd_sim.run --backend ros --plant cia402 --rate 1000
 base: thesis_table_3_2.yaml
