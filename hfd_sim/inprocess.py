@@ -18,7 +18,7 @@ import sys
 import time
 from typing import Any, Callable, Dict, List, Optional, Tuple
 
-from hfd_control.core.choices import Handoff
+from hfd_control.core.choices import Handoff, PlantKind
 from hfd_control.core.simulation import build_loop, loop_metrics
 from hfd_control.nodes.base import spin_for
 from hfd_sim.graph_common import (SimulationError, config_file, graph_metrics, recorder_node,
@@ -70,9 +70,9 @@ def build_nodes(loop, context, overrides: Optional[Dict[str, Any]] = None,
     # through the driver the chain saturates to what the drives carry (the loop's scenario
     # has those limits: run_inprocess; the node checks them against the units file)
     units_file = (overrides or {}).get('units_file') or default_config_path()
-    units = [Parameter('units_file', value=units_file)] if plant_kind == 'cia402' else []
+    units = [Parameter('units_file', value=units_file)] if plant_kind == PlantKind.CIA402 else []
     nodes.append(SaturationNode(parameter_overrides=params + units, **kw))
-    if plant_kind == 'cia402':
+    if plant_kind == PlantKind.CIA402:
         from hfd_control.cia402.virtual_drives import VIRTUAL, start_virtual_drives
         from hfd_control.nodes.cia402_driver import Cia402DriverNode
         if stack is None:

@@ -57,6 +57,12 @@ class AllocatorKind(Choice):
 
 #: allocators with a dynamic null space, i.e. the ones the constraint handler can correct
 NULL_SPACE_ALLOCATORS: Tuple[AllocatorKind, ...] = (AllocatorKind.PB, AllocatorKind.OPTIMAL)
+#: The allocators that read the plant state of every sample (``needs_state``: the plant waits
+#: for them on ``/hfd/joint_states``, nodes.time_owner.state_readers).
+STATE_ALLOCATORS: Tuple[AllocatorKind, ...] = (AllocatorKind.OPTIMAL,)
+#: The allocators that publish a proxy (``u_D0``, ``u_D`` on ``/hfd/proxy``; its energy is a
+#: metric of the run).
+PROXY_ALLOCATORS: Tuple[AllocatorKind, ...] = (AllocatorKind.PB,)
 #: the allocator values as a tuple (``Scenario.allocator``, ``--allocator``)
 ALLOCATORS: Tuple[str, ...] = AllocatorKind.values()
 
@@ -113,6 +119,14 @@ class PlantKind(Choice):
 
     SIM = 'sim'            # the plant_sim node
     CIA402 = 'cia402'      # the cia402_driver node with simulated CiA 402 drives
+
+
+class PlantModel(Choice):
+    """The plant a scenario file describes (its ``plant.kind``; the registry of what each kind
+    loads, runs, publishes and reads back is :mod:`hfd_control.plant_kinds`)."""
+
+    TWO_MASS = 'two_mass'  # the hybrid feed drive (core.scenario; the files give no plant.kind)
+    LTI = 'lti'            # a generic over-actuated LTI plant (core.mimo.scenario, thesis §4.4)
 
 
 class Backend(Choice):

@@ -1,6 +1,6 @@
 """Write the bag of an offline core run, laid out as the recorder writes a lock-step run.
 
-``python -m hfd_control.bag.offline OUT [--duration S] [--allocator pb] [--force-limit N]``
+``python -m hfd_control.runs.offline OUT [--duration S] [--allocator pb] [--force-limit N]``
 
 Per sample k, in the order the graph publishes them: ``/clock``, ``/hfd/joint_states``,
 ``/hfd/disturbance``, ``/hfd/reference``, ``/hfd/nominal_force``, ``/hfd/allocation``,
@@ -19,9 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from hfd_control import contract as c
-from hfd_control.bag.run_data import run_data
+from hfd_control.runs.run_data import run_data
 from hfd_control.bag.writer import BagWriter
-from hfd_control.core.choices import AllocatorKind
+from hfd_control.core.choices import PROXY_ALLOCATORS
 
 
 def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> dict[str, Any]:
@@ -37,7 +37,7 @@ def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> d
     log = res.log
     trajectory = TrajectoryGenerator(sc.trajectory, sc.dt, sc.n_steps)
     clock = c.ClockCodec()
-    pb = sc.allocator == AllocatorKind.PB
+    pb = sc.allocator in PROXY_ALLOCATORS
     topics = [c.TOPIC_CLOCK, c.TOPIC_JOINT_STATES, c.TOPIC_DISTURBANCE, c.TOPIC_REFERENCE,
               c.TOPIC_NOMINAL_FORCE, c.TOPIC_ALLOCATION, c.TOPIC_FORCE_CMD,
               c.TOPIC_ALLOCATION_APPLIED] + ([c.TOPIC_PROXY] if pb else [])
@@ -67,10 +67,10 @@ def write_offline_bag(sc: Any, path: str | Path, compression: str = 'zstd') -> d
 
 def main(argv: list[str] | None = None) -> int:
     """Command line (see module doc)."""
-    from hfd_control.core.input_checks import check_design
+    from hfd_control.core.factory import check_design
     from hfd_control.core.scenario import load_scenario
 
-    parser = argparse.ArgumentParser(prog='python -m hfd_control.bag.offline',
+    parser = argparse.ArgumentParser(prog='python -m hfd_control.runs.offline',
                                      description='Bag of an offline core run.')
     parser.add_argument('out', help='bag directory to create')
     parser.add_argument('--scenario', help='scenario YAML (default: the reference scenario)')
