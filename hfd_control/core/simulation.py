@@ -10,10 +10,11 @@ One sample ``k`` (docs/design_basis.md §4)::
     allocator.update(*u0, u1, u2, v̂)
     plant.update(u1, u2, d[k])               # integrate to k+1
 
-The blocks come from their factories (:mod:`.factory`, :class:`~.factory.Loop`); this module
-runs them. A run's JSON object is assembled by :func:`run_metrics` alone, whoever made the run
-(this loop, the node graph, a bag read back by ``hfd_control.analyze``): the metrics of its
-:class:`SampleLog` plus the counters. The core reads no clock; ``wall_s`` is the runner's.
+The blocks come from their factories (:mod:`.factory`, :class:`~.factory.Loop`); the sample
+loop itself is :func:`~.sample_order.run_loop` (re-exported here). A run's JSON object is
+assembled by :func:`run_metrics` alone, whoever made the run (this loop, the node graph, a bag
+read back by ``hfd_control.analyze``): the metrics of its :class:`SampleLog` plus the counters.
+The core reads no clock; ``wall_s`` is the runner's.
 """
 from __future__ import annotations
 
@@ -23,26 +24,14 @@ from typing import Callable, Dict, Mapping, Optional
 import numpy as np
 
 from .causal_limit import causal_limit
-from .choices import NULL_SPACE_ALLOCATORS
+from .choices import (NULL_SPACE_ALLOCATORS, PROXY_ALLOCATORS, AllocatorKind, FeedbackKind,
+                      FeedforwardKind)
 from .factory import Loop, build_loop  # noqa: F401 - the loop's blocks (re-exported)
 from .metrics import compute_metrics
 from .plant import TwoMassPlant
 from .robust import leak_metrics
+from .sample_order import SampleLog, run_loop  # noqa: F401 - the sample loop (re-exported)
 from .saturation import SaturationHandler
-
-
-@dataclass
-class SampleLog:
-    """Signals of one run, one row per sample (SI units)."""
-
-    t: np.ndarray
-    y_d: np.ndarray
-    z: np.ndarray        # (n, 4): z1, z2, ż1, ż2
-    u0: np.ndarray       # (n, 2)
-    u: np.ndarray        # (n, 2)
-    v: np.ndarray        # (n, 2): v, v̂
-    proxy: np.ndarray    # (n, 2): u_D0, u_D
-    d: np.ndarray
 
 
 @dataclass
@@ -51,55 +40,18 @@ class RunResult:
     log: SampleLog
 
 
-def run_loop(loop: Loop, progress: Optional[Callable[[int, int], None]] = None) -> SampleLog:
-    """Run every sample of ``loop`` in the reference order; returns the log."""
-    n = loop.n_steps
-    t = np.arange(n) * loop.dt
-    y_d, z, u0, u, v, proxy = [], [], [], [], [], []
-    plant, traj, ctrl = loop.plant, loop.trajectory, loop.controller
-    alloc, sat = loop.allocator, loop.saturation
-    d = loop.disturbance
-    d_list = d.tolist()
-    chunk = max(1, n // 20)
-    full_state = getattr(ctrl, 'full_state', False)     # Ch. 2 state feedback needs all of z
-    applied = getattr(ctrl, 'null_motion', None) is not None and ctrl.applied
-    for k in range(n):
-        zk = plant.output()
-        yd, vd, ad = traj.sample(k)
-        if full_state:
-            u01, u02 = ctrl.step_z(yd, vd, ad, zk)
-        else:
-            u01, u02 = ctrl.step(yd, vd, ad, zk[1])
-        vk = alloc.output(zk)
-        u1, u2, va = sat.step(u01, u02, vk)
-        if applied:
-            applied(u1, u2)
-        alloc.update(u01, u02, u1, u2, va, zk)
-        plant.update(u1, u2, d_list[k])
-        y_d.append(yd)
-        z.append(zk)
-        u0.append((u01, u02))
-        u.append((u1, u2))
-        v.append((vk, va))
-        proxy.append(alloc.proxy)
-        if progress is not None and (k + 1) % chunk == 0:
-            progress(k + 1, n)
-    return SampleLog(t=t, y_d=np.array(y_d), z=np.array(z).reshape(-1, 4),
-                     u0=np.array(u0).reshape(-1, 2), u=np.array(u).reshape(-1, 2),
-                     v=np.array(v).reshape(-1, 2), proxy=np.array(proxy).reshape(-1, 2),
-                     d=d.copy())
-
-
 def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:
     """The metrics of the run's signals ``log`` (the first keys of :func:`run_metrics`)."""
     m = compute_metrics(sc, log.t, log.y_d, log.z[:, 1], log.u,
-                        proxy=log.proxy[:, 1] if sc.allocator == 'pb' else None, plant=plant)
+                        proxy=log.proxy[:, 1] if sc.allocator in PROXY_ALLOCATORS else None,
+                        plant=plant)
     head = {'allocator': sc.allocator, 'force_limit_N': sc.saturation.force_limit,
             'rate_hz': sc.rate_hz, 'seed': sc.seed, 'steps': len(log.t)}
     if not sc.nominal.is_thesis_ch3:                # Ch. 2 nominal controller: name it
         n = sc.nominal
-        head['feedforward'] = n.feedforward if n.feedforward == 'rb' else f'neo_{n.k_ff:g}'
-        head['feedback'] = 'pid' if n.feedback == 'pid' else \
+        head['feedforward'] = (n.feedforward if n.feedforward == FeedforwardKind.RB
+                               else f'neo_{n.k_ff:g}')
+        head['feedback'] = 'pid' if n.feedback == FeedbackKind.PID else \
             ('given_K' if n.K is not None else n.gains)
     head.update(m)
     raw = sc.saturation.raw_limit
@@ -120,7 +72,7 @@ def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None
     """``P_causal`` of the run (:mod:`~hfd_control.core.causal_limit`), or None where the logged
     ``u0`` is not the nominal loop's (SMB's static ``B⊥`` is not an exact null space) or a
     sample is missing from the log."""
-    if sc.allocator == 'smb' or len(log.t) < 16 or not np.all(np.isfinite(log.d)):
+    if sc.allocator == AllocatorKind.SMB or len(log.t) < 16 or not np.all(np.isfinite(log.d)):
         return None
     return float(causal_limit(sc, log.u0, log.d, plant, info_lag=LOOP_INFO_LAG)['P_causal_W'])
 
@@ -178,7 +130,7 @@ def allocator_counters(alloc) -> Dict[str, object]:
     a sample late (0 offline and in lock-step); with ``forecast: agnostic`` also how often it switched to a newly
     identified controller and how many controller fits a free-running node applied a sample
     late (their worker was not done by the fit delay; 0 offline and in lock-step)."""
-    if getattr(alloc, 'kind', None) != 'optimal':
+    if getattr(alloc, 'kind', None) != AllocatorKind.OPTIMAL:
         return {}
     out = {'u0_model_mismatches': int(alloc.mismatches),
            'harmonics_hz': [round(float(f), 3) for f in alloc.last_frequencies],

@@ -3,9 +3,9 @@ and ``analyze`` gives the run's own JSON back (issue 4, must show)."""
 import math
 
 from bag_helpers import next_domain
-from hfd_control import analyze
+from hfd_control.runs import feed_drive
 from hfd_control.bag.reader import BagReader
-from hfd_control.bag.recorder import SAMPLED_TOPICS, stamp_from_cdr
+from hfd_control.nodes.recorder import SAMPLED_TOPICS, stamp_from_cdr
 
 REL_TOL = 1e-9   # issue 4
 NOT_FROM_BAG = {'wall_s', 'rtf', 'backend'}   # wall-clock facts of the run, not signals
@@ -35,7 +35,7 @@ def test_recorded_run_bag_matches_the_run(tmp_path, monkeypatch):
     assert SAMPLED_TOPICS <= set(stamps)
     for topic, a in audit.items():
         assert a.published == a.written and a.lost == 0, (topic, a)
-    got = analyze.run_metrics(analyze.load_run(bag, progress=False))
+    got = feed_drive.run_metrics(feed_drive.load_run(bag, progress=False))
     assert set(got) == set(expected) - NOT_FROM_BAG | {'wall_s'}
     for key, value in expected.items():
         if key in NOT_FROM_BAG or (key == 'infeasible_samples' and got[key] is None):
