@@ -69,7 +69,7 @@ def percentiles(x, scale=1.0):
 def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
          drives: str = 'process', record: str = '', channel: str = '', rt=None,
          announce=None, handoff: str = 'intra', cycle_mode: str = 'chain',
-         trace: str = '', sync_phase=None) -> dict:
+         trace: str = '', sync_phase=None, domain_id: int = DOMAIN) -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -182,7 +182,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN,
+    rclpy.init(context=ctx, domain_id=domain_id,
                args=['--ros-args', '--params-file', config_file()])
     common = [Parameter(k, value=v) for k, v in scenario_parameters(sc).items()]
     common.append(Parameter('lockstep', value=False))
@@ -194,8 +194,20 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
     executor = EventsExecutor(context=ctx)
     from hfd_sim.inprocess import make_bus
     bus_ip = make_bus(handoff)          # intra-process hand-off between the co-located nodes
+    chain_cpu, chain_wall = array('d'), array('d')
     if bus_ip is not None:
         bus_ip.use_executor(executor)
+        run_inline = bus_ip.run_inline
+
+        def timed_run_inline():
+            # the chain's share of the cycle: CPU of the cycle thread and wall per sample
+            c0, w0 = time.thread_time(), time.perf_counter()
+            n_cb = run_inline()
+            if n_cb:
+                chain_wall.append(time.perf_counter() - w0)
+                chain_cpu.append(time.thread_time() - c0)
+            return n_cb
+        bus_ip.run_inline = timed_run_inline
     kw = {'loop': loop, 'context': ctx, 'intra_process': bus_ip}
     nodes = []
     recorder = None
@@ -281,7 +293,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             'latency': latency, 'late_commands': late, 'faults': faults, 'error': error,
             'drives': drives, 'rt': grant.as_dict(), 'record': record or None,
             'handoff': handoff, 'cycle': cycle_mode if bus_ip is not None else 'thread',
-            'driver_cycle': diag, 'sync_phase': phase,
+            'driver_cycle': diag, 'sync_phase': phase, 'chain_cpu': np.asarray(chain_cpu),
+            'chain_wall': np.asarray(chain_wall),
             'drives_process': {k: drives_summary.get(k) for k in ('ticks', 'overruns',
                                                                   'syncs', 'rt')}
             if drives_summary else None}
@@ -299,6 +312,10 @@ def as_json(r: dict) -> dict:
     out.update(latency_p50_us=_p(r['latency'], 50), latency_p99_us=_p(r['latency'], 99),
                latency_max_us=_p(r['latency'], 100), jitter_p50_us=_p(r['jitter'], 50),
                jitter_p99_us=_p(r['jitter'], 99), jitter_max_us=_p(r['jitter'], 100),
+               chain_cpu_mean_us=float(np.mean(r['chain_cpu']) * 1e6) if len(r['chain_cpu'])
+               else None, chain_cpu_p99_us=_p(r['chain_cpu'], 99),
+               chain_wall_mean_us=float(np.mean(r['chain_wall']) * 1e6) if len(r['chain_wall'])
+               else None, chain_wall_p99_us=_p(r['chain_wall'], 99),
                late_commands_pct=100.0 * r['late_commands'] / max(r['cycles'], 1),
                missed_cycles_pct=100.0 * r['missed_cycles'] / max(r['expected_cycles'], 1))
     return out
@@ -322,6 +339,8 @@ def report(r: dict) -> str:
         f'{r["late_commands"]} of {r["cycles"]} '
         f'({100 * r["late_commands"] / max(r["cycles"], 1):.2f} %)',
         f'  driver cycle diagnostics: {r["driver_cycle"] or "n/a"}',
+        f'  the chain on the cycle thread (IntraProcessBus.run_inline) [us]: CPU '
+        f'{percentiles(r["chain_cpu"], 1e6)}; wall {percentiles(r["chain_wall"], 1e6)}',
         f'  drives process: {r["drives_process"] or "n/a"}',
         f'  real time granted: {r["rt"]}',
         f'  faults latched: {r["faults"] or "none"}' + (f'; error: {r["error"]}'
@@ -344,7 +363,8 @@ def drill(args) -> dict:
         [sys.executable, os.path.abspath(__file__), '--duration', f'{args.kill_at + 30:g}',
          '--allocator', args.allocator, '--rate', f'{args.rate:g}', '--record', record,
          '--channel', str(port), '--announce', '--priority', str(args.priority),
-         '--gc', args.gc, '--handoff', args.handoff, '--cycle', args.cycle]
+         '--gc', args.gc, '--handoff', args.handoff, '--cycle', args.cycle,
+         '--domain-id', str(args.domain_id)]
         + ([] if args.lock_memory else ['--no-lock-memory']),
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     t_enable = None
@@ -427,6 +447,9 @@ def main(argv=None) -> int:
     ap.add_argument('--handoff', choices=('intra', 'dds'), default='intra',
                     help='co-located nodes hand samples over in-process (default; '
                     'docs/realtime_chain.md) or over DDS')
+    ap.add_argument('--domain-id', type=int, default=DOMAIN,
+                    help=f'ROS domain of the graph (default {DOMAIN}; another soak running at '
+                    'the same time needs its own)')
     ap.add_argument('--sync-phase', type=float, default=None, metavar='F',
                     help='cycle chain: RPDOs + SYNC at F periods after the deadline (a copy of '
                     'the units file with cycle.sync_phase = F; default: the file\'s)')
@@ -457,7 +480,7 @@ def main(argv=None) -> int:
         print('soak: enabled at', time.monotonic(), flush=True)
     r = soak(args.duration, args.allocator, args.rate, args.drives, args.record, args.channel,
              rt, announce if args.announce else None, args.handoff, args.cycle, args.trace,
-             args.sync_phase)
+             args.sync_phase, args.domain_id)
     print(json.dumps(as_json(r)) if args.json else report(r))
     return 0
 
