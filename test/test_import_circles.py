@@ -14,11 +14,9 @@ _spec = importlib.util.spec_from_file_location('structure',
 structure = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(structure)
 
-#: Circles known and left for now, each with why. controller_id.arx_loop builds an
-#: optimal.NominalLoop (lazy import) while optimal imports controller_id: the fix is
-#: NominalLoop in a module of its own, in core/optimal.py, which another branch of this
-#: round edits (issue 20 notes).
-KNOWN = {('hfd_control.core.controller_id', 'hfd_control.core.optimal')}
+#: Circles known and left for now, each with why (none: the last, controller_id <-> optimal,
+#: was broken by core/nominal_loop.py).
+KNOWN: set = set()
 
 
 def test_the_detector_finds_a_circle_and_only_a_circle():

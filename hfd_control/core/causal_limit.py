@@ -27,7 +27,7 @@ w[i] p^{i−j} d_noise[j]`` (zero before the cut: the onset value is not predict
 ``K, A_c, g`` of :func:`~hfd_control.core.optimal.null_space_lq` the optimum for a known future
 is ``v[m] = −K x_n[m] − gᵀ b[m+1]``, ``b[m] = C_nᵀR u0[m] + A_cᵀ b[m+1]`` (``u0 = 0`` after the
 run). The disturbance enters only through ``u0``'s response to it (the nominal loop
-:class:`~hfd_control.core.optimal.NominalLoop`, ``ξ⁺ = Aξ + B_r r + B_d d``), so with
+:class:`~hfd_control.core.nominal_loop.NominalLoop`, ``ξ⁺ = Aξ + B_r r + B_d d``), so with
 ``S = C_nᵀRC + A_cᵀ S A`` (Stein) and ``W_d = A_cᵀ S B_d`` the part of ``b[m+1]`` due to
 ``d[i]`` is ``S A^{m−i} B_d d[i]`` for ``i ≤ m`` and ``c_d[m+1]``,
 ``c_d[q] = A_cᵀ c_d[q+1] + W_d d[q]``, for ``i > m``. By certainty equivalence (LQ, Gaussian
@@ -64,7 +64,8 @@ from .machine import scenario_machine_plant
 from .metrics import energy_floor
 from .nominal import NominalController
 from .nullspace import dynamic_null_space
-from .optimal import NominalLoop, OptimalDesign, backward_preview, null_space_lq, stein
+from .nominal_loop import NominalLoop
+from .optimal import OptimalDesign, backward_preview, null_space_lq, stein
 from .plant import TwoMassPlant
 
 

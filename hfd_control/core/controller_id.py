@@ -19,7 +19,7 @@ LTI controller of order ≤ n is found exactly once the window is exciting (the 
 
 :func:`arx_loop` realises the identified map as a shift register
 ``x_c[k] = [u0[k−1..k−n], e[k−1..k−n], r[k−1..k−n]]`` and closes it with the plant model into
-the :class:`~hfd_control.core.optimal.NominalLoop` the LQ preview forecasts with; the
+the :class:`~hfd_control.core.nominal_loop.NominalLoop` the LQ preview forecasts with; the
 register itself advances from the measured ``u0``, ``e``, ``r`` (``register``), so the
 forecast always starts from what the controller actually saw.
 """
@@ -30,6 +30,7 @@ from typing import NamedTuple, Optional, Tuple
 import numpy as np
 
 from .errors import ConfigError
+from .nominal_loop import NominalLoop
 
 #: e = z − M r: the reference part of the state (y_d, y_d, v_d, v_d) from r = (y_d, v_d, a_d)
 REF_STATE = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
@@ -174,9 +175,8 @@ def _shift(layout: ArxLayout) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
 def arx_loop(A_p: np.ndarray, B_u: np.ndarray, b_d: np.ndarray, theta: np.ndarray,
              layout: ArxLayout):
     """The identified controller closed with the plant model ``x⁺ = A_p x + B_u u + b_d d`` as
-    a :class:`~hfd_control.core.optimal.NominalLoop` (``ξ = [x_plant, x_c]``), with its
+    a :class:`~hfd_control.core.nominal_loop.NominalLoop` (``ξ = [x_plant, x_c]``), with its
     ``register`` (the shift by the *measured* ``u0``)."""
-    from .optimal import NominalLoop
     nc = layout.n_states
     Th_c, Th_e, Th_r = theta[:, :nc], theta[:, nc:nc + 4], theta[:, nc + 4:]
     Sh, E_u, E_e, E_r = _shift(layout)

@@ -43,7 +43,8 @@ from .machine import scenario_machine_plant
 from .nominal import NominalController
 from .nominal_ch2 import build_nominal
 from .nullspace import dynamic_null_space, static_null_space, zero_map
-from .optimal import NominalLoop, OptimalAllocator, null_space_lq
+from .nominal_loop import NominalLoop
+from .optimal import OptimalAllocator, null_space_lq
 from .plant import TwoMassPlant
 from .protocols import Allocator, Controller
 from .sample_order import run_loop

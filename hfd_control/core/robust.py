@@ -36,7 +36,7 @@ import numpy as np
 from scipy import signal
 
 from .nominal import NominalController
-from .optimal import NominalLoop
+from .nominal_loop import NominalLoop
 from .plant import TwoMassPlant
 
 #: the allocators keep RMS and max error within 3 % of the nominal loop: a leak whose RMS exceeds

@@ -127,8 +127,8 @@ def allocator_counters(alloc) -> Dict[str, object]:
     received ``u0`` differed from its model of the nominal loop by more than the tolerance
     (the allocator is configured for another controller or plant), and the harmonics it
     identified last [Hz], how many disturbance identifications a free-running node applied
-    a sample late (0 offline and in lock-step); with ``forecast: agnostic`` also how often it switched to a newly
-    identified controller and how many controller fits a free-running node applied a sample
+    a sample late (0 offline and in lock-step); with ``forecast: agnostic`` also how often it
+    switched to a newly identified controller and how many controller fits a free-running node applied a sample
     late (their worker was not done by the fit delay; 0 offline and in lock-step)."""
     if getattr(alloc, 'kind', None) != AllocatorKind.OPTIMAL:
         return {}

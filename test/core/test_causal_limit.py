@@ -13,7 +13,8 @@ from hfd_control.core.errors import ConfigError
 from hfd_control.core.metrics import energy_floor
 from hfd_control.core.nominal import NominalController
 from hfd_control.core.nullspace import dynamic_null_space
-from hfd_control.core.optimal import NominalLoop, null_space_lq
+from hfd_control.core.nominal_loop import NominalLoop
+from hfd_control.core.optimal import null_space_lq
 from hfd_control.core.plant import TwoMassPlant
 from hfd_control.core.scenario import load_scenario
 from hfd_control.core.simulation import run_offline

@@ -56,7 +56,7 @@ def test_arx_finds_the_table_3_1_controller_exactly():
 def test_arx_loop_forecasts_like_the_loop():
     # closed with the plant model, the identified controller's loop is the nominal loop: its
     # free response from a measured state equals the true loop's (the Table 3.1 model)
-    from hfd_control.core.optimal import NominalLoop
+    from hfd_control.core.nominal_loop import NominalLoop
     sc = load_scenario()
     plant = build_plant(sc).model
     rows = _pid_data()
