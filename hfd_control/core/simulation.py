@@ -128,8 +128,9 @@ def allocator_counters(alloc) -> Dict[str, object]:
     (the allocator is configured for another controller or plant), and the harmonics it
     identified last [Hz], how many disturbance identifications a free-running node applied
     a sample late (0 offline and in lock-step); with ``forecast: agnostic`` also how often it
-    switched to a newly identified controller and how many controller fits a free-running node applied a sample
-    late (their worker was not done by the fit delay; 0 offline and in lock-step)."""
+    switched to a newly identified controller and how many controller fits a free-running
+    node applied a sample late (their worker was not done by the fit delay; 0 offline and in
+    lock-step)."""
     if getattr(alloc, 'kind', None) != AllocatorKind.OPTIMAL:
         return {}
     out = {'u0_model_mismatches': int(alloc.mismatches),
