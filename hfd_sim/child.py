@@ -26,6 +26,10 @@ POLL_S = 0.5
 def _reaper(parent: int) -> None:
     while os.getppid() == parent:
         time.sleep(POLL_S)
+    # The kernel ends the process when the alarm fires (SIGALRM's default action; nothing here
+    # handles it), so the bound holds even if this thread never gets the interpreter lock
+    # again: under load, one node's DDS teardown kept the process alive > 10 s in a CI run.
+    signal.alarm(int(KILL_AFTER_S))
     time.sleep(KILL_AFTER_S)
     os.kill(os.getpid(), signal.SIGKILL)
 
