@@ -9,6 +9,7 @@ controller's ``u0[k]``, so the critical path stays plant -> controller -> satura
 """
 from typing import Any, Optional
 
+from hfd_control.core.choices import AllocatorKind, ForecastKind
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import HfdNode, node_main
 from hfd_control.nodes.inputs import SampleInputs
@@ -26,9 +27,9 @@ PUBLISHES = m.topic_docs(m.TOPIC_ALLOCATION, m.TOPIC_PROXY, m.TOPIC_DIAGNOSTICS)
 
 def describe_allocator(sc) -> str:
     """What the allocator of ``sc`` is, for its start-up line (kind; optimal: its forecast)."""
-    if sc.allocator != 'optimal':
+    if sc.allocator != AllocatorKind.OPTIMAL:
         return sc.allocator
-    if sc.optimal.forecast == 'model':
+    if sc.optimal.forecast == ForecastKind.MODEL:
         return 'optimal (u0 forecast: model of the Table 3.1 controller)'
     return (f'optimal (u0 forecast: agnostic, controller identified online, ARX order '
             f'{sc.optimal.controller_order})')
