@@ -235,8 +235,15 @@ def selection_report(rate_hz: float) -> str:
 
 
 if __name__ == '__main__':
-    import sys
-    if '--select' in sys.argv[1:]:
+    import argparse
+    parser = argparse.ArgumentParser(
+        prog='python -m hfd_control.cia402.pid_design',
+        description='Margins of the CiA 402 PID presets with the drive\'s delay (+0, +1, +2 '
+                    'samples), or with --select the whole selection grid of select_preset.')
+    parser.add_argument('--select', action='store_true',
+                        help='print every (f_c, r) candidate, its margins and tracking cost, '
+                             'and the selected one (slow: one reference run per candidate)')
+    if parser.parse_args().select:
         print('\n'.join(selection_report(rate) for rate in sorted(PRESET_DESIGNS)))
     else:
         print(report())
