@@ -29,7 +29,8 @@ bench: setup
 	$(PY) test/bench/bench_causal_limit.py
 	$(PY) test/bench/bench_optimal.py
 	$(PY) test/bench/bench_ros_rtf.py
-	$(PY) test/bench/bench_soak_cia402.py --duration $(SOAK_S) --allocator optimal
+	$(PY) test/bench/bench_platform_floor.py
+	$(PY) test/bench/bench_soak_cia402.py --duration $(SOAK_S) --allocator optimal --record /tmp/hfd_soak_bag_$$(date +%s)
 	$(PY) test/bench/bench_soak_cia402.py --duration $(SOAK_S) --allocator pb
 	$(PY) test/bench/bench_soak_cia402.py --drill
 	$(PY) test/bench/bench_auth.py
