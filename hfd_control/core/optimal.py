@@ -45,6 +45,9 @@ from .lti import DiscreteStateSpace
 
 #: [s] the longest a lock-step sample waits for a controller fit's worker
 FIT_WAIT_S = 30.0
+#: What :meth:`OptimalAllocator._joined` returns for a free-running job not done yet (a job's
+#: own result may be None).
+NOT_READY = object()
 
 
 class FitMode:
@@ -619,18 +622,28 @@ class OptimalAllocator:
         self._held[self._freq_key] = self._held.get(self._freq_key, 0) + self._k - self._since
         self._freq_key, self._since = tuple(round(f, 1) for f in found.frequencies), self._k
 
+    def _joined(self, job, late_counter: str, what: str):
+        """The result of a worker job whose sample has come, or :data:`NOT_READY`:
+        free-running, a job not done yet counts one sample late on ``late_counter`` (the caller
+        keeps its current model and tries the next sample); lock-step and inline wait for it,
+        bounded by :data:`FIT_WAIT_S`."""
+        if self.fit_mode == FitMode.FREE and not job.done():
+            setattr(self, late_counter, getattr(self, late_counter) + 1)
+            return NOT_READY
+        try:
+            return job.result(timeout=FIT_WAIT_S)
+        except TimeoutError:
+            raise DesignError(f'optimal allocator: {what} did not finish within '
+                              f'{FIT_WAIT_S:g} s') from None
+
     def _join_identification(self) -> None:
         """The pending identification's sample has come: apply it (lockstep: wait for the
         worker, bounded; free: if it is not ready, count it late and try the next sample)."""
         due, k0, job, loop = self._id_pending
-        if self.fit_mode == FitMode.FREE and not job.done():
-            self.late_identifications += 1
+        result = self._joined(job, 'late_identifications', f'the identification started at '
+                                                           f'sample {k0}')
+        if result is NOT_READY:
             return
-        try:
-            result = job.result(timeout=FIT_WAIT_S)
-        except TimeoutError:
-            raise DesignError(f'optimal allocator: the identification started at sample {k0} '
-                              f'did not finish within {FIT_WAIT_S:g} s') from None
         self._id_pending = None
         self._apply_identification(result, self._k - k0, loop)
 
@@ -696,15 +709,10 @@ class OptimalAllocator:
         """The pending fit's sample has come: apply it (lockstep: wait for the worker, bounded;
         free: if it is not ready keep the current model, count a late fit, try next sample)."""
         due, job, early = self._pending
-        if self.fit_mode == FitMode.FREE and not job.done():
-            self.late_fits += 1
+        fit = self._joined(job, 'late_fits', f'the controller fit started at sample '
+                                             f'{due - self._fit_delay + 1}')
+        if fit is NOT_READY:
             return
-        try:
-            fit = job.result(timeout=FIT_WAIT_S)
-        except TimeoutError:
-            raise DesignError(f'optimal allocator: the controller fit started at sample '
-                              f'{due - self._fit_delay + 1} did not finish within '
-                              f'{FIT_WAIT_S:g} s') from None
         self._pending = None
         self.controller_fits += fit.fits
         if fit.loop is None:

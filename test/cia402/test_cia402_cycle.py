@@ -1,6 +1,7 @@
 """The ROS-free parts of issue 17 on their own: cycle statistics and their diagnostic levels, the
 cycle-timing policy, the real-time request, the loopback UDP bus, the free-running drives'
 master-loss watchdog (0x1016 / 0x6007) and real-time plant, the watchdog's configuration."""
+import contextlib
 import dataclasses
 import math
 import socket
@@ -290,15 +291,14 @@ def test_the_cycle_gives_the_collector_and_switch_interval_back():
     assert sys.getswitchinterval() == switch   # 5 ms default, exactly as before
 
 
-def test_stamp_advance_after_missed_periods_follows_the_drives_clock():
-    """Issue 17: after missed periods a free-running drive pair has run on (the sample read
-    is ``periods`` later: stamp k + periods); a SYNC-clocked pair (the in-process simulated
-    drives) integrates one sample per SYNC however long it took, so the stamp advances 1
-    (Cia402Hardware.sync_clocked_drives). Real canopen stacks on python-can's virtual bus."""
+@contextlib.contextmanager
+def enabled_hardware(name):
+    """A Cia402Hardware on python-can's virtual bus with a real simulated drive pair (real
+    canopen stacks), configured and enabled at sample 0, reading as the cycle thread does."""
     from hfd_control.cia402.hardware import Cia402Hardware
     from cia402_rig import unique_channel
     cfg = load_config()
-    channel = unique_channel('advance')
+    channel = unique_channel(name)
     pair = SimulatedDrivePair(cfg, TwoMassPlant(PlantParams(), PERIOD), None,
                               channel=channel).start()
     hw = Cia402Hardware(cfg, 1.0 / PERIOD, interface='virtual', channel=channel)
@@ -306,15 +306,24 @@ def test_stamp_advance_after_missed_periods_follows_the_drives_clock():
         hw.configure()
         assert hw.enable().k == 0
         hw.driver.master.receive_in_cycle()         # as the cycle thread does
+        yield hw, pair
+    finally:
+        hw.shutdown()
+        pair.stop()
+
+
+def test_stamp_advance_after_missed_periods_follows_the_drives_clock():
+    """Issue 17: after missed periods a free-running drive pair has run on (the sample read
+    is ``periods`` later: stamp k + periods); a SYNC-clocked pair (the in-process simulated
+    drives) integrates one sample per SYNC however long it took, so the stamp advances 1
+    (Cia402Hardware.sync_clocked_drives). Real canopen stacks on python-can's virtual bus."""
+    with enabled_hardware('advance') as (hw, pair):
         for sync_clocked, want in ((False, 3), (True, 4)):
             hw.sync_clocked_drives = sync_clocked
             hw.write()
             fb = hw.read(0.5, periods=3)           # two periods missed
             assert fb is not None and fb.k == want
         assert pair.n == 2                          # two SYNCs after enable: two samples
-    finally:
-        hw.shutdown()
-        pair.stop()
 
 
 def test_stamp_cap_counts_from_the_last_sample_with_feedback():
@@ -322,26 +331,13 @@ def test_stamp_cap_counts_from_the_last_sample_with_feedback():
     saw (its StampGate drops a sample further ahead as 'future', and every later one: the 60 s
     soak went deaf at 45 s, 13,943 joint states dropped). Reads without feedback (no SYNC sent
     here, so no TPDO) advance the driver's count but not that reference."""
-    from hfd_control.cia402.hardware import Cia402Hardware
-    from cia402_rig import unique_channel
-    cfg = load_config()
-    channel = unique_channel('cap')
-    pair = SimulatedDrivePair(cfg, TwoMassPlant(PlantParams(), PERIOD), None,
-                              channel=channel).start()
-    hw = Cia402Hardware(cfg, 1.0 / PERIOD, interface='virtual', channel=channel)
-    try:
-        hw.configure()
-        assert hw.enable().k == 0
-        hw.driver.master.receive_in_cycle()
+    with enabled_hardware('cap') as (hw, _):
         for _ in range(2):                          # feedback lost twice, 4 periods each
             assert hw.read(0.01, periods=4, max_lead=10) is None
         assert hw.driver.k == 8
         hw.write()
         fb = hw.read(0.5, periods=20, max_lead=10)
         assert fb is not None and fb.k == 10        # 0 + max_lead, not 8 + 20 or 8 + 10
-    finally:
-        hw.shutdown()
-        pair.stop()
 
 
 def test_split_cycle_writes_at_the_sync_phase():
