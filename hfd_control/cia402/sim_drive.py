@@ -91,6 +91,8 @@ class DriveEvent(NamedTuple):
     drive: str                  # axis name
     what: str                   # e.g. 'heartbeat lost: quick stop, torque 0'
     velocity_m_s: float         # [m/s] ż of that drive's mass at that instant
+    #: [s] CLOCK_MONOTONIC of the last heartbeat received before it (heartbeat events; else nan)
+    last_heartbeat_monotonic: float = float('nan')
 
 
 _EMPTY: Dict[int, bytes] = {}
@@ -467,7 +469,7 @@ class SimulatedDrivePair:
                 v = self._last_z[2] if drive is self.drives[0] else self._last_z[3]
                 self.events.append(DriveEvent(
                     now, name, f'heartbeat of node {producer} lost for {timeout_s * 1e3:g} ms: '
-                    f'{what}', v))
+                    f'{what}', v, last))
 
     # -- bus callbacks (canopen notifier thread) ---------------------------------------------
     def _on_rpdo(self, can_id, data, timestamp) -> None:

@@ -31,7 +31,11 @@ SCENARIO = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'scenar
 BUS = load_config().bus
 #: the issue's bound: torque 0 within 3 heartbeat periods of the kill
 BOUND_MS = 3 * BUS.master_heartbeat_ms
-#: earliest reaction: consumer time minus one producer period (the last heartbeat's age)
+#: earliest reaction: consumer time minus one producer period (the last heartbeat's age) when
+#: the master's heartbeat keeps its period; a heartbeat that went out late (its python-can
+#: thread stalled on a loaded machine: 13.7 ms kill -> torque 0 seen in a full CI run) moves
+#: it earlier, so the rule itself is checked too: torque 0 only once the consumer time has
+#: passed since the last heartbeat the drive received (CiA 301 0x1016)
 EARLIEST_MS = BUS.consumer_heartbeat_ms - BUS.master_heartbeat_ms
 U = (40.0, 10.0)                # [N] the controller's answer: moves the table (eq. 2.9)
 
@@ -152,7 +156,12 @@ def test_sigkill_of_the_driver_quick_stops_both_drives(rig):
     for name, ev in events.items():
         dt_ms = (ev['t_monotonic'] - t_kill) * 1e3       # CLOCK_MONOTONIC in both processes
         print(f'{name}: kill -> torque 0 in {dt_ms:.1f} ms ({ev["what"]})')
-        assert EARLIEST_MS - 1.0 <= dt_ms <= BOUND_MS, (name, dt_ms)
+        silent_ms = (ev['t_monotonic'] - ev['last_heartbeat_monotonic']) * 1e3
+        heartbeat_age_ms = (t_kill - ev['last_heartbeat_monotonic']) * 1e3
+        assert BUS.consumer_heartbeat_ms <= silent_ms, (name, silent_ms)   # never early
+        assert dt_ms <= BOUND_MS, (name, dt_ms)
+        if heartbeat_age_ms <= BUS.master_heartbeat_ms:   # the last heartbeat kept its period
+            assert EARLIEST_MS - 1.0 <= dt_ms, (name, dt_ms, heartbeat_age_ms)
         assert 'quick stop, torque 0' in ev['what']
         assert abs(ev['velocity_m_s']) > 1e-4     # it was moving (|ż| > 0.1 mm/s) when stopped
     for name, d in summary['drives'].items():
