@@ -74,7 +74,7 @@ class SaturationConfig:
         # (bound came with issue 19: its default is left out for the same reason)
         shown = [f.name for f in dataclasses.fields(self)
                  if not (f.name == 'raw_limit' and self.raw_limit is None)
-                 and not (f.name == 'bound' and self.bound == 'handler')]
+                 and not (f.name == 'bound' and self.bound == BoundMethod.HANDLER)]
         return 'SaturationConfig(' + ', '.join(f'{n}={getattr(self, n)!r}' for n in shown) + ')'
 
     def __post_init__(self):

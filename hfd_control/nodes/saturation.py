@@ -8,6 +8,7 @@ node builds only the handler, its null-space map and that calibration, not the a
 """
 from typing import Any
 
+from hfd_control.core.choices import BoundMethod
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.auth import authenticator
 from hfd_control.nodes.base import HfdNode, node_main
@@ -47,7 +48,8 @@ class SaturationNode(HfdNode):
         self.sampled_input(m.TOPIC_ALLOCATION, m.ALLOCATION, self._on_allocation)
         self.counters.state = 'running'
         sat = self.scenario.saturation
-        held = ' held by the allocator\'s QP' if sat.bound == 'qp' and sat.force_limit else ''
+        qp = sat.bound == BoundMethod.QP and sat.force_limit
+        held = ' held by the allocator\'s QP' if qp else ''
         self.log_startup(f'saturation handler for allocator {self.scenario.allocator} (force '
                          f'limit {sat.force_limit} N low-passed{held}, raw limits '
                          f'{sat.raw_limit} N)')
