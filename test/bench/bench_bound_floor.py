@@ -1,7 +1,7 @@
 """Benchmark: the non-causal energy floor UNDER the ±100 N low-passed force bound (issue 19).
 
 Run: ``.venv/bin/python test/bench/bench_bound_floor.py [--limit 100] [--move-ms 1]
-[--rate 10000] [--scenario FILE] [--raw/--no-raw]``. Prints the figure; no assertion.
+[--rate 1000|2000] [--scenario FILE] [--controller full] [--no-raw] [--save NPZ]``. Prints the figure; no assertion.
 
 **What it computes.** Through the exact null space ``u = u0 + N(z) v`` the table moves as with
 ``u = u0`` whatever ``v`` is, so the least heat of a run under the bound is a convex QP in ``v``
@@ -211,14 +211,20 @@ def main(argv=None) -> None:
     ap.add_argument('--rate', type=float, default=None)
     ap.add_argument('--limit', type=float, default=100.0)
     ap.add_argument('--move-ms', type=float, default=1.0)
+    ap.add_argument('--controller', default=None,
+                    help='nominal feedback (as hfd_sim.run --controller)')
     ap.add_argument('--no-raw', action='store_true')
     ap.add_argument('--verbose', action='store_true')
+    ap.add_argument('--save', metavar='NPZ', help='write u0 and the bounded floor\'s u here')
     a = ap.parse_args(argv)
     path = a.scenario
     if a.rate is not None:
         from hfd_sim.run import preset_scenario
         path = preset_scenario(a.rate)
     sc = load_scenario(path, allocator='none')
+    if a.controller:
+        from hfd_control.core.nominal_ch2 import with_controller
+        sc = with_controller(sc, a.controller)
     log = run_offline(sc).log
     plant = scenario_machine_plant(sc)
     null = dynamic_null_space(plant)
@@ -227,7 +233,7 @@ def main(argv=None) -> None:
     L = max(1, int(round(a.move_ms * 1e-3 / sc.dt)))
     raw = None if a.no_raw else tuple(sc.saturation.raw_limit or (444.0, 1000.0))
     T = len(log.u0) * sc.dt
-    print(f'scenario {a.scenario or "reference"}, {sc.rate_hz:g} Hz, {len(log.u0)} samples, '
+    print(f'scenario {path or "reference"}, controller {a.controller or "pid"}, {sc.rate_hz:g} Hz, {len(log.u0)} samples, '
           f'moves of {L} samples ({L * sc.dt * 1e3:g} ms), raw limits {raw}')
     print(f'P_opt (frequency-domain floor, no bound): '
           f'{energy_floor(log.u0, plant, sc.motors) / T:.4f} W')
@@ -244,6 +250,8 @@ def main(argv=None) -> None:
               f'|u2| {np.max(np.abs(lp[:, 1])):.2f} N; raw |u1| {np.max(np.abs(u[:, 0])):.1f} N, '
               f'|u2| {np.max(np.abs(u[:, 1])):.1f} N; {status}, {rounds} solve(s), '
               f'{nraw} raw rows, {wall:.1f} s')
+    if a.save:
+        np.savez(a.save, u0=log.u0, u=u, v=v, d=log.d)
 
 
 if __name__ == '__main__':
