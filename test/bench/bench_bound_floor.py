@@ -1,7 +1,8 @@
 """Benchmark: the non-causal energy floor UNDER the ±100 N low-passed force bound (issue 19).
 
 Run: ``.venv/bin/python test/bench/bench_bound_floor.py [--limit 100] [--move-ms 1]
-[--rate 1000|2000] [--scenario FILE] [--controller full] [--no-raw] [--save NPZ]``. Prints the figure; no assertion.
+[--rate 1000|2000] [--scenario FILE] [--controller full] [--no-raw] [--save NPZ]``.
+Prints the figures; no assertion (test/test_bound_floor.py checks the QP on the 1 kHz preset).
 
 **What it computes.** Through the exact null space ``u = u0 + N(z) v`` the table moves as with
 ``u = u0`` whatever ``v`` is, so the least heat of a run under the bound is a convex QP in ``v``
@@ -115,13 +116,13 @@ def bounded_floor(u0: np.ndarray, null: DiscreteStateSpace, F: DiscreteStateSpac
     q = np.concatenate([(U @ Hm).ravel(), np.zeros(n_s)])
     # dynamics: s_{m+1} − A^L s_m − S_L v_m = 0, s_0 = 0
     Ablk = sp.hstack([sp.csc_matrix(-AL), sp.csc_matrix(-SL[:, None])])
-    rows = [sp.hstack([sp.eye(n_s), sp.csc_matrix((n_s, nvar - n_s))])]
+    first = sp.hstack([sp.eye(n_s), sp.csc_matrix((n_s, nvar - n_s))])
     Eq = sp.kron(sp.eye(M), Ablk)                              # (M n_s, M nb)
     # +s_{m+1}: column of s_{m+1} is (m+1) nb
     I_next = sp.lil_matrix((M * n_s, nvar))
     for m in range(M):
         I_next[m * n_s:(m + 1) * n_s, (m + 1) * nb:(m + 1) * nb + n_s] = np.eye(n_s)
-    Aeq = sp.vstack([rows[0], sp.hstack([Eq, sp.csc_matrix((M * n_s, n_s))]) + I_next.tocsc()],
+    Aeq = sp.vstack([first, sp.hstack([Eq, sp.csc_matrix((M * n_s, n_s))]) + I_next.tocsc()],
                     format='csc')
     beq = np.zeros(Aeq.shape[0])
     ineq_A, ineq_b = [], []
@@ -233,8 +234,9 @@ def main(argv=None) -> None:
     L = max(1, int(round(a.move_ms * 1e-3 / sc.dt)))
     raw = None if a.no_raw else tuple(sc.saturation.raw_limit or (444.0, 1000.0))
     T = len(log.u0) * sc.dt
-    print(f'scenario {path or "reference"}, controller {a.controller or "pid"}, {sc.rate_hz:g} Hz, {len(log.u0)} samples, '
-          f'moves of {L} samples ({L * sc.dt * 1e3:g} ms), raw limits {raw}')
+    print(f'scenario {path or "reference"}, controller {a.controller or "pid"}, '
+          f'{sc.rate_hz:g} Hz, {len(log.u0)} samples, moves of {L} samples '
+          f'({L * sc.dt * 1e3:g} ms), raw limits {raw}')
     print(f'P_opt (frequency-domain floor, no bound): '
           f'{energy_floor(log.u0, plant, sc.motors) / T:.4f} W')
     for limit in (None, a.limit):
