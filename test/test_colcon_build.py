@@ -50,6 +50,7 @@ def test_colcon_build_gives_executables_and_ament_index(tmp_path):
     # every package of the source is installed (a folder without __init__.py is not found by
     # find_packages: hfd_control.bag was missing from the install before issue 20)
     for module in ('hfd_control/bag/writer.py', 'hfd_control/runs/samples.py',
+                   'hfd_control/contract/__init__.py', 'hfd_control/contract/codec.py',
                    'hfd_control/nodes/recorder.py', 'hfd_control/plant_kinds.py'):
         assert (site / module).is_file(), f'{module} not installed'
     run_env = dict(env, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(prefix))

@@ -1,9 +1,11 @@
 """The import rule of the package (docs/architecture.md, "Layout"): core <- contract <- bag
 (the file format) <- runs (runs read back), analyze <- nodes (the recorder and player too) <-
-hfd_sim. Checked on the source (every ``import``, also those inside functions), not by importing
-it: a lazy import up a layer is as much a dependency as one at the top."""
+hfd_sim; the contract imports the standard library only. Checked on the source (every
+``import``, also those inside functions), not by importing it: a lazy import up a layer is as
+much a dependency as one at the top."""
 import ast
 import pathlib
+import sys
 
 import pytest
 
@@ -12,7 +14,7 @@ PACKAGE = ROOT / 'hfd_control'
 #: module prefix -> the layers (first two name components) its imports may reach
 ALLOWED = {
     'hfd_control.core': {'hfd_control.core'},
-    'hfd_control.contract': set(),
+    'hfd_control.contract': {'hfd_control.contract'},
     'hfd_control.bag': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag'},
     'hfd_control.runs': {'hfd_control.core', 'hfd_control.contract', 'hfd_control.bag',
                          'hfd_control.runs'},
@@ -55,6 +57,8 @@ def test_the_scan_sees_imports():
     # the scan itself: the known downward imports must be found, or the tests below prove nothing
     found = {name: set(_imports(name, is_pkg, path)) for name, is_pkg, path in _modules()}
     assert 'hfd_control.contract' in found['hfd_control.nodes.messages']
+    assert 'hfd_control.contract.topics' in found['hfd_control.contract.codec']
+    assert 'struct' in found['hfd_control.contract.codec']
     assert 'hfd_control.core.errors' in found['hfd_control.bag.errors']
     assert 'hfd_control.core.simulation' in found['hfd_control.runs.feed_drive']  # in a function
     assert 'hfd_control.core.errors' in found['hfd_control.core.scenario']  # relative import
@@ -78,3 +82,15 @@ def test_layer_imports_only_from_below(prefix):
                 bad.append((name, m))
     allowed = sorted(ALLOWED[prefix]) or 'the standard library and third-party packages'
     assert not bad, f'{prefix} may import only {allowed} of this project, found {bad}'
+
+
+def test_the_contract_imports_the_standard_library_only():
+    # not even numpy: the contract (topics, codecs, stamp rules) is what a bag is read with on a
+    # machine without ROS, and what a foreign node is written against
+    contract = [(name, is_pkg, path) for name, is_pkg, path in _modules()
+                if name.split('.')[:2] == ['hfd_control', 'contract']]
+    assert len(contract) >= 5, contract            # the package and its modules
+    bad = [(name, m) for name, is_pkg, path in contract for m in _imports(name, is_pkg, path)
+           if m.split('.')[0] not in sys.stdlib_module_names
+           and _layer(m) != 'hfd_control.contract']
+    assert not bad, f'hfd_control.contract may import only the standard library, found {bad}'
