@@ -23,6 +23,11 @@ Clarabel (interior point). The low-passed bound is imposed at every move boundar
 every sample; the raw bounds are imposed at every sample where a solve without them crossed
 them (constraint generation, repeated until none is crossed).
 
+The causal analogue (:func:`causal_mpc`, ``--causal-horizon-ms``, default 100): a certainty-
+equivalent MPC with only the information of :mod:`hfd_control.core.causal_limit` (the planned
+reference and the cut's deterministic part previewed, the noise predicted by its own model). It
+is a causal policy, so its heat is an upper bound on the least causal heat under the bound.
+
 The same QP without the low-passed bound is the held-move version of the unconstrained floor
 ``P_opt`` (docs/design_basis.md §3; 0.081 W on the reference): printed as a check of the
 parametrisation. Without ``--no-raw`` the raw rows are on, as in the run's figures.
@@ -206,6 +211,99 @@ def simulate(null: DiscreteStateSpace, v: np.ndarray) -> np.ndarray:
     return signal.dlsim((null.A, null.B, null.C, null.D, null.dt), v)[1]
 
 
+def causal_mpc(sc, u0: np.ndarray, d: np.ndarray, null: DiscreteStateSpace, F: DiscreteStateSpace,
+               limit: float, horizon_ms: int = 100, L: int = 10) -> np.ndarray:
+    """``v`` per sample of a causal certainty-equivalent MPC under the low-passed bound.
+
+    Every ``L`` samples (1 ms at 10 kHz) it chooses ``horizon_ms`` held 1 ms moves of ``v``
+    (zero after them) minimising the heat of ``u = û0 + N v`` at every sample of the horizon,
+    subject to ``|F16(u)| ≤ limit`` at every move boundary (hard; DAQP), and applies the first
+    move. ``û0`` uses the information of :mod:`hfd_control.core.causal_limit`: the planned
+    reference and the cut's deterministic part previewed (the ``u0`` of the noise-free cut: the
+    nominal loop is linear), the loop's state driven by the noise so far (``d`` up to ``k − 1``)
+    and the noise's own ``H_d`` predictor ``E[d_n[k+i]] = p^{i+1} d_n[k−1]``, never the future
+    noise. A causal policy: an upper bound on the least causal heat under the bound."""
+    import dataclasses
+
+    import daqp
+    from scipy import signal
+
+    from hfd_control.core.disturbance import disturbance_sequence
+    from hfd_control.core.nominal import NominalController
+    from hfd_control.core.nominal_loop import NominalLoop
+    dt, n = sc.dt, len(u0)
+    R = sc.motors.R
+    w = np.array([R[0, 0], R[1, 1]]) / R[1, 1]
+    cfg = sc.disturbance
+    quiet = dataclasses.replace(cfg, noise_sigma=0.0)
+    dn = d - disturbance_sequence(quiet, dt, n, sc.seed)
+    window = disturbance_sequence(dataclasses.replace(quiet, dc=1.0, harmonics=()), dt, n, 0)
+    loop = NominalLoop.build(scenario_machine_plant(sc).model,
+                             NominalController(sc.plant, sc.controller, dt))
+    sysn = (loop.A, loop.B_d[:, None], loop.C, np.zeros((2, 1)), dt)
+    _, u0n, xin = signal.dlsim(sysn, dn)               # the noise's part of u0, its loop state
+    u0det = u0 - u0n
+    p = float(np.exp(-2 * np.pi * cfg.noise_cutoff * dt))
+    H, Hs = horizon_ms, horizon_ms * L
+    Phi = np.zeros((Hs, 2, loop.n))                     # C A^j: the loop's free response
+    Aj = np.eye(loop.n)
+    for j in range(Hs):
+        Phi[j] = loop.C @ Aj
+        Aj = loop.A @ Aj
+    _, Psi, _ = signal.dlsim(sysn, p ** (np.arange(Hs) + 1.0))   # to the predicted noise
+    Z = balanced(null.series(DiscreteStateSpace.static(np.eye(2), dt).stack_outputs(diag2(F))))
+    ns = Z.n_states
+    AL, SL, _, _ = lifted(Z, L)
+    Phz = np.zeros((Hs, 4, ns))                         # Z's free response
+    Aj = np.eye(ns)
+    for j in range(Hs):
+        Phz[j] = Z.C @ Aj
+        Aj = Z.A @ Aj
+    zz = Z.copy()
+    zz.reset()
+    pulse = np.array([zz.step((1.0 if j < L else 0.0,)).copy() for j in range(Hs)])
+    T = np.zeros((Hs, 4, H))                            # response to each unit move
+    for b in range(H):
+        T[b * L:, :, b] = pulse[:Hs - b * L]
+    Tdu = T[:, :2].transpose(1, 0, 2).reshape(2 * Hs, H)          # channel-major rows
+    Pdu = Phz[:, :2].transpose(1, 0, 2).reshape(2 * Hs, ns)
+    Wv = np.repeat(w, Hs)
+    Hq = Tdu.T @ (Wv[:, None] * Tdu)
+    Hq += 1e-9 * np.max(np.diag(Hq)) * np.eye(H)
+    pts = np.arange(L, Hs, L)                           # the bound at every move boundary
+    Tlp = T[pts][:, 2:4].transpose(1, 0, 2).reshape(2 * len(pts), H)
+    Plp = Phz[pts][:, 2:4].transpose(1, 0, 2).reshape(2 * len(pts), ns)
+    F2 = diag2(F)
+    PhF = np.zeros((len(pts), 2, F2.n_states))          # F's free response (u0's part)
+    Aj = np.eye(F2.n_states)
+    for j in range(Hs):
+        hit = np.flatnonzero(pts == j)
+        if hit.size:
+            PhF[hit[0]] = F2.C @ Aj
+        Aj = F2.A @ Aj
+    _, hF, _ = signal.dlsim((F.A, F.B, F.C, F.D, dt), np.r_[1.0, np.zeros(Hs - 1)])
+    Gf = np.zeros((len(pts), Hs))                       # F's Toeplitz at the boundaries
+    for i, j in enumerate(pts):
+        Gf[i, :j + 1] = hF[j::-1, 0]
+    sense = np.zeros(2 * len(pts), dtype=np.int32)
+    s, xF, v = np.zeros(ns), np.zeros(F2.n_states), np.zeros(n)
+    for k in range(0, n, L):
+        kk = np.minimum(k + np.arange(Hs), n - 1)
+        u0f = u0det[kk] + np.einsum('jcn,n->jc', Phi, xin[k])
+        if k > 0:
+            u0f += window[k] * dn[k - 1] * Psi
+        q = Tdu.T @ (Wv * (u0f.T.ravel() + Pdu @ s))
+        lpb = (np.concatenate([Gf @ u0f[:, 0], Gf @ u0f[:, 1]])
+               + np.einsum('jcn,n->cj', PhF, xF).ravel() + Plp @ s)
+        x, _, flag, _ = daqp.solve(Hq, q, Tlp, limit - lpb, -limit - lpb, sense.copy())
+        th = float(x[0]) if flag >= 1 else float(np.linalg.solve(Hq, -q)[0])
+        v[k:k + L] = th
+        s = AL @ s + SL * th
+        for i in range(k, min(k + L, n)):
+            xF = F2.A @ xF + F2.B @ u0[i]
+    return v
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--scenario', default=None)
@@ -217,6 +315,8 @@ def main(argv=None) -> None:
     ap.add_argument('--no-raw', action='store_true')
     ap.add_argument('--verbose', action='store_true')
     ap.add_argument('--save', metavar='NPZ', help='write u0 and the bounded floor\'s u here')
+    ap.add_argument('--causal-horizon-ms', type=int, default=100,
+                    help='horizon of the causal MPC (0: skip it)')
     a = ap.parse_args(argv)
     path = a.scenario
     if a.rate is not None:
@@ -254,6 +354,20 @@ def main(argv=None) -> None:
               f'{nraw} raw rows, {wall:.1f} s')
     if a.save:
         np.savez(a.save, u0=log.u0, u=u, v=v, d=log.d)
+    if a.causal_horizon_ms > 0 and a.controller:
+        print('causal MPC: skipped (its forecast of u0 models the Table 3.1 PID loop only)')
+    elif a.causal_horizon_ms > 0:
+        t0 = time.perf_counter()
+        v = causal_mpc(sc, log.u0, log.d, null, F, a.limit, a.causal_horizon_ms, L)
+        wall = time.perf_counter() - t0
+        u = log.u0 + simulate(null, v)
+        e = sc.dt * np.sum(u ** 2 * np.array([R[0, 0], R[1, 1]]), axis=0) / T
+        lp = lowpass_apply(u, sc.saturation.lowpass_hz, sc.dt)
+        print(f'causal MPC ({a.causal_horizon_ms} ms), |F16(u)| <= {a.limit:g} N: P_total '
+              f'{e.sum():.4f} W (P1 {e[0]:.4f}, P2 {e[1]:.4f}); max LP |u1| '
+              f'{np.max(np.abs(lp[:, 0])):.2f} N, |u2| {np.max(np.abs(lp[:, 1])):.2f} N; raw '
+              f'|u1| {np.max(np.abs(u[:, 0])):.1f} N, |u2| {np.max(np.abs(u[:, 1])):.1f} N; '
+              f'{wall:.1f} s')
 
 
 if __name__ == '__main__':
