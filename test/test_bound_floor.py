@@ -34,7 +34,7 @@ def run():
     sc = load_scenario(preset_scenario(1000.0), allocator='none')
     log = run_offline(sc).log
     plant = scenario_machine_plant(sc)
-    return sc, log.u0, dynamic_null_space(plant), plant
+    return sc, log.u0, dynamic_null_space(plant), plant, log.d
 
 
 def _heat(sc, u):
@@ -43,7 +43,7 @@ def _heat(sc, u):
 
 
 def test_held_moves_reach_the_floor_and_the_bound_holds(run):
-    sc, u0, null, plant = run
+    sc, u0, null, plant, _ = run
     F = lowpass_block(sc.saturation.lowpass_hz, sc.dt)
     L = 1                                        # 1 ms moves at 1 kHz
     v, status, _, _ = bench.bounded_floor(u0, null, F, sc.motors.R, L, None, RAW)
@@ -65,3 +65,18 @@ def test_held_moves_reach_the_floor_and_the_bound_holds(run):
     # the cut's DC (−100 N) and 10 Hz need more than 100 N of low-passed screw force: the bound
     # costs heat (measured 0.1775 -> 0.7524 W; at 10 kHz 0.0806 -> 0.6365 W)
     assert _heat(sc, u) > 2 * free
+
+
+def test_the_causal_mpc_holds_the_bound_and_does_not_beat_the_floor(run):
+    sc, u0, null, plant, d = run
+    F = lowpass_block(sc.saturation.lowpass_hz, sc.dt)
+    v = bench.causal_mpc(sc, u0, d, null, F, 100.0, horizon_ms=100, L=1)
+    u = u0 + bench.simulate(null, v)
+    lp = lowpass_apply(u, sc.saturation.lowpass_hz, sc.dt)
+    assert np.max(np.abs(lp)) <= 100.01                  # hard rows at every sample (L = 1)
+    floor_v, _, _, _ = bench.bounded_floor(u0, null, F, sc.motors.R, 1, 100.0, None)
+    floor = _heat(sc, u0 + bench.simulate(null, floor_v))
+    # a causal policy cannot beat the non-causal optimum under the same bound (the MPC holds no
+    # raw bound, so neither does this floor); knowing the cut's structure it stays close to it
+    # (measured 1 kHz: 0.8309 vs 0.7524 W, 1.104x; 10 kHz 0.6596 vs 0.6365 W, 1.036x): <= 1.15x
+    assert floor <= _heat(sc, u) <= 1.15 * floor
