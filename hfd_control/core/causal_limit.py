@@ -39,11 +39,30 @@ prediction from ``d_noise[j]``, ``j = m − L`` (``L = info_lag = 2`` for the lo
     Δ[m] = Σ_{i=j+1..m} S A^{m−i} B_d (d_n[i] − w[i] p^{i−j} d_n[j])
            + c_dn[m+1] − p^{m+1−j} d_n[j] ψ[m+1],       ψ[q] = W_d w[q] + p A_cᵀ ψ[q+1]
 
-(``c_dn`` the ``c_d`` of ``d_noise``). ``Δ = 0`` is the oracle (the true future of ``d``), which
+(``c_dn`` the ``c_d`` of ``d_noise``). Of the loop only ``A``, ``B_d`` and ``C`` enter (``u0``'s
+response to ``d``; the reference part is in the logged ``u0``), and it must be **the run's own
+loop**: with another controller's, ``b̂`` keeps part of the true future noise (or removes
+more than it) and is not a causal policy's. :func:`run_nominal_loop` finds it (below).
+``Δ = 0`` is the oracle (the true future of ``d``), which
 reaches the non-causal floor :func:`~hfd_control.core.metrics.energy_floor` (test: within 1 %).
 Everything is a handful of backward/forward first-order recursions (``scipy.signal.lfilter`` on
 the modes of ``A_c``): ~0.35 s for 56,200 samples here, floor and set-up included
 (``test/bench/bench_causal_limit.py``).
+
+**The run's loop** (:func:`run_nominal_loop`): a controller with a state-space form
+(``state_space()`` / ``nominal_loop(plant_model)``: the Table 3.1 PID, every Ch. 2 design) is
+the run's if replaying it alone on the logged state and reference (the state it fed back: the
+measured one, less the null-space motion where it tracks the allocation) gives the logged
+``u0`` to ``REPLAY_RTOL`` of its peak; then its loop is used (for the Table 3.1 PID
+:meth:`.NominalLoop.build`, as before, bit for bit). A controller the package has no model of
+(``examples/foreign_controller.SplitLoop``, a drive's own loop) or one whose model does not
+replay the log is **identified from the log**: the ARX map of :mod:`.controller_id` (``u0``
+from its own lags and the lags of the state error and the reference) fitted by least squares
+over the whole run, the lowest order in ``ARX_ORDERS`` whose closed loop is stable and whose
+replay meets the same tolerance. ``u0`` is computed, not measured, so an LTI controller of
+that order is found exactly (no noise on the regression's output); a controller that no order
+replays (non-linear, time-varying, of higher order) has no limit: ``P_causal`` is not
+computable and the run says why.
 
 Two approximations, both far below the figures reported: the model's response of ``u0`` to the
 noise is taken over an infinite horizon while the logged ``u0`` stops at the end of the run
@@ -53,16 +72,19 @@ the ``ε v²`` penalty of the LQ design (``OptimalDesign.epsilon``).
 from __future__ import annotations
 
 import dataclasses
-from typing import Dict, Optional
+from typing import Dict, NamedTuple, Optional
 
 import numpy as np
 from scipy import signal
 
+from .controller_id import REF_STATE, ArxLayout, arx_state_space, fit_arx, stable
 from .disturbance import disturbance_sequence
 from .errors import ConfigError
+from .excitation import excitation_sequence
+from .factory import build_controller, planned_reference
 from .machine import scenario_machine_plant
 from .metrics import energy_floor
-from .nominal import NominalController
+from .nominal_ch2 import build_nominal
 from .nullspace import dynamic_null_space
 from .nominal_loop import NominalLoop
 from .optimal import OptimalDesign, backward_preview, null_space_lq, stein
@@ -97,7 +119,7 @@ def _check(name: str, a, shape) -> np.ndarray:
 
 def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
                  design: Optional[OptimalDesign] = None, info_lag: int = 2,
-                 oracle: bool = False) -> Dict[str, float]:
+                 oracle: bool = False, loop: Optional[NominalLoop] = None) -> Dict[str, float]:
     """Causal limit of a run (see the module docstring) from its logged signals.
 
     ``u0`` [N] (n×2) and ``d`` [N] (n) as logged (``SampleLog.u0``, ``SampleLog.d``) for
@@ -105,7 +127,9 @@ def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
     :class:`TwoMassPlant` (built from ``scenario`` if omitted); ``design`` gives ``epsilon``;
     ``info_lag`` the samples between the last known ``d`` and the ``v`` it informs (2: the loop's
     own delay; 1 is one sample better informed than any loop can be); ``oracle`` uses the true
-    future of ``d`` (non-causal: reproduces the floor).
+    future of ``d`` (non-causal: reproduces the floor); ``loop`` the run's nominal loop on
+    ``plant``'s model (:func:`run_nominal_loop`; default: the scenario's own controller,
+    :func:`~.nominal_ch2.build_nominal`, which is the run's unless a block was swapped).
 
     Returns ``P_causal_W`` (or the oracle's heat with ``oracle=True``), ``P_floor_W`` (the
     non-causal floor of ``u0``), ``P_noise_share_W`` = ``P_causal_W − P_floor_W`` (the price of
@@ -143,7 +167,8 @@ def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
         d_det = disturbance_sequence(quiet, dt, n, sc.seed)
         w = disturbance_sequence(dataclasses.replace(quiet, dc=1.0, harmonics=()), dt, n, 0)
         dn = d - d_det
-        loop = NominalLoop.build(plant.model, NominalController(sc.plant, sc.controller, dt))
+        if loop is None:
+            loop = build_nominal(sc).nominal_loop(plant.model)
         S = stein(Ac, loop.A, CtR @ loop.C)                     # (n_n, n_loop)
         Wd = (Ac.T @ S @ loop.B_d)[:, None]                     # (n_n, 1)
         # b − c_dn in one backward pass (inputs [u0, d_noise], weights [C_nᵀR, −W_d])
@@ -174,3 +199,90 @@ def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
     return {'P_causal_W': total, 'P_floor_W': floor, 'P_noise_share_W': total - floor,
             'P1_causal_W': e1 / duration, 'P2_causal_W': e2 / duration,
             'noise_pole': p, 'info_lag': int(info_lag)}
+
+
+#: a controller model is the run's when its replay meets the logged ``u0`` to this fraction of
+#: the peak |u0| (measured: 2e-12 for the Table 3.1 PID and 3e-13 for the Ch. 2 `full` design on
+#: their runs; the Table 3.1 loop against a Ch. 2 run: ~1)
+REPLAY_RTOL = 1e-6
+#: the ARX orders tried, lowest first, for a controller identified from the log
+ARX_ORDERS = (1, 2, 3, 4, 5, 6)
+
+
+class RunLoop(NamedTuple):
+    """The nominal loop of a run (:func:`run_nominal_loop`): ``loop`` (None: not computable),
+    ``source`` ('model': the controller's own state-space form; 'identified': ARX fitted on
+    the log), ``order`` (the ARX order; 0 for a model), ``replay_error_N`` (largest
+    |replayed − logged u0| [N] of the controller alone) and ``note`` (why, when None)."""
+
+    loop: Optional[NominalLoop]
+    source: str
+    order: int
+    replay_error_N: float
+    note: str = ''
+
+    @property
+    def label(self) -> str:
+        """One line for the run's JSON (``P_causal_loop``)."""
+        if self.loop is None:
+            return f'not computable: {self.note}'
+        if self.source == 'model':
+            return 'model'
+        return f'identified (ARX order {self.order}, replay error {self.replay_error_N:.2g} N)'
+
+
+def _seen_state(sc, z: np.ndarray, du: np.ndarray) -> np.ndarray:
+    """``z`` less the plant model's response to ``du = u − u0`` (the motion the allocation,
+    and any clamp, added): the state a controller that tracks the allocation feeds back
+    (:class:`~.nominal_ch2.Ch2Controller` ``null_motion``; the agnostic allocator's ``z_n``)."""
+    m = TwoMassPlant(sc.plant, sc.dt).model
+    _, dz, _ = signal.dlsim((m.A, m.B[:, :2], m.C, np.zeros((4, 2)), sc.dt), du)
+    return z - dz
+
+
+def run_nominal_loop(sc, u0, u, z, plant: Optional[TwoMassPlant] = None,
+                     controller=None) -> RunLoop:
+    """The nominal loop that made a run (module docstring, "The run's loop") from its logged
+    ``u0``, ``u`` [N] (n×2) and plant state ``z`` (n×4); ``controller`` the block that ran
+    (default: the scenario's, :func:`~.nominal_ch2.build_nominal`); ``plant`` as in
+    :func:`causal_limit`."""
+    n = len(u0)
+    u0 = _check('u0', u0, (n, 2))
+    u = _check('u', u, (n, 2))
+    z = _check('z', z, (n, 4))
+    if plant is None:
+        plant = scenario_machine_plant(sc)
+    if controller is None:
+        controller = build_controller(sc, check=False)
+    reference = planned_reference(sc, extra=max(0, n - sc.n_steps))[:n]
+    exc = getattr(sc, 'excitation', None)
+    u0c = u0 if exc is None else u0 - excitation_sequence(exc, sc.dt, n)
+    tol = REPLAY_RTOL * max(1.0, float(np.max(np.abs(u0c))))
+    tracked = _seen_state(sc, z, u - u0)
+    err = float('inf')
+    if hasattr(controller, 'state_space') and hasattr(controller, 'nominal_loop'):
+        seen = tracked if getattr(controller, 'null_motion', None) is not None else z
+        err = float(np.max(np.abs(controller.state_space().replay(seen, reference) - u0c)))
+        if err <= tol:
+            return RunLoop(controller.nominal_loop(plant.model), 'model', 0, err)
+    best = err
+    # the state it fed back: less the allocation's motion (a controller that tracks it), or
+    # as measured (one that does not; the same unless a clamp or the allocation moved z)
+    seen_states = [tracked] if np.array_equal(tracked, z) else [tracked, z]
+    for order in ARX_ORDERS:
+        layout = ArxLayout(order)
+        if n < 4 * layout.n_regressors + order:
+            break
+        for seen in seen_states:
+            rows = np.column_stack([u0c, seen - reference @ REF_STATE.T, reference])
+            css = arx_state_space(fit_arx(rows, layout).theta, layout)
+            loop = NominalLoop.close(plant.model, css)
+            if not stable(loop):
+                continue
+            e = float(np.max(np.abs(css.replay(seen, reference) - u0c)))
+            if e <= tol:
+                return RunLoop(loop, 'identified', order, e)
+            best = min(best, e)
+    return RunLoop(None, 'none', 0, best,
+                   f'no linear controller of order <= {ARX_ORDERS[-1]} replays the logged u0 '
+                   f'(best replay error {best:.3g} N, allowed {tol:.3g} N)')

@@ -30,7 +30,7 @@ from typing import NamedTuple, Optional, Tuple
 import numpy as np
 
 from .errors import ConfigError
-from .nominal_loop import NominalLoop
+from .nominal_loop import ControllerStateSpace, NominalLoop
 
 #: e = z − M r: the reference part of the state (y_d, y_d, v_d, v_d) from r = (y_d, v_d, a_d)
 REF_STATE = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
@@ -193,6 +193,20 @@ def arx_loop(A_p: np.ndarray, B_u: np.ndarray, b_d: np.ndarray, theta: np.ndarra
     B_d = np.concatenate([b_d, np.zeros(nc)])
     register = (np.hstack([E_e, Sh]), E_r - E_e @ M, E_u)
     return NominalLoop(A, B_r, B_d, C, D_r, A_p, B_u, b_d, register)
+
+
+def arx_state_space(theta: np.ndarray, layout: ArxLayout) -> ControllerStateSpace:
+    """The identified map as a controller of its own: the register ``q`` advanced by its own
+    output, ``q⁺ = (Sh + E_u Θ_c) q + (E_u Θ_e + E_e) z + ...``, ``u0 = Θ_c q + Θ_e z + (Θ_r −
+    Θ_e M) r`` (``e = z − M r``): what :func:`arx_loop` closes with the plant, here for any plant
+    model (:meth:`.NominalLoop.close`) and for a replay on logged data."""
+    nc = layout.n_states
+    Th_c, Th_e, Th_r = theta[:, :nc], theta[:, nc:nc + 4], theta[:, nc + 4:]
+    Sh, E_u, E_e, E_r = _shift(layout)
+    M = REF_STATE
+    D_r = Th_r - Th_e @ M
+    return ControllerStateSpace(Sh + E_u @ Th_c, E_u @ Th_e + E_e, E_u @ D_r - E_e @ M + E_r,
+                                Th_c, Th_e, D_r)
 
 
 def stable(loop, margin: float = 1e-6) -> bool:

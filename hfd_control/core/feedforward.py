@@ -328,6 +328,24 @@ class FeedforwardBlock:
         u = self._C @ o
         return float(u[0]), float(u[1])
 
+    def state_space(self):
+        """``(A, B, C, D)`` of this block as ``s⁺ = A s + B r``, ``y = C s + D r`` with
+        ``r = (y_d, v_d, a_d)`` of the sample, ``s = [x[k−1], v_d[k−1], a_d[k−1]]`` and
+        ``y = [u_ff1, u_ff2, z_ref (4)]`` [N, m, m/s] at sample k: the per-sample map of
+        :meth:`step` (from rest; its first sample, which only stores ``(v_d, a_d)``, is the same
+        map when the move starts at rest, ``v_d[0] = a_d[0] = 0``)."""
+        nx = self.x.shape[0]
+        M, Cm, p = self._M, self._C, self._p
+        Fs = M[:, :nx + 2]                                   # x[k] = Fs s + Fr r
+        Fr = np.hstack([np.zeros((nx, 1)), M[:, nx + 2:]])
+        A = np.vstack([Fs, np.zeros((2, nx + 2))])
+        B = np.vstack([Fr, np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])])
+        Cx, Cva = Cm[:, :nx], Cm[:, nx:]
+        sel = np.eye(nx)[p:p + 4]
+        C = np.vstack([Cx @ Fs, sel @ Fs])
+        D = np.vstack([Cx @ Fr + np.hstack([np.zeros((2, 1)), Cva]), sel @ Fr])
+        return A, B, C, D
+
     @property
     def z_ref(self):
         """Plant-copy state ``(z1, z2, ż1, ż2)`` at the last sample [m, m/s] (eq. 2.29)."""

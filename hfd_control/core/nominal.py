@@ -70,5 +70,19 @@ class NominalController:
         return np.column_stack([self._m1 * r[:, 2] + self._b1 * r[:, 1],
                                 self._m2 * r[:, 2] + self._b2 * r[:, 1]])
 
+    def state_space(self):
+        """This controller as a :class:`~hfd_control.core.nominal_loop.ControllerStateSpace`
+        (no feedforward state: the rigid-body forces are a static map of ``r``)."""
+        from .nominal_loop import pid_on_z2
+        D_ff = np.array([[0.0, self._b1, self._m1], [0.0, self._b2, self._m2]])
+        return pid_on_z2(self.pid, np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((2, 0)), D_ff)
+
+    def nominal_loop(self, plant_model: DiscreteStateSpace):
+        """This controller closed with ``plant_model``: the
+        :class:`~hfd_control.core.nominal_loop.NominalLoop` of eq. (3.37)-(3.38) (the loop the
+        model-based forecast and the causal limit use for Table 3.1)."""
+        from .nominal_loop import NominalLoop
+        return NominalLoop.build(plant_model, self)
+
     def reset(self) -> None:
         self.pid.reset()

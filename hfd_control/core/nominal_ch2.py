@@ -32,6 +32,7 @@ from .feedback import cached_designs
 from .feedforward import FeedforwardBlock, FeedforwardConfig, FeedforwardDesign
 from .lti import DiscreteStateSpace
 from .nominal import NominalController, PidGains
+from .nominal_loop import ControllerStateSpace, NominalLoop, pid_on_z2
 from .plant import MotorParams, PlantParams, TwoMassPlant
 
 #: the key of each gain set in :func:`.feedback.cached_designs`
@@ -125,6 +126,44 @@ class Ch2Controller:
         u = self.K @ e
         self._u0 = (f1 + float(u[0]), f2 + float(u[1]))
         return self._u0
+
+    def state_space(self) -> ControllerStateSpace:
+        """This controller as a linear map of ``(z, r)`` with its own state (the one
+        :meth:`step_z` computes): ``q = [s_ff, q_fb]`` with the NEO feedforward's state
+        (:meth:`.feedforward.FeedforwardBlock.state_space`; none for RB) and the feedback's
+        (the Tustin PID's on ``e = y_d − z2``, or the running sum ``e_i[k+1] = e_i[k] + dt
+        e_z2[k]`` of eq. 2.31 with ``u_fb = K e``, eq. 2.30). ``z`` is the state it feeds
+        back (with ``track_allocation``: the measured state minus the null-space motion)."""
+        m1, b1, m2, b2 = self._m
+        if self._neo is None:                 # y_f = [u_ff (2), z_ref (4)] = C_f s + D_f r
+            A_f, B_f, C_f = np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((6, 0))
+            D_f = np.array([[0.0, b1, m1], [0.0, b2, m2], [1.0, 0.0, 0.0],
+                            [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+        else:
+            A_f, B_f, C_f, D_f = self._neo.state_space()
+        if self.pid is not None:              # u0 = u_ff + [0; 1] PID(y_d − z2)
+            return pid_on_z2(self.pid, A_f, B_f, C_f[:2], D_f[:2])
+        ns = A_f.shape[0]
+        e2 = np.array([0.0, 1.0, 0.0, 0.0])              # z2 in z
+        y1 = np.array([1.0, 0.0, 0.0])                   # y_d in r
+        K = np.asarray(self.K, dtype=float)
+        K0, K1 = K[:, 0], K[:, 1:]
+        # z_rv = (z_r1, y_d, ż_r1, v_d) = S_f y_f + S_r r: the references of e[1..4]
+        S_f = np.zeros((4, 6))
+        S_f[0, 2], S_f[2, 4] = 1.0, 1.0
+        S_r = np.zeros((4, 3))
+        S_r[1, 0], S_r[3, 1] = 1.0, 1.0
+        A = np.zeros((ns + 1, ns + 1))
+        A[:ns, :ns], A[ns, ns] = A_f, 1.0
+        B_z = np.vstack([np.zeros((ns, 4)), -self.dt * e2[None, :]])
+        B_r = np.vstack([B_f, self.dt * y1[None, :]])
+        C = np.hstack([C_f[:2] + K1 @ S_f @ C_f, K0[:, None]])
+        D_r = D_f[:2] + K1 @ (S_f @ D_f + S_r)
+        return ControllerStateSpace(A, B_z, B_r, C, -K1, D_r)
+
+    def nominal_loop(self, plant_model: DiscreteStateSpace) -> NominalLoop:
+        """:meth:`state_space` closed with ``plant_model`` (:meth:`.NominalLoop.close`)."""
+        return NominalLoop.close(plant_model, self.state_space())
 
     def applied(self, u1: float, u2: float) -> None:
         """The force ``u[k]`` [N] applied at the sample just stepped (after the allocator and the

@@ -19,14 +19,15 @@ The core reads no clock; ``wall_s`` is the runner's.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Dict, Mapping, Optional
+from typing import Callable, Dict, Mapping, Optional, Tuple
 
 import numpy as np
 
-from .causal_limit import causal_limit
+from .causal_limit import causal_limit, run_nominal_loop
 from .choices import (NULL_SPACE_ALLOCATORS, PROXY_ALLOCATORS, AllocatorKind, FeedbackKind,
                       FeedforwardKind)
 from .factory import Loop, build_loop  # noqa: F401 - the loop's blocks (re-exported)
+from .machine import scenario_machine_plant
 from .metrics import compute_metrics
 from .plant import TwoMassPlant
 from .robust import leak_metrics
@@ -40,8 +41,11 @@ class RunResult:
     log: SampleLog
 
 
-def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:
-    """The metrics of the run's signals ``log`` (the first keys of :func:`run_metrics`)."""
+def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None,
+                   controller=None) -> Dict[str, object]:
+    """The metrics of the run's signals ``log`` (the first keys of :func:`run_metrics`);
+    ``controller`` the nominal controller block that ran (default: the scenario's), whose loop
+    ``P_causal`` is computed on (``P_causal_loop`` says which: its model or identified)."""
     m = compute_metrics(sc, log.t, log.y_d, log.z[:, 1], log.u,
                         proxy=log.proxy[:, 1] if sc.allocator in PROXY_ALLOCATORS else None,
                         plant=plant)
@@ -56,7 +60,7 @@ def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> 
     head.update(m)
     raw = sc.saturation.raw_limit
     head['raw_limit_N'] = None if raw is None else [float(x) for x in raw]
-    head['P_causal_W'] = run_causal_limit(sc, log, plant)
+    head['P_causal_W'], head['P_causal_loop'] = run_causal_limit(sc, log, plant, controller)
     if sc.allocator in NULL_SPACE_ALLOCATORS and np.all(np.isfinite(log.u0)):
         head.update(leak_metrics(sc, log.z, log.u, log.u0, log.y_d))   # core.robust
     return head
@@ -67,14 +71,25 @@ def result_metrics(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None) -> 
 LOOP_INFO_LAG = 1
 
 
-def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None
-                     ) -> Optional[float]:
-    """``P_causal`` of the run (:mod:`~hfd_control.core.causal_limit`), or None where the logged
-    ``u0`` is not the nominal loop's (SMB's static ``B⊥`` is not an exact null space) or a
-    sample is missing from the log."""
-    if sc.allocator == AllocatorKind.SMB or len(log.t) < 16 or not np.all(np.isfinite(log.d)):
-        return None
-    return float(causal_limit(sc, log.u0, log.d, plant, info_lag=LOOP_INFO_LAG)['P_causal_W'])
+def run_causal_limit(sc, log: SampleLog, plant: Optional[TwoMassPlant] = None, controller=None
+                     ) -> Tuple[Optional[float], str]:
+    """``(P_causal, loop)`` of the run (:mod:`~hfd_control.core.causal_limit`) on the nominal
+    loop of its own controller (:func:`~.causal_limit.run_nominal_loop`; ``loop`` its
+    label), or None where the logged ``u0`` is not the nominal loop's (SMB's static ``B⊥`` is
+    not an exact null space), a sample is missing from the log, or no linear controller
+    replays the logged ``u0`` (the label says why)."""
+    if sc.allocator == AllocatorKind.SMB:
+        return None, 'not computable: SMB is not an exact null space'
+    if len(log.t) < 16 or not (np.all(np.isfinite(log.d)) and np.all(np.isfinite(log.u0))
+                               and np.all(np.isfinite(log.u)) and np.all(np.isfinite(log.z))):
+        return None, 'not computable: samples missing from the log'
+    if plant is None:
+        plant = scenario_machine_plant(sc)
+    found = run_nominal_loop(sc, log.u0, log.u, log.z, plant, controller)
+    if found.loop is None:
+        return None, found.label
+    return float(causal_limit(sc, log.u0, log.d, plant, info_lag=LOOP_INFO_LAG,
+                              loop=found.loop)['P_causal_W']), found.label
 
 
 def offline_loop(sc) -> Loop:
@@ -94,13 +109,13 @@ def run_offline(sc, progress: Optional[Callable[[int, int], None]] = None) -> Ru
 
 def run_metrics(sc, log: SampleLog, wall_s: Optional[float], saturation: Mapping[str, object],
                 allocator: Optional[Mapping[str, object]] = None, k_al: Optional[float] = None,
-                plant: Optional[TwoMassPlant] = None) -> Dict[str, object]:
+                plant: Optional[TwoMassPlant] = None, controller=None) -> Dict[str, object]:
     """The run's JSON object, assembled in this one place for every way a run is made (offline,
     the node graph in one process or one per node, a bag read back by ``hfd_control.analyze``):
     :func:`result_metrics` of the signals, ``wall_s`` [s] as the runner measured it,
     ``K_AL`` (PB), the saturation handler's counters (:data:`SATURATION_COUNTERS`) and the
     optimal allocator's (:func:`allocator_counters`)."""
-    out = result_metrics(sc, log, plant)
+    out = result_metrics(sc, log, plant, controller)
     out['wall_s'] = wall_s
     if k_al is not None:
         out['K_AL'] = k_al
@@ -119,7 +134,8 @@ def loop_metrics(loop: Loop, log: SampleLog, wall_s: Optional[float],
         loop.scenario, log, wall_s,
         saturation_counters(loop.saturation) if saturation is None else saturation,
         allocator_counters(loop.allocator) if allocator is None else allocator,
-        k_al=None if loop.design is None else loop.design.k_al, plant=loop.plant)
+        k_al=None if loop.design is None else loop.design.k_al, plant=loop.plant,
+        controller=loop.controller)
 
 
 def allocator_counters(alloc) -> Dict[str, object]:
