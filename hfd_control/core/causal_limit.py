@@ -244,7 +244,8 @@ def run_nominal_loop(sc, u0, u, z, plant: Optional[TwoMassPlant] = None,
                      controller=None) -> RunLoop:
     """The nominal loop that made a run (module docstring, "The run's loop") from its logged
     ``u0``, ``u`` [N] (n×2) and plant state ``z`` (n×4); ``controller`` the block that ran
-    (default: the scenario's, :func:`~.nominal_ch2.build_nominal`); ``plant`` as in
+    (default: the scenario's, :func:`~.factory.build_controller`; with an ``excitation:`` its
+    known signal is taken out of ``u0`` before the replay); ``plant`` as in
     :func:`causal_limit`."""
     n = len(u0)
     u0 = _check('u0', u0, (n, 2))
