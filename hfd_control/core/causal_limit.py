@@ -202,8 +202,9 @@ def causal_limit(scenario, u0, d, plant: Optional[TwoMassPlant] = None,
 
 
 #: a controller model is the run's when its replay meets the logged ``u0`` to this fraction of
-#: the peak |u0| (measured: 2e-12 for the Table 3.1 PID and 3e-13 for the Ch. 2 `full` design on
-#: their runs; the Table 3.1 loop against a Ch. 2 run: ~1)
+#: the peak |u0| (measured on the reference runs: 3e-11 for the Table 3.1 PID, 2e-11 to 4e-11
+#: for the Ch. 2 designs, 9e-8 for SplitLoop's identified ARX; the Table 3.1 loop replaying a
+#: Ch. 2 run is refused, test_causal_loop.py)
 REPLAY_RTOL = 1e-6
 #: the ARX orders tried, lowest first, for a controller identified from the log
 ARX_ORDERS = (1, 2, 3, 4, 5, 6)
