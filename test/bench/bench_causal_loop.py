@@ -15,6 +15,7 @@ Figures, not assertions.
 Run: ``.venv/bin/python test/bench/bench_causal_loop.py [pid full ee_direct ee_indirect pid2
 split]``
 """
+import dataclasses
 import sys
 
 from hfd_control.core.causal_limit import causal_limit, run_nominal_loop
@@ -36,6 +37,9 @@ class _NoModel:
 
 def run(controller: str, allocator: str):
     sc = load_scenario(allocator=allocator)
+    if controller == 'neo_full':            # held out: the NEO feedforward (eq. 2.26) + `full`
+        sc = with_controller(sc.replace(nominal=dataclasses.replace(sc.nominal,
+                                                                    feedforward='neo')), 'full')
     if controller in ('full', 'ee_direct', 'ee_indirect'):
         sc = with_controller(sc, controller)
     elif controller == 'pid2':

@@ -29,8 +29,9 @@ from hfd_control.core.simulation import LOOP_INFO_LAG, loop_metrics, offline_loo
 from hfd_control.nodes.examples.foreign_controller import SplitLoop
 
 #: Table 3.1, the Ch. 2 state feedbacks (``--controller``), and the NEO feedforward (eq. 2.26,
-#: a filter with its own state) with the PID: a Ch2Controller that is not Table 3.1's
-CONTROLLERS = ('pid', 'full', 'ee_direct', 'ee_indirect', 'neo_pid')
+#: a filter with its own state, whose reference state z_r the state feedback also reads) with
+#: the PID and with `full`
+CONTROLLERS = ('pid', 'full', 'ee_direct', 'ee_indirect', 'neo_pid', 'neo_full')
 
 
 def _scenario(controller: str, noise: bool = True):
@@ -39,8 +40,9 @@ def _scenario(controller: str, noise: bool = True):
                               noise_sigma=sc.disturbance.noise_sigma if noise else 0.0)
     sc = sc.replace(disturbance=cut,
                     saturation=dataclasses.replace(sc.saturation, raw_limit=None))
-    if controller == 'neo_pid':
-        return sc.replace(nominal=dataclasses.replace(sc.nominal, feedforward='neo'))
+    if controller.startswith('neo_'):
+        sc = sc.replace(nominal=dataclasses.replace(sc.nominal, feedforward='neo'))
+        controller = controller[4:]
     return sc if controller == 'pid' else with_controller(sc, controller)
 
 
