@@ -3,8 +3,9 @@ docs/optimal_allocator_agnostic.md "Figures").
 
 Reference cut, 10 kHz, raw limit 444 N / 1000 N, seed 0. For each controller (the Table 3.1
 PID, the Ch. 2 state feedbacks ``full``, ``ee_direct``, ``ee_indirect`` — a design each,
-~30 s —, the held-out PID ``pid2`` and the example foreign law ``split``,
-``hfd_control.nodes.examples.foreign_controller.SplitLoop``) it runs ``optimal`` (agnostic),
+~30 s —, the held-out PID ``pid2``, the example foreign law ``split``,
+``hfd_control.nodes.examples.foreign_controller.SplitLoop``, and on request ``neo_full``, the
+NEO feedforward of eq. 2.26 with ``full``) it runs ``optimal`` (agnostic),
 PB, SMB and none, and prints P_total of each; of the optimal run: P_causal on the run's loop
 (what ``hfd_sim.run`` reports now, and which loop: model / identified), P_causal on the
 Table 3.1 loop (what it reported before), P_causal on the loop identified from the log (a
@@ -13,7 +14,7 @@ cross-check for the controllers with a model), P_opt, the ratio P_total / P_caus
 Figures, not assertions.
 
 Run: ``.venv/bin/python test/bench/bench_causal_loop.py [pid full ee_direct ee_indirect pid2
-split]``
+split neo_full]``
 """
 import dataclasses
 import sys
