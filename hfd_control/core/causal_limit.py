@@ -281,7 +281,9 @@ def run_nominal_loop(sc, u0, u, z, plant: Optional[TwoMassPlant] = None,
             loop = NominalLoop.close(plant.model, css)
             if not stable(loop):
                 continue
-            e = float(np.max(np.abs(css.replay(seen, reference) - u0c)))
+            with np.errstate(over='ignore', invalid='ignore'):   # an unstable fit: inf/nan
+                e = float(np.max(np.abs(css.replay(seen, reference) - u0c)))
+            e = e if np.isfinite(e) else float('inf')
             if e <= tol:
                 return RunLoop(loop, 'identified', order, e)
             best = min(best, e)
