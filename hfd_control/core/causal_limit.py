@@ -260,13 +260,16 @@ def run_nominal_loop(sc, u0, u, z, plant: Optional[TwoMassPlant] = None,
     exc = getattr(sc, 'excitation', None)
     u0c = u0 if exc is None else u0 - excitation_sequence(exc, sc.dt, n)
     tol = REPLAY_RTOL * max(1.0, float(np.max(np.abs(u0c))))
-    tracked = _seen_state(sc, z, u - u0)
+    tracks = getattr(controller, 'null_motion', None) is not None
+    tracked = _seen_state(sc, z, u - u0) if tracks else None
     err = float('inf')
     if hasattr(controller, 'state_space') and hasattr(controller, 'nominal_loop'):
-        seen = tracked if getattr(controller, 'null_motion', None) is not None else z
+        seen = tracked if tracked is not None else z
         err = float(np.max(np.abs(controller.state_space().replay(seen, reference) - u0c)))
         if err <= tol:
             return RunLoop(controller.nominal_loop(plant.model), 'model', 0, err)
+    if tracked is None:
+        tracked = _seen_state(sc, z, u - u0)
     best = err
     # the state it fed back: less the allocation's motion (a controller that tracks it), or
     # as measured (one that does not; the same unless a clamp or the allocation moved z)
