@@ -23,7 +23,7 @@ from typing import Any, Dict, List, Optional, Tuple
 from hfd_control.core.errors import HfdError
 from hfd_control.core.input_checks import check_graph_rate, check_resources
 from hfd_control.core.choices import (ALLOCATORS, CONTROLLER_CHOICES, Backend, BoundMethod,
-                                      ForecastKind, Handoff, PlantKind, PlantModel)
+                                      ForecastKind, Handoff, PlanSource, PlantKind, PlantModel)
 from hfd_control.core.scenario import load_scenario
 from hfd_control.plant_kinds import KINDS, of_scenario
 from hfd_control.core.simulation import loop_metrics, offline_loop, run_loop
@@ -148,6 +148,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help='optimal allocator: forecast u0 with a controller identified from the '
                     'data (agnostic, the default) or with the model of the Table 3.1 controller '
                     '(model); overrides allocator.optimal.forecast')
+    ap.add_argument('--plan', choices=PlanSource.values(),
+                    help='optimal allocator: where the planned move it previews comes from: the '
+                    'scenario\'s trajectory (scenario, the default), the whole plan the '
+                    'trajectory publishes on /hfd/plan (topic), or none: r[k] of '
+                    '/hfd/reference extrapolated (hold); overrides allocator.optimal.plan')
+    ap.add_argument('--hold-order', type=int, choices=(0, 1, 2), metavar='P',
+                    help='with --plan hold: the reference ahead held (0), at constant velocity '
+                    '(1) or constant acceleration (2); overrides allocator.optimal.hold_order')
     ap.add_argument('--plant', choices=PlantKind.values(), default=PlantKind.SIM.value,
                     help='with --backend ros: plant_sim, or the cia402_driver node with '
                     'simulated CANopen CiA 402 drives (python-can virtual bus)')
@@ -254,6 +262,10 @@ def row_scenario(args, allocator: str, limit: Optional[float], raw: bool):
         sc = sc.replace(saturation=dataclasses.replace(sc.saturation, bound=args.bound))
     if args.forecast:
         sc = sc.replace(optimal=dataclasses.replace(sc.optimal, forecast=args.forecast))
+    if args.plan:
+        sc = sc.replace(optimal=dataclasses.replace(sc.optimal, plan=args.plan))
+    if args.hold_order is not None:
+        sc = sc.replace(optimal=dataclasses.replace(sc.optimal, hold_order=args.hold_order))
     if args.no_raw_limit or not raw or args.raw_limit is not None:
         lim = tuple(args.raw_limit) if args.raw_limit is not None and raw else None
         sc = sc.with_raw_limit(lim)

@@ -12,6 +12,8 @@ validation, and its message lists the allowed values from the table::
   :data:`NULL_SPACE_ALLOCATORS` the ones with a dynamic null space (the constraint handler can
   correct them);
 * :class:`ForecastKind` — ``allocator.optimal.forecast`` (:mod:`.optimal`);
+* :class:`PlanSource` — ``allocator.optimal.plan``, the ``plan`` parameter, ``--plan``
+  (:mod:`.optimal`);
 * :class:`SaturationObjective` — ``saturation.objective`` (:mod:`.saturation`);
 * :class:`BoundMethod` — ``saturation.bound``, ``--bound`` (:mod:`.optimal_bound`);
 * :class:`FeedforwardKind`, :class:`FeedbackKind`, :class:`GainSet` — ``controller.feedforward``,
@@ -72,6 +74,15 @@ class ForecastKind(Choice):
 
     AGNOSTIC = 'agnostic'  # the nominal controller identified from its data (any controller)
     MODEL = 'model'        # a model of the Table 3.1 controller (the scenario's controller:)
+
+
+class PlanSource(Choice):
+    """Where the optimal allocator takes the planned move it previews from
+    (``allocator.optimal.plan``, :mod:`.optimal`; docs/allocator_node.md)."""
+
+    SCENARIO = 'scenario'  # the scenario's trajectory: (the same run as before the choice)
+    TOPIC = 'topic'        # the whole plan, published once on /hfd/plan (latched)
+    HOLD = 'hold'          # no plan: r[k] of /hfd/reference, extrapolated (hold_order)
 
 
 class SaturationObjective(Choice):

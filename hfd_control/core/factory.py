@@ -32,7 +32,7 @@ import numpy as np
 
 from .allocator_design import PbDesignResult, discrete_pb_blocks
 from .allocators import NoAllocator, ProxyAllocator, SmbAllocator
-from .choices import NULL_SPACE_ALLOCATORS, AllocatorKind, BoundMethod, ForecastKind
+from .choices import NULL_SPACE_ALLOCATORS, AllocatorKind, BoundMethod, ForecastKind, PlanSource
 from .disturbance import disturbance_sequence
 from .errors import ConfigError
 from .filters import lowpass_block
@@ -56,6 +56,13 @@ def planned_reference(sc, extra: int = 0) -> np.ndarray:
     """The planned ``(y_d, v_d, a_d)`` of every sample (and ``extra`` more), ``(n, 3)``."""
     t = np.arange(sc.n_steps + extra) * sc.dt
     return np.column_stack(profile(sc.trajectory, t))
+
+
+def allocator_plan(sc) -> Optional[np.ndarray]:
+    """The plan the optimal allocator of ``sc`` is built with: the scenario's
+    (:func:`planned_reference`, ``allocator.optimal.plan: scenario``), else None (``topic``:
+    given later by ``set_plan``; ``hold``: none)."""
+    return planned_reference(sc) if sc.optimal.plan == PlanSource.SCENARIO else None
 
 
 def build_plant(sc) -> TwoMassPlant:
@@ -135,10 +142,15 @@ def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] 
         check_allocator_design(sc)
     if null is None:
         null = build_null_map(sc, model)
+    if sc.allocator == AllocatorKind.OPTIMAL and sc.optimal.plan != PlanSource.SCENARIO and \
+            bound_in_allocator(sc):
+        raise ConfigError(
+            f'allocator.optimal.plan {sc.optimal.plan} with saturation.bound qp: not supported '
+            '(the QP previews the scenario\'s plan); use plan scenario or bound handler')
     if sc.allocator == AllocatorKind.OPTIMAL and sc.optimal.forecast == ForecastKind.AGNOSTIC:
         # reads nothing of sc.controller / sc.nominal: the controller is identified from data
         return _bounded(sc, OptimalAllocator.agnostic(
-            null, sc.motors.R, model.model, planned_reference(sc), sc.optimal,
+            null, sc.motors.R, model.model, allocator_plan(sc), sc.optimal,
             model_recovery=sc.saturation.force_limit is not None), null), None
     if sc.allocator == AllocatorKind.OPTIMAL:
         if not sc.nominal.is_thesis_ch3:
@@ -150,7 +162,7 @@ def build_allocator(sc, model: TwoMassPlant, null: Optional[DiscreteStateSpace] 
                 'feedforward: rb, feedback: pid, or allocator.optimal.forecast: agnostic')
         ctrl = NominalController(sc.plant, sc.controller, sc.dt)
         return _bounded(sc, OptimalAllocator(
-            null, sc.motors.R, NominalLoop.build(model.model, ctrl), planned_reference(sc),
+            null, sc.motors.R, NominalLoop.build(model.model, ctrl), allocator_plan(sc),
             sc.optimal, model_recovery=sc.saturation.force_limit is not None), null), None
     if sc.allocator == AllocatorKind.NONE:
         return NoAllocator(), None

@@ -25,7 +25,10 @@ spectrum of the measured ``d`` (any frequency below 0.4 f_s), and a first-order 
 whose pole and innovation come from the same window. Nothing of the scenario's disturbance is
 read. Closed-form sums: ``b̂[k] = S ξ̂[k] + c[k]`` with ``S = CᵀRC_e + A_cᵀ S A_e`` (a Stein
 equation) for the exogenous state ``ξ = [plant, controller, disturbance model]`` and ``c`` the
-reference preview ``c[k] = A_cᵀ c[k+1] + W r[k]``, computed once for the planned trajectory.
+reference preview ``c[k] = A_cᵀ c[k+1] + W r[k]``, computed once for the planned trajectory
+(``plan: scenario``, or the plan of ``/hfd/plan`` given by :meth:`OptimalAllocator.set_plan`,
+``plan: topic``). Without a plan (``plan: hold``) the allocator takes ``r[k]`` with each sample
+and previews its extrapolation (:func:`hold_preview`): ``c[k+1] = P r[k]``.
 """
 from __future__ import annotations
 
@@ -36,7 +39,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy import signal
 
-from .choices import AllocatorKind, ForecastKind
+from .choices import AllocatorKind, ForecastKind, PlanSource
 from .nominal_loop import NominalLoop
 from .controller_id import ROW, ArxEstimator, ArxLayout, arx_loop, check_order, hold_theta, stable
 from .errors import ConfigError, DesignError
@@ -132,6 +135,13 @@ class OptimalDesign:
     #: (hardware) computes every identification on the worker thread and applies it at
     #: k + max(1, that) at the earliest (later when not done by then: ``late_identifications``)
     reidentify_delay_s: float = 0.0
+    #: where the planned move comes from: ``scenario`` (the scenario's ``trajectory:``),
+    #: ``topic`` (the whole plan given once, :meth:`OptimalAllocator.set_plan`: /hfd/plan) or
+    #: ``hold`` (no plan: ``r[k]`` with each sample, extrapolated by ``hold_order``)
+    plan: str = PlanSource.SCENARIO.value
+    #: ``plan: hold``: the future reference as ``r[k]`` held (0), at constant velocity (1,
+    #: a_d = 0 ahead) or at constant acceleration (2) [-] (:func:`hold_preview`)
+    hold_order: int = 1
 
     def __post_init__(self):
         def positive(name, lo=0.0):
@@ -142,6 +152,10 @@ class OptimalDesign:
         object.__setattr__(self, 'forecast',
                            ForecastKind.check(self.forecast, 'allocator.optimal.forecast'))
         check_order(self.controller_order)
+        object.__setattr__(self, 'plan', PlanSource.check(self.plan, 'allocator.optimal.plan'))
+        if not (isinstance(self.hold_order, int) and 0 <= self.hold_order <= 2):
+            raise ConfigError('allocator.optimal.hold_order must be 0 (held), 1 (constant '
+                              f'velocity) or 2 (constant acceleration), got {self.hold_order!r}')
         for name in ('epsilon', 'window_s', 'reidentify_s', 'max_frequency_hz', 'dc_drift',
                      'harmonic_drift_hz', 'u0_tolerance_N', 'min_force_N',
                      'controller_memory_s', 'controller_reidentify_s',
@@ -365,6 +379,28 @@ def backward_preview(Ac: np.ndarray, r: np.ndarray, W: np.ndarray) -> np.ndarray
     return c
 
 
+def hold_preview(Ac: np.ndarray, W: np.ndarray, dt: float, order: int) -> np.ndarray:
+    """``P`` with ``c[k+1] = P r[k]`` when the reference ahead is ``r[k]`` extrapolated
+    (``plan: hold``): ``c[k+1] = Σ_j M^j W T_{j+1} r[k]``, ``M = A_cᵀ``, ``T_m`` the move of
+    ``r = (y_d, v_d, a_d)`` over ``m`` samples: the identity (``order`` 0: held),
+    ``y_d + m dt v_d`` with ``a_d = 0`` ahead (1: constant velocity), or the constant-
+    acceleration move (2). Closed forms with ``G = (I − M)⁻¹``: ``Σ_j M^j = G``,
+    ``Σ_j (j+1) M^j = G²``, ``Σ_j (j+1)² M^j = (I + M) G³``."""
+    M = Ac.T
+    eye = np.eye(M.shape[0])
+    G = np.linalg.inv(eye - M)
+    if order == 0:
+        return G @ W
+    G2 = G @ G
+    P = np.zeros_like(W)
+    P[:, 0] = G @ W[:, 0]
+    P[:, 1] = G @ W[:, 1] + dt * (G2 @ W[:, 0])
+    if order == 2:
+        P[:, 2] = G @ W[:, 2] + dt * (G2 @ W[:, 1]) + 0.5 * dt ** 2 * ((eye + M) @ G2 @ G
+                                                                      @ W[:, 0])
+    return P
+
+
 # ---------------------------------------------------------------------------------------------
 # the allocator
 # ---------------------------------------------------------------------------------------------
@@ -375,7 +411,8 @@ class OptimalAllocator:
     ``z = (z1, z2, ż1, ż2)`` [m, m/s] of sample ``k`` (which reveals ``d[k−1]``);
     ``update(u0_1, u0_2, u1, u2, v_applied)`` then takes the rest of sample ``k``.
     ``reference`` is the planned ``(y_d, v_d, a_d)`` per sample, ``(n, 3)`` (the move is known
-    before it starts, as the thesis' feedforward assumes).
+    before it starts, as the thesis' feedforward assumes); with ``design.plan`` topic it may be
+    None until :meth:`set_plan`; with ``hold`` it is not used: ``output(z, r)`` takes ``r[k]``.
     """
 
     kind = AllocatorKind.OPTIMAL
@@ -396,12 +433,15 @@ class OptimalAllocator:
         self._S_cl = (stein if loop.register is None else stein_doubling)(
             self.Ac, loop.A, self._CtR @ loop.C)
         W = self._CtR @ loop.D_r + self.Ac.T @ self._S_cl @ loop.B_r      # (n_n, 3)
-        self._c = backward_preview(self.Ac, np.asarray(reference, dtype=float), W)
-        self._ref = np.asarray(reference, dtype=float)
-        self._n_ref = n_ref = len(self._ref)
-        # per-sample exogenous inputs of output(): [r[k], c[k+1]]; one row more after the plan
-        ref_ext = np.vstack([self._ref, self._ref[-1:]])
-        self._E = np.hstack([ref_ext[:n_ref + 1], self._c[1:n_ref + 2]])
+        #: plan hold: r[k] comes with each sample (output(z, r)); c[k+1] = P r[k]
+        self.needs_reference = design.plan == PlanSource.HOLD
+        self._P: Optional[np.ndarray] = None
+        self._r = np.zeros(3)
+        self._ref, self._n_ref, self._E = None, 0, None
+        if self.needs_reference:
+            self._P = hold_preview(self.Ac, W, dt, design.hold_order)
+        elif reference is not None:
+            self._set_reference(reference, W)
         # plant-side helpers
         self._bd_pinv = loop.b_d / float(loop.b_d @ loop.b_d)
         self._default_pole = (float(np.exp(-2 * np.pi * 16.0 * dt)) if default_pole is None
@@ -444,6 +484,36 @@ class OptimalAllocator:
         forecasts with the hold predictor ``u0[k] = u0[k−1]`` until the first fit."""
         loop = cls._hold_loop(plant_model, ArxLayout(design.controller_order))
         return cls(null, R, loop, reference, design, model_recovery=model_recovery)
+
+    def _set_reference(self, reference, W: np.ndarray) -> None:
+        """The plan ``reference`` ``(n, 3)`` and its preview ``c`` with ``W``."""
+        self._c = backward_preview(self.Ac, np.asarray(reference, dtype=float), W)
+        self._ref = np.asarray(reference, dtype=float)
+        self._n_ref = n_ref = len(self._ref)
+        # per-sample exogenous inputs of output(): [r[k], c[k+1]]; one row more after the plan
+        ref_ext = np.vstack([self._ref, self._ref[-1:]])
+        self._E = np.hstack([ref_ext[:n_ref + 1], self._c[1:n_ref + 2]])
+
+    @property
+    def needs_plan(self) -> bool:
+        """``plan: topic`` and no plan given yet (:meth:`set_plan`)."""
+        return self._E is None and not self.needs_reference
+
+    def set_plan(self, reference) -> None:
+        """Take the whole planned move ``reference`` ``(n, 3)`` [m, m/s, m/s²] (``plan:
+        topic``: from /hfd/plan) before sample 0: the same allocator as one built with it."""
+        if self.needs_reference:
+            raise ConfigError('the optimal allocator with allocator.optimal.plan hold takes no '
+                              'plan (it reads r[k] of every sample); use plan topic')
+        if self._k != 0:
+            raise ConfigError(f'the optimal allocator takes its plan before sample 0, got it at '
+                              f'sample {self._k}')
+        ref = np.asarray(reference, dtype=float)
+        if ref.ndim != 2 or ref.shape[1] != 3 or len(ref) < 1 or not np.all(np.isfinite(ref)):
+            raise ConfigError('a plan must be finite (y_d, v_d, a_d) rows, shape (n >= 1, 3), '
+                              f'got shape {ref.shape}')
+        loop = self.loop
+        self._set_reference(ref, self._CtR @ loop.D_r + self.Ac.T @ self._S_cl @ loop.B_r)
 
     @staticmethod
     def _hold_loop(plant_model: DiscreteStateSpace, layout: ArxLayout) -> NominalLoop:
@@ -652,6 +722,11 @@ class OptimalAllocator:
         self.loop = loop
         self._S_cl = stein_doubling(self.Ac, loop.A, self._CtR @ loop.C)
         W = self._CtR @ loop.D_r + self.Ac.T @ self._S_cl @ loop.B_r
+        if self.needs_reference:
+            self._P = hold_preview(self.Ac, W, self.dt, self.design.hold_order)
+            return
+        if self._E is None:
+            return                              # plan topic: set_plan has not come yet
         n_ref = self._n_ref
         k0 = min(self._k, n_ref - 1)            # the preview of the samples still to come
         c = backward_preview(self.Ac, self._ref[k0:], W)
@@ -700,6 +775,10 @@ class OptimalAllocator:
             return _Fit(1)
         S_cl = stein_doubling(self.Ac, loop.A, self._CtR @ loop.C)
         W = self._CtR @ loop.D_r + self.Ac.T @ S_cl @ loop.B_r
+        if self.needs_reference:                # plan hold: E is the new P
+            return _Fit(1, theta, loop, S_cl, hold_preview(self.Ac, W, self.dt,
+                                                           self.design.hold_order),
+                        dmodel, self._maps(loop, dmodel))
         c = backward_preview(self.Ac, self._ref[k0:], W)
         E = self._E.copy()
         E[k0:, 3:] = c[1:self._n_ref - k0 + 2]
@@ -720,7 +799,11 @@ class OptimalAllocator:
                 self._c_armed = False
             return
         self._theta = fit.theta
-        self.loop, self._S_cl, self._E = fit.loop, fit.S_cl, fit.E
+        self.loop, self._S_cl = fit.loop, fit.S_cl
+        if self.needs_reference:
+            self._P = fit.E
+        else:
+            self._E = fit.E
         maps = fit.maps if fit.dmodel is self.dmodel else self._maps(fit.loop, self.dmodel)
         self._install(maps, self.dmodel, self._X[self._sd].copy())
         self.controller_switches += 1
@@ -760,12 +843,21 @@ class OptimalAllocator:
         found = {f: n for f, n in held.items() if f}
         return max(found, key=found.get) if found else ()
 
-    def output(self, z=None) -> float:
+    def output(self, z=None, r=None) -> float:
         """``v[k]`` from the state after sample ``k−1`` and the plant state ``z[k]``
-        ``(z1, z2, ż1, ż2)`` [m, m/s] of this sample (it measures ``d[k−1]``)."""
+        ``(z1, z2, ż1, ż2)`` [m, m/s] of this sample (it measures ``d[k−1]``); ``plan: hold``:
+        and the reference ``r[k] = (y_d, v_d, a_d)`` [m, m/s, m/s²] of this sample."""
         if z is None:
             raise ConfigError('the optimal allocator needs the plant state z of every sample '
                               '(/hfd/joint_states)')
+        if self._E is None:
+            if not self.needs_reference:
+                raise ConfigError('the optimal allocator with allocator.optimal.plan topic has '
+                                  'no plan yet (set_plan: the plan of /hfd/plan)')
+            if r is None:
+                raise ConfigError('the optimal allocator with allocator.optimal.plan hold needs '
+                                  'the reference r[k] = (y_d, v_d, a_d) of every sample '
+                                  '(/hfd/reference)')
         k = self._k
         if self._pending is not None and k >= self._pending[0]:
             self._join_fit()
@@ -776,7 +868,13 @@ class OptimalAllocator:
         XO[:nX] = self._X
         z1, z2, dz1, dz2 = z
         XO[nX:nX + 4] = (z1, z2, dz1, dz2)
-        XO[nX + 4:] = self._E[k if k < self._n_ref else self._n_ref]
+        if self._E is None:                      # plan hold: [r[k], P r[k]]
+            rk = self._r
+            rk[0], rk[1], rk[2] = r
+            XO[nX + 4:nX + 7] = rk
+            XO[nX + 7:] = self._P @ rk
+        else:
+            XO[nX + 4:] = self._E[k if k < self._n_ref else self._n_ref]
         out = self._Mo @ XO
         self._X[self._sd] = out[:nd]
         self._v = float(out[nd])
@@ -817,7 +915,8 @@ class OptimalAllocator:
         # the LQ would fight it (measured: 46.8 W at ±100 N without, 1.02 W with)
         XU[nX:nX + 5] = (u0_1, u0_2, u1, u2, self._v if self.model_recovery else v_applied)
         XU[nX + 5:nX + 9] = self._z
-        XU[nX + 9:] = self._ref[k if k < self._n_ref else self._n_ref - 1]
+        XU[nX + 9:] = self._r if self._E is None else \
+            self._ref[k if k < self._n_ref else self._n_ref - 1]
         out = self._Mu @ XU
         self._X = out[:nX]
         r1, r2 = out[nX], out[nX + 1]

@@ -40,6 +40,11 @@ def run_loop(loop: Any, progress: Optional[Callable[[int, int], None]] = None) -
     chunk = max(1, n // 20)
     full_state = getattr(ctrl, 'full_state', False)     # Ch. 2 state feedback needs all of z
     applied = getattr(ctrl, 'null_motion', None) is not None and ctrl.applied
+    # the optimal allocator's plan source (allocator.optimal.plan): topic takes the
+    # trajectory's whole plan before sample 0 (the graph: /hfd/plan), hold r[k] per sample
+    if getattr(alloc, 'needs_plan', False):
+        alloc.set_plan(traj.plan())
+    needs_reference = getattr(alloc, 'needs_reference', False)
     for k in range(n):
         zk = plant.output()
         yd, vd, ad = traj.sample(k)
@@ -47,7 +52,7 @@ def run_loop(loop: Any, progress: Optional[Callable[[int, int], None]] = None) -
             u01, u02 = ctrl.step_z(yd, vd, ad, zk)
         else:
             u01, u02 = ctrl.step(yd, vd, ad, zk[1])
-        vk = alloc.output(zk)
+        vk = alloc.output(zk, (yd, vd, ad)) if needs_reference else alloc.output(zk)
         u1, u2, va = sat.step(u01, u02, vk)
         if applied:
             applied(u1, u2)

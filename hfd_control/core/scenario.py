@@ -248,7 +248,8 @@ _OPT = {'epsilon': ('epsilon', 1.0), 'window_s': ('window_s', 1.0),
         'controller_memory_s': ('controller_memory_s', 1.0),
         'controller_reidentify_s': ('controller_reidentify_s', 1.0),
         'controller_fit_delay_s': ('controller_fit_delay_s', 1.0),
-        'reidentify_delay_s': ('reidentify_delay_s', 1.0)}
+        'reidentify_delay_s': ('reidentify_delay_s', 1.0), 'plan': ('plan', str),
+        'hold_order': ('hold_order', None)}
 
 
 _MODE = {'frequency_hz': ('frequency_hz', 1.0), 'damping_ratio': ('damping_ratio', 1.0),

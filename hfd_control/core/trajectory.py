@@ -95,6 +95,11 @@ class TrajectoryGenerator:
                               self.acceleration.tolist()))
         self._rest = (float(limits.stroke), 0.0, 0.0)
 
+    def plan(self) -> np.ndarray:
+        """The whole planned move ``(y_d, v_d, a_d)`` of every sample, ``(n, 3)`` [m, m/s,
+        m/s²] (what the trajectory node publishes on /hfd/plan)."""
+        return np.column_stack([self.position, self.velocity, self.acceleration])
+
     def sample(self, k: int):
         rows = self._rows
         return rows[k] if 0 <= k < len(rows) else self._rest
