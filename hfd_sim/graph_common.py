@@ -51,7 +51,7 @@ def scenario_parameters(sc) -> Dict[str, Any]:
             'allocator': sc.allocator,
             'force_limit_N': 0.0 if limit is None else float(limit),
             'duration_s': 0.0 if sc.duration_s is None else float(sc.duration_s),
-            'controller': controller_choice(sc)}
+            'controller': controller_choice(sc), 'plan': sc.optimal.plan}
 
 
 def recorder_node(sc, record: str, ctx, intra_process: Any = None):

@@ -19,7 +19,7 @@ from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import node_main, spin_until_done
 from hfd_control.nodes.diagnostics import parse_counts
 from hfd_control.nodes.params import Param
-from hfd_control.nodes.time_owner import CommandGate, TimeOwnerNode
+from hfd_control.nodes.time_owner import CommandGate, TimeOwnerNode, reference_readers
 
 SUMMARY = ('Two-mass plant simulator (thesis eq. 2.9-2.11, ZOH at the scenario rate) owning '
            'simulated time: publishes /clock, /hfd/joint_states and /hfd/disturbance of sample k '
@@ -80,10 +80,14 @@ class PlantSimNode(TimeOwnerNode):
         missing = []
         # the optimal allocator reads the joint states too (core.optimal: needs_state)
         readers = self.state_readers()
+        # and, without a plan (allocator.optimal.plan hold), the reference
+        ref_readers = reference_readers(self.scenario)
         for topic, n_pub, n_sub, who in self.GRAPH_TOPICS:
             extra_here = extra if topic in self.EXTRA_TOPICS else 0
             if topic == m.TOPIC_JOINT_STATES:
                 n_sub += readers
+            if topic == m.TOPIC_REFERENCE:
+                n_sub += ref_readers
             if self.count_publishers(topic) < n_pub:
                 missing.append(f'a publisher of {topic} ({who})')
             if self.count_subscribers(topic) < n_sub + extra_here:
@@ -93,6 +97,8 @@ class PlantSimNode(TimeOwnerNode):
             status = self._peers.get(name, {})
             for topic, n, plus_extra in wants:
                 need = n + (extra if plus_extra else 0)
+                if topic == m.TOPIC_REFERENCE:
+                    need += ref_readers
                 if int(status.get(f'matched/{topic}', 0)) < need:
                     missing.append(f'{name[4:]} reporting {need} matched subscriber(s) of {topic}')
         return missing

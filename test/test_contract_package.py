@@ -45,7 +45,9 @@ def test_all_is_every_public_name_of_the_modules_and_the_same_object():
     assert sum(map(len, defined.values())) == len(union), 'a name defined in two modules'
     assert len(contract.__all__) == len(set(contract.__all__))
     assert set(contract.__all__) == union, set(contract.__all__) ^ union
-    assert len(union) == 63          # the public names of contract.py before the split
+    # the public names of contract.py before the split, + TOPIC_PLAN, PlanCodec, PLAN (the
+    # latched plan of allocator.optimal.plan topic)
+    assert len(union) == 63 + 3
     for module, names in defined.items():
         sub = importlib.import_module(f'hfd_control.contract.{module}')
         for name in names:

@@ -87,6 +87,11 @@ allocator:
                         # (>= 1 sample): computed off the sample path (a worker thread in
                         # the nodes), the same run offline and in the graph; 10 kHz runs
                         # lock-step only (the CiA 402 presets: 5 ms)
+    plan: scenario      # the planned move it previews: scenario = trajectory: below, topic =
+                        # the whole plan of /hfd/plan (latched; any trajectory generator), hold
+                        # = none: r[k] of /hfd/reference extrapolated (docs/allocator_node.md)
+    hold_order: 2       # plan hold: the reference ahead held (0), at constant velocity (1) or
+                        # constant acceleration (2)
 
 saturation:             # constraint handler (§3.3.3): pb and optimal; raw limits for every allocator
   force_limit_N: null   # symmetric bound on |u1| and |u2|; null = none (--force-limit overrides)

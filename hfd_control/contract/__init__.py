@@ -25,8 +25,8 @@ and the nodes import the contract, never the other way round (``test/test_layers
 ``test/bag/test_bag_has_no_ros.py`` runs it in a Python without ROS).
 """
 from hfd_control.contract.codec import (
-    ALLOCATION, APPLIED, CODECS, DISTURBANCE, FORCE, JOINT_STATES, PROXY, REFERENCE,
-    ClockCodec, JointStateCodec)
+    ALLOCATION, APPLIED, CODECS, DISTURBANCE, FORCE, JOINT_STATES, PLAN, PROXY, REFERENCE,
+    ClockCodec, JointStateCodec, PlanCodec)
 from hfd_control.contract.lti import (
     LTI_CHANNELS, LTI_EXTRA_TOPICS, LTI_GRAPH_MATCHES, LTI_GRAPH_NODES, LTI_GRAPH_TOPICS,
     LTI_TOPICS, lti_codecs)
@@ -37,7 +37,8 @@ from hfd_control.contract.topics import (
     GRAPH_TOPICS, JOINT_NAMES, JOINT_STATE_TYPE, PLANT, PROXY_NAMES, REFERENCE_NAMES,
     SAMPLED_TOPICS, SERVICE_ESTOP, SERVICE_RESET, TOPICS, TOPIC_ALLOCATION,
     TOPIC_ALLOCATION_APPLIED, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_DISTURBANCE, TOPIC_DOCS,
-    TOPIC_ESTOP, TOPIC_FORCE_CMD, TOPIC_JOINT_STATES, TOPIC_NOMINAL_FORCE, TOPIC_PROXY,
+    TOPIC_ESTOP, TOPIC_FORCE_CMD, TOPIC_JOINT_STATES, TOPIC_NOMINAL_FORCE, TOPIC_PLAN,
+    TOPIC_PROXY,
     TOPIC_REFERENCE, TOPIC_RESET_AUTH, Topic, extra_topics, graph_matches, graph_topics,
     parse_status, status_name, topic_docs)
 
@@ -50,14 +51,14 @@ __all__ = [
     'REFERENCE_NAMES', 'SAMPLED_TOPICS', 'SERVICE_ESTOP', 'SERVICE_RESET', 'TOPICS',
     'TOPIC_ALLOCATION', 'TOPIC_ALLOCATION_APPLIED', 'TOPIC_CLOCK', 'TOPIC_DIAGNOSTICS',
     'TOPIC_DISTURBANCE', 'TOPIC_DOCS', 'TOPIC_ESTOP', 'TOPIC_FORCE_CMD', 'TOPIC_JOINT_STATES',
-    'TOPIC_NOMINAL_FORCE', 'TOPIC_PROXY', 'TOPIC_REFERENCE', 'TOPIC_RESET_AUTH', 'Topic',
+    'TOPIC_NOMINAL_FORCE', 'TOPIC_PLAN', 'TOPIC_PROXY', 'TOPIC_REFERENCE', 'TOPIC_RESET_AUTH', 'Topic',
     'extra_topics', 'graph_matches', 'graph_topics', 'parse_status', 'status_name',
     'topic_docs',
     # stamps
     'NS_PER_S', 'REASONS', 'NodeTime', 'StampGate', 'dt_to_ns',
     # codec
-    'ALLOCATION', 'APPLIED', 'CODECS', 'DISTURBANCE', 'FORCE', 'JOINT_STATES', 'PROXY',
-    'REFERENCE', 'ClockCodec', 'JointStateCodec',
+    'ALLOCATION', 'APPLIED', 'CODECS', 'DISTURBANCE', 'FORCE', 'JOINT_STATES', 'PLAN',
+    'PROXY', 'REFERENCE', 'ClockCodec', 'JointStateCodec', 'PlanCodec',
     # lti
     'LTI_CHANNELS', 'LTI_EXTRA_TOPICS', 'LTI_GRAPH_MATCHES', 'LTI_GRAPH_NODES',
     'LTI_GRAPH_TOPICS', 'LTI_TOPICS', 'lti_codecs',

@@ -22,7 +22,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 from hfd_control.contract.stamps import NS_PER_S
 from hfd_control.contract.topics import (
     TOPIC_ALLOCATION, TOPIC_ALLOCATION_APPLIED, TOPIC_DISTURBANCE, TOPIC_FORCE_CMD,
-    TOPIC_JOINT_STATES, TOPIC_NOMINAL_FORCE, TOPIC_PROXY, TOPIC_REFERENCE, TOPICS, Topic)
+    TOPIC_JOINT_STATES, TOPIC_NOMINAL_FORCE, TOPIC_PLAN, TOPIC_PROXY, TOPIC_REFERENCE, TOPICS,
+    Topic)
 
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
@@ -195,6 +196,84 @@ class JointStateCodec:
         return None, t_ns, values
 
 
+class PlanCodec:
+    """The whole planned move on ``/hfd/plan``: a ``sensor_msgs/JointState`` whose
+    ``position``, ``velocity`` and ``effort`` hold ``y_d`` [m], ``v_d`` [m/s] and ``a_d``
+    [m/s²] of every sample (one channel, ``table``, and ``n`` values per field),
+    ``header.stamp`` the stamp of its sample 0 and ``header.frame_id`` ``dt_ns=<sample period
+    in ns>``. Decoding checks the name, the frame id, equal lengths (>= 1) and finite values."""
+
+    PREFIX = 'dt_ns='
+
+    def __init__(self, names: Sequence[str] = tuple(TOPICS[TOPIC_PLAN].names)) -> None:
+        self.names = list(names)
+        self._names = _U32.pack(len(self.names))
+        off = 4
+        for name in self.names:
+            raw = name.encode() + b'\x00'
+            pad = (-off) % 4
+            self._names += b'\x00' * pad + _U32.pack(len(raw)) + raw
+            off += pad + 4 + len(raw)
+
+    def encode(self, start_ns: int, dt_ns: int, y: Sequence[float], v: Sequence[float],
+               a: Sequence[float]) -> bytes:
+        """The plan ``(y, v, a)`` (equal lengths) of samples ``start_ns + k dt_ns`` [ns]."""
+        n = len(y)
+        if len(v) != n or len(a) != n:
+            raise ValueError(f'a plan needs y_d, v_d, a_d of equal length, got {n}, {len(v)}, '
+                             f'{len(a)}')
+        sec, nsec = divmod(int(start_ns), NS_PER_S)
+        frame = f'{self.PREFIX}{int(dt_ns)}'.encode() + b'\x00'
+        buf = bytearray(_CDR_LE + b'\x00\x00')
+        buf += _STAMP.pack(sec, nsec) + _U32.pack(len(frame)) + frame
+        buf += b'\x00' * (_align(len(buf), 4) - len(buf)) + self._names
+        doubles = struct.Struct(f'<{n}d')
+        for values in (y, v, a):
+            buf += b'\x00' * (_align(len(buf), 4) - len(buf)) + _U32.pack(n)
+            buf += b'\x00' * (_align(len(buf), 8) - len(buf)) + doubles.pack(*values)
+        return bytes(buf)
+
+    def decode(self, buf: bytes) -> Tuple[Optional[str], int, int, Tuple[Tuple[float, ...], ...]]:
+        """``(reason, start_ns, dt_ns, (y, v, a))``; ``reason`` None for a good plan, else
+        what is wrong with it (a sentence)."""
+        try:
+            if buf[:2] != _CDR_LE:
+                return 'not little-endian CDR', 0, 0, ()
+            sec, nsec = _STAMP.unpack_from(buf, 4)
+            start_ns = sec * NS_PER_S + nsec
+            n_frame = _U32.unpack_from(buf, 12)[0]
+            frame = bytes(buf[16:16 + n_frame]).rstrip(b'\x00').decode()
+            if not frame.startswith(self.PREFIX) or not frame[len(self.PREFIX):].isdigit() or \
+                    int(frame[len(self.PREFIX):]) <= 0:
+                return (f'header.frame_id must be {self.PREFIX}<sample period in ns > 0>, got '
+                        f'{frame!r}'), start_ns, 0, ()
+            dt_ns = int(frame[len(self.PREFIX):])
+            p = _align(16 + n_frame, 4)
+            if bytes(buf[p:p + len(self._names)]) != self._names:
+                return f'name must be {self.names}', start_ns, dt_ns, ()
+            p += len(self._names)
+            fields = []
+            for field in ('position', 'velocity', 'effort'):
+                p = _align(p, 4)
+                n = _U32.unpack_from(buf, p)[0]
+                p = _align(p + 4, 8)
+                if n == 0 or p + 8 * n > len(buf):
+                    return f'{field} must hold one value per sample (>= 1), got {n}', \
+                        start_ns, dt_ns, ()
+                fields.append(struct.unpack_from(f'<{n}d', buf, p))
+                p += 8 * n
+        except (struct.error, IndexError, UnicodeDecodeError):
+            return 'malformed', 0, 0, ()
+        lengths = {len(f) for f in fields}
+        if len(lengths) != 1:
+            return (f'position, velocity and effort must have one length, got '
+                    f'{[len(f) for f in fields]}'), start_ns, dt_ns, ()
+        for field, values in zip(('y_d', 'v_d', 'a_d'), fields):
+            if not all(isfinite(x) for x in values):
+                return f'{field} holds a non-finite value', start_ns, dt_ns, ()
+        return None, start_ns, dt_ns, tuple(fields)
+
+
 class ClockCodec:
     """Serialized ``rosgraph_msgs/Clock`` (CDR: stamp only)."""
 
@@ -215,6 +294,8 @@ class ClockCodec:
         return None, sec * NS_PER_S + nsec
 
 
+#: Codec of the latched plan (/hfd/plan).
+PLAN = PlanCodec()
 #: Codecs of the sampled topics.
 JOINT_STATES = JointStateCodec.of(TOPICS[TOPIC_JOINT_STATES])     # z1, z2 [m], dz1, dz2 [m/s]
 REFERENCE = JointStateCodec.of(TOPICS[TOPIC_REFERENCE])   # y_d [m], v_d [m/s], a_d [m/s^2]

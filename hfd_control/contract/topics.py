@@ -17,6 +17,7 @@ from typing import Any, Dict, List, NamedTuple, Sequence, Tuple
 TOPIC_CLOCK = '/clock'
 TOPIC_JOINT_STATES = '/hfd/joint_states'
 TOPIC_REFERENCE = '/hfd/reference'
+TOPIC_PLAN = '/hfd/plan'                # the whole planned move, once, latched
 TOPIC_NOMINAL_FORCE = '/hfd/nominal_force'
 TOPIC_ALLOCATION = '/hfd/allocation'
 TOPIC_FORCE_CMD = '/hfd/force_cmd'
@@ -59,6 +60,8 @@ class Topic(NamedTuple):
     lock-step graph the plant waits for before sample 0 (the optimal allocator reads
     ``/hfd/joint_states`` too, :func:`hfd_sim.plant_node.state_readers`); ``extra_readers``
     marks the topics recorders and probes read (the plant's ``extra_subscribers``).
+    ``latched``: published once, transient-local (``/hfd/plan``): not a sampled topic, not
+    recorded (:data:`CONTRACT_TOPICS`) and not in the plant's start-up checks.
     """
 
     name: str
@@ -69,6 +72,7 @@ class Topic(NamedTuple):
     fields: Dict[str, Tuple[str, str]] = {}
     note: str = ''
     extra_readers: bool = False
+    latched: bool = False
 
     def counts(self) -> Tuple[int, int, int]:
         """Values per JointState field (position, velocity, effort); 0 = unused."""
@@ -99,6 +103,11 @@ TOPICS: Dict[str, Topic] = {t.name: t for t in (
     Topic(TOPIC_REFERENCE, _JS, 'trajectory', ('controller',), tuple(REFERENCE_NAMES),
           {'position': ('y_d', 'm'), 'velocity': ('v_d', 'm/s'), 'effort': ('a_d', 'm/s^2')},
           extra_readers=True),
+    Topic(TOPIC_PLAN, _JS, 'trajectory', (), tuple(REFERENCE_NAMES),
+          {'position': ('y_d', 'm'), 'velocity': ('v_d', 'm/s'), 'effort': ('a_d', 'm/s^2')},
+          note='one value per sample of the whole move, once, transient-local; stamp = its '
+               'sample 0, frame_id dt_ns=<sample period in ns>; read by the optimal allocator '
+               'with allocator.optimal.plan topic', latched=True),
     Topic(TOPIC_NOMINAL_FORCE, _JS, 'controller', ('saturation', 'allocator'),
           tuple(FORCE_NAMES), {'effort': ('u0', 'N')}, extra_readers=True),
     Topic(TOPIC_ALLOCATION, _JS, 'allocator', ('saturation',), tuple(ALLOCATION_NAMES),
@@ -114,8 +123,10 @@ TOPICS: Dict[str, Topic] = {t.name: t for t in (
     Topic(TOPIC_DIAGNOSTICS, DIAGNOSTICS_TYPE, 'every node'),
 )}
 
-#: Topic -> message type of every topic of the contract (the recorder's default).
-CONTRACT_TOPICS: Dict[str, str] = {name: t.msgtype for name, t in TOPICS.items()}
+#: Topic -> message type of every topic of the contract but the latched plan (the recorder's
+#: default).
+CONTRACT_TOPICS: Dict[str, str] = {name: t.msgtype for name, t in TOPICS.items()
+                                   if not t.latched}
 #: Topics whose messages carry the sample stamp k*dt (every contract topic but diagnostics).
 SAMPLED_TOPICS = frozenset(CONTRACT_TOPICS) - {TOPIC_DIAGNOSTICS}
 #: One description per topic (type, channels, units) for the nodes' ``--help``.
@@ -149,7 +160,8 @@ def graph_matches(topics: Dict[str, Topic],
     the writer side of every hop must be matched before sample 0, or the first samples are
     lost."""
     return {status_name(node): tuple((name, len(t.subscribers), t.extra_readers)
-                                     for name, t in topics.items() if t.publisher == node)
+                                     for name, t in topics.items()
+                                     if t.publisher == node and not t.latched)
             for node in nodes}
 
 

@@ -141,7 +141,7 @@ class OptimalDesign:
     plan: str = PlanSource.SCENARIO.value
     #: ``plan: hold``: the future reference as ``r[k]`` held (0), at constant velocity (1,
     #: a_d = 0 ahead) or at constant acceleration (2) [-] (:func:`hold_preview`)
-    hold_order: int = 1
+    hold_order: int = 2
 
     def __post_init__(self):
         def positive(name, lo=0.0):

@@ -11,10 +11,11 @@ from sensor_msgs.msg import JointState
 
 from hfd_control.contract import (  # noqa: F401 - re-exported for the nodes
     ALLOCATION, ALLOCATION_NAMES, APPLIED, APPLIED_NAMES, CODECS, DISTURBANCE, DISTURBANCE_NAMES,
-    FORCE, FORCE_NAMES, JOINT_NAMES, JOINT_STATES, NS_PER_S, PROXY, PROXY_NAMES, REASONS,
+    FORCE, FORCE_NAMES, JOINT_NAMES, JOINT_STATES, NS_PER_S, PLAN, PROXY, PROXY_NAMES, REASONS,
     REFERENCE, REFERENCE_NAMES, SERVICE_ESTOP, SERVICE_RESET, TOPIC_ALLOCATION,
     TOPIC_ALLOCATION_APPLIED, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_DISTURBANCE, TOPIC_DOCS,
-    TOPIC_ESTOP, TOPIC_FORCE_CMD, TOPIC_JOINT_STATES, TOPIC_NOMINAL_FORCE, TOPIC_PROXY,
+    TOPIC_ESTOP, TOPIC_FORCE_CMD, TOPIC_JOINT_STATES, TOPIC_NOMINAL_FORCE, TOPIC_PLAN,
+    TOPIC_PROXY,
     TOPIC_REFERENCE, TOPIC_RESET_AUTH, ClockCodec, JointStateCodec, NodeTime, StampGate,
     dt_to_ns, topic_docs)
 
@@ -36,6 +37,11 @@ SAMPLED_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
 WRITER_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+#: QoS of the latched plan (/hfd/plan, both ends): published once; a reader that joins later
+#: (the allocator started after the trajectory) still gets it.
+PLAN_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: QoS of /hfd/diagnostics (low rate, a late subscriber needs no history).
 DIAGNOSTICS_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.RELIABLE,

@@ -15,7 +15,7 @@ from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 
-from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES
+from hfd_control.core.choices import ALLOCATORS, CONTROLLER_CHOICES, PlanSource
 
 
 class Param(NamedTuple):
@@ -47,6 +47,9 @@ COMMON: List[Param] = [
           hi=3600.0, read_only=True),
     Param('controller', '', 'nominal feedback (thesis Ch. 2): empty = the scenario\'s; '
           + _one_of(CONTROLLER_CHOICES), choices=('',) + CONTROLLER_CHOICES, read_only=True),
+    Param('plan', '', 'optimal allocator: where its planned move comes from: empty = the '
+          'scenario\'s allocator.optimal.plan; ' + _one_of(PlanSource.values())
+          + ' (docs/allocator_node.md)', choices=('',) + PlanSource.values(), read_only=True),
     Param('lockstep', True, 'true: wait for the inputs of sample k (simulation); false: '
           'free-running on the newest inputs (hardware)', read_only=True),
     Param('max_stamp_age_s', 0.01, 'drop a message older than the node\'s newest input by more '
@@ -129,4 +132,7 @@ def scenario_from_params(values: Dict[str, Any]):
     if values.get('controller'):
         from hfd_control.core.nominal_ch2 import with_controller
         sc = with_controller(sc, values['controller'])
+    if values.get('plan'):
+        import dataclasses
+        sc = sc.replace(optimal=dataclasses.replace(sc.optimal, plan=values['plan']))
     return sc

@@ -27,7 +27,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from hfd_control.nodes import messages as m
-from hfd_control.core.choices import STATE_ALLOCATORS
+from hfd_control.core.choices import STATE_ALLOCATORS, PlanSource
 from hfd_control.nodes.auth import authenticator
 from hfd_control.nodes.base import HfdNode
 from hfd_control.nodes.guard import (DEFAULT_COMMAND_WRITER, DEFAULT_RESET_OPERATORS,
@@ -39,6 +39,15 @@ def state_readers(scenario) -> int:
     """Subscribers of ``/hfd/joint_states`` in the graph besides the controller: the optimal
     allocator reads the plant state of every sample (``core.optimal``: ``needs_state``)."""
     return 1 if scenario.allocator in STATE_ALLOCATORS else 0
+
+
+def reference_readers(scenario) -> int:
+    """Subscribers of ``/hfd/reference`` in the graph besides the controller: the optimal
+    allocator without a plan (``allocator.optimal.plan: hold``) reads ``r[k]`` of every sample
+    (``core.optimal``: ``needs_reference``)."""
+    optimal = getattr(scenario, 'optimal', None)      # an lti plant's scenario has none
+    return 1 if (getattr(scenario, 'allocator', None) in STATE_ALLOCATORS and optimal is not None
+                 and optimal.plan == PlanSource.HOLD) else 0
 
 
 class CommandGate:

@@ -1,4 +1,6 @@
-"""Trajectory node: on ``/clock`` sample k it publishes ``y_d[k]``, ``v_d[k]``, ``a_d[k]``."""
+"""Trajectory node: on ``/clock`` sample k it publishes ``y_d[k]``, ``v_d[k]``, ``a_d[k]``; at
+start-up, once, the whole planned move on ``/hfd/plan`` (latched: transient-local), which the
+optimal allocator with ``allocator.optimal.plan: topic`` previews."""
 from typing import Any
 
 from rosgraph_msgs.msg import Clock
@@ -10,11 +12,13 @@ from hfd_control.nodes.params import Param
 
 SUMMARY = ('Reference trajectory (snap-limited rest-to-rest move of the scenario). Reacts to each '
            '/clock sample k (lock-step) or to /hfd/joint_states (trigger:=joint_states, for '
-           'hardware) and publishes y_d [m], v_d [m/s] and a_d [m/s^2] stamped with that time.')
+           'hardware) and publishes y_d [m], v_d [m/s] and a_d [m/s^2] stamped with that time; '
+           'publishes the whole plan once on /hfd/plan (latched).')
 SUBSCRIBES = [(m.TOPIC_CLOCK, 'rosgraph_msgs/Clock, sample time k*dt (trigger:=clock)'),
               (m.TOPIC_JOINT_STATES, 'sensor_msgs/JointState (trigger:=joint_states)')]
 PUBLISHES = [(m.TOPIC_REFERENCE, 'sensor_msgs/JointState [table]: position y_d [m], velocity '
               'v_d [m/s], effort a_d [m/s^2]'),
+             (m.TOPIC_PLAN, m.TOPIC_DOCS[m.TOPIC_PLAN]),
              (m.TOPIC_DIAGNOSTICS, 'diagnostic_msgs/DiagnosticArray')]
 
 
@@ -39,10 +43,16 @@ class TrajectoryNode(HfdNode):
             self._topic = m.TOPIC_JOINT_STATES
             self.create_subscription(JointState, m.TOPIC_JOINT_STATES, self._on_joint_states,
                                      m.SAMPLED_QOS, raw=True)
+        # the whole plan, once, latched: row 0 is sample 0 (stamp 0 of the lock-step clock;
+        # free-running, the first trigger sample)
+        plan = self.trajectory.plan()
+        self._pub_plan = self.create_publisher(JointState, m.TOPIC_PLAN, m.PLAN_QOS)
+        self._pub_plan.publish(m.PLAN.encode(0, self.dt_ns, plan[:, 0], plan[:, 1], plan[:, 2]))
         self.counters.state = 'running'
         tr = self.scenario.trajectory
         self.log_startup(f'trajectory: {tr.stroke * 1e3:g} mm move, '
-                         f'{self.scenario.n_steps} samples, trigger {self.values["trigger"]}')
+                         f'{self.scenario.n_steps} samples, trigger {self.values["trigger"]}; '
+                         f'plan of {len(plan)} samples on {m.TOPIC_PLAN} (latched)')
 
     def _on_clock(self, data: bytes) -> None:
         reason, t_ns = m.ClockCodec.decode(data)
