@@ -396,8 +396,8 @@ def hold_preview(Ac: np.ndarray, W: np.ndarray, dt: float, order: int) -> np.nda
     P[:, 0] = G @ W[:, 0]
     P[:, 1] = G @ W[:, 1] + dt * (G2 @ W[:, 0])
     if order == 2:
-        P[:, 2] = G @ W[:, 2] + dt * (G2 @ W[:, 1]) + 0.5 * dt ** 2 * ((eye + M) @ G2 @ G
-                                                                      @ W[:, 0])
+        G3 = (eye + M) @ G2 @ G                  # Σ_j (j+1)² M^j
+        P[:, 2] = G @ W[:, 2] + dt * (G2 @ W[:, 1]) + 0.5 * dt ** 2 * (G3 @ W[:, 0])
     return P
 
 
@@ -437,7 +437,9 @@ class OptimalAllocator:
         self.needs_reference = design.plan == PlanSource.HOLD
         self._P: Optional[np.ndarray] = None
         self._r = np.zeros(3)
-        self._ref, self._n_ref, self._E = None, 0, None
+        # no plan yet (topic) or none (hold): no rows (_n_ref 0)
+        self._ref, self._n_ref = np.empty((0, 3)), 0
+        self._E = np.empty((0, 3 + self.Ac.shape[0]))
         if self.needs_reference:
             self._P = hold_preview(self.Ac, W, dt, design.hold_order)
         elif reference is not None:
@@ -497,7 +499,7 @@ class OptimalAllocator:
     @property
     def needs_plan(self) -> bool:
         """``plan: topic`` and no plan given yet (:meth:`set_plan`)."""
-        return self._E is None and not self.needs_reference
+        return self._n_ref == 0 and not self.needs_reference
 
     def set_plan(self, reference) -> None:
         """Take the whole planned move ``reference`` ``(n, 3)`` [m, m/s, m/s²] (``plan:
@@ -725,7 +727,7 @@ class OptimalAllocator:
         if self.needs_reference:
             self._P = hold_preview(self.Ac, W, self.dt, self.design.hold_order)
             return
-        if self._E is None:
+        if self._n_ref == 0:
             return                              # plan topic: set_plan has not come yet
         n_ref = self._n_ref
         k0 = min(self._k, n_ref - 1)            # the preview of the samples still to come
@@ -776,9 +778,8 @@ class OptimalAllocator:
         S_cl = stein_doubling(self.Ac, loop.A, self._CtR @ loop.C)
         W = self._CtR @ loop.D_r + self.Ac.T @ S_cl @ loop.B_r
         if self.needs_reference:                # plan hold: E is the new P
-            return _Fit(1, theta, loop, S_cl, hold_preview(self.Ac, W, self.dt,
-                                                           self.design.hold_order),
-                        dmodel, self._maps(loop, dmodel))
+            P = hold_preview(self.Ac, W, self.dt, self.design.hold_order)
+            return _Fit(1, theta, loop, S_cl, P, dmodel, self._maps(loop, dmodel))
         c = backward_preview(self.Ac, self._ref[k0:], W)
         E = self._E.copy()
         E[k0:, 3:] = c[1:self._n_ref - k0 + 2]
@@ -850,7 +851,7 @@ class OptimalAllocator:
         if z is None:
             raise ConfigError('the optimal allocator needs the plant state z of every sample '
                               '(/hfd/joint_states)')
-        if self._E is None:
+        if self._n_ref == 0:
             if not self.needs_reference:
                 raise ConfigError('the optimal allocator with allocator.optimal.plan topic has '
                                   'no plan yet (set_plan: the plan of /hfd/plan)')
@@ -868,7 +869,7 @@ class OptimalAllocator:
         XO[:nX] = self._X
         z1, z2, dz1, dz2 = z
         XO[nX:nX + 4] = (z1, z2, dz1, dz2)
-        if self._E is None:                      # plan hold: [r[k], P r[k]]
+        if self._n_ref == 0:                     # plan hold: [r[k], P r[k]]
             rk = self._r
             rk[0], rk[1], rk[2] = r
             XO[nX + 4:nX + 7] = rk
@@ -915,7 +916,7 @@ class OptimalAllocator:
         # the LQ would fight it (measured: 46.8 W at ±100 N without, 1.02 W with)
         XU[nX:nX + 5] = (u0_1, u0_2, u1, u2, self._v if self.model_recovery else v_applied)
         XU[nX + 5:nX + 9] = self._z
-        XU[nX + 9:] = self._r if self._E is None else \
+        XU[nX + 9:] = self._r if self._n_ref == 0 else \
             self._ref[k if k < self._n_ref else self._n_ref - 1]
         out = self._Mu @ XU
         self._X = out[:nX]
