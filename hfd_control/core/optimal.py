@@ -69,7 +69,8 @@ class FitMode:
 
 class _Fit(NamedTuple):
     """A controller fit's outcome: how many least-squares fits it made and, if it switches,
-    the new design (``E`` the per-sample exogenous rows with the new preview)."""
+    the new design (``E`` the per-sample exogenous rows with the new preview; ``plan: hold``:
+    the new preview map ``P`` of :func:`hold_preview`)."""
 
     fits: int
     theta: Optional[np.ndarray] = None
