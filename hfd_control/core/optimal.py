@@ -874,7 +874,7 @@ class OptimalAllocator:
             rk = self._r
             rk[0], rk[1], rk[2] = r
             XO[nX + 4:nX + 7] = rk
-            XO[nX + 7:] = self._P @ rk
+            np.dot(self._P, rk, out=XO[nX + 7:])  # c[k+1] = P r[k], in place
         else:
             XO[nX + 4:] = self._E[k if k < self._n_ref else self._n_ref]
         out = self._Mo @ XO
