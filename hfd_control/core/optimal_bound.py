@@ -17,7 +17,7 @@ this module solves
           \quad\text{s.t.}\quad |F(\hat u)[k+j] + \Gamma_F\theta| \le U - m\ \text{(soft)},\
           |\hat u[k+j] + \Gamma_u\theta| \le U_{raw}\ \text{(hard)},
 
-``θ`` the held moves of ``c`` (lengths ``L_b``, :meth:`~.saturation.RecedingHorizon.from_seconds`),
+``θ`` the held moves of ``c`` (each ``MOVE_S`` = 2 ms long, over ``PLAN_S`` = 100 ms),
 ``û`` the forecast forces at the grid points ``k + j`` of the horizon (the LQ's plan plus the
 free response of ``x_c``), ``F`` the 16 Hz Butterworth whose output is bounded (the same discrete
 filter the metrics apply), ``m`` the margin, ``W, M`` the heat of the moves over three horizons
@@ -55,7 +55,7 @@ from .errors import ConfigError
 from .filters import lowpass_block
 from .lti import DiscreteStateSpace
 from .optimal import OptimalAllocator
-from .saturation import RecedingHorizon, diag2
+from .saturation import diag2
 
 #: penalty per N of the largest bound excess, relative to the correction's heat
 #: ``Σ (L_b/H) θ_b²`` (an exact penalty: above the constraints' multipliers)
@@ -75,6 +75,10 @@ AUTHORITY = 0.01
 REGULARISATION = 0.01
 #: the correction's heat is counted over this many horizons (its response has decayed by then)
 COST_SPAN = 3
+#: [s] length of the plan: its held moves and the rows it bounds (see the module docstring)
+PLAN_S = 0.1
+#: [s] length of each held move of the plan
+MOVE_S = 0.002
 #: [N] a solve whose least excess is above this is counted as infeasible
 EXCESS_TOL_N = 0.01
 
@@ -90,7 +94,8 @@ class BoundedOptimalAllocator:
     def __init__(self, inner: OptimalAllocator, null: DiscreteStateSpace, limit: float,
                  raw_limits: Optional[Tuple[float, float]], lowpass_hz: float = 16.0,
                  horizon_s: float = 0.04, period_s: float = 1e-3, margin: float = 1.5,
-                 resolve_every: int = 1, R_diag=(1.0, 1.0)):
+                 resolve_every: int = 1, R_diag=(1.0, 1.0), plan_s: float = PLAN_S,
+                 move_s: float = MOVE_S):
         if not inner.model_recovery:
             raise ConfigError('the bounded optimal allocator needs an LQ whose state follows '
                               'its own v (model_recovery True): the correction is its own')
@@ -101,8 +106,19 @@ class BoundedOptimalAllocator:
         self.limit = float(limit)
         self.raw_limits = None if raw_limits is None else np.asarray(raw_limits, float)
         dt = null.dt
-        hz = RecedingHorizon.from_seconds(dt, horizon_s, period_s, margin)
-        self.blocks = np.asarray(hz.blocks, dtype=int)
+        if not (np.isfinite(plan_s) and np.isfinite(move_s) and 0 < move_s <= plan_s
+                and plan_s >= horizon_s > 0):
+            raise ConfigError('the bound QP needs 0 < move_s <= plan_s and 0 < horizon_s <= '
+                              f'plan_s [s], got move {move_s!r}, plan {plan_s!r}, horizon '
+                              f'{horizon_s!r}')
+        # held moves of move_s over the plan (the last one shorter if it does not divide)
+        move = max(1, int(round(move_s / dt)))
+        total = max(move, int(round(plan_s / dt)))
+        self.blocks = np.array([move] * (total // move) + ([total % move] if total % move
+                                                          else []), dtype=int)
+        #: [s] the rows bounded from the start; the rest of the plan's rows once the cut
+        #: model has harmonics (before that its forecast beyond this is a random walk held)
+        self.near_s = float(horizon_s)
         H = self.H = int(self.blocks.sum())
         step = max(1, int(round(period_s / dt)))
         self.grid = np.arange(1, H + 1, step) if step > 1 else np.arange(1, H + 1)
@@ -148,18 +164,24 @@ class BoundedOptimalAllocator:
         B = np.concatenate([Bn, np.zeros(nF)])
         J, nb = len(self.grid), len(self.blocks)
         edges = np.concatenate([[0], np.cumsum(self.blocks)])
-        G = np.zeros((4 * J, nb))
-        want = {int(j): i for i, j in enumerate(self.grid)}
         L = int(COST_SPAN * self.H)            # heat counted until the response decayed
-        U = np.zeros((L, 2, nb))                   # Δu[k+j] per unit move, j = 0..L−1
-        for b in range(nb):
-            x = np.zeros(nn + nF)
-            for j in range(L):
-                y = C @ x
-                U[j, :, b] = y[2:]
-                if j in want:
-                    G[want[j]::J, b] = y
-                x = A @ x + B * (1.0 if edges[b] <= j < edges[b + 1] else 0.0)
+        # step response S[m] (m samples after the step's first sample; S[0] = 0, D = 0); a held
+        # move over [e_b, e_b+1) is S[j − e_b] − S[j − e_b+1]
+        S = np.zeros((L + 1, 4))
+        x = np.zeros(nn + nF)
+        for m in range(1, L + 1):
+            x = A @ x + B
+            S[m] = C @ x
+
+        def shifted(e):
+            idx = np.arange(L) - e
+            out = np.zeros((L, 4))
+            ok = idx >= 0
+            out[ok] = S[idx[ok]]
+            return out
+        Y = np.stack([shifted(edges[b]) - shifted(edges[b + 1]) for b in range(nb)], axis=2)
+        U = Y[:, 2:, :]                            # Δu[k+j] per unit move, j = 0..L−1
+        G = Y[self.grid].transpose(1, 0, 2).reshape(4 * J, nb)   # rows output-major
         # free response of x_c: Δu[k+j] = C_n A_n^j x_c
         Fc = np.zeros((L, 2, nn))
         Aj = np.eye(nn)
@@ -179,25 +201,34 @@ class BoundedOptimalAllocator:
         # near-null directions (a doublet of short moves that N filters out) are otherwise
         # free, and only the first move of each plan is applied
         self._Hq = 2 * (self._W + REGULARISATION * np.diag(np.diag(self._W)))
-        self._fq = np.zeros(nb)
         self._Aq = self._Gamma                      # rows: F u1, F u2, u1, u2 at the grid
-        n = 4 * J
-        self._bu = np.empty(n)
-        self._bl = np.empty(n)
         # the low-passed rows soft (their excess costs 1/rho_soft per N²), the raw rows hard
-        self._sense = np.zeros(n, dtype=np.int32)
+        self._sense = np.zeros(4 * J, dtype=np.int32)
         self._sense[:2 * J] = SOFT
-        self._sense_all_soft = np.full(n, SOFT, dtype=np.int32)
         self._J = J
-        # the low-passed rows the correction can move: a force k + j ahead that no move of
-        # the plan changes by AUTHORITY of the largest effect is the past's (F and N lag
-        # ~30 ms); bounding it would buy micro-newtons with hundreds of newtons of v
-        auth = np.max(np.abs(self._Aq[:2 * J]), axis=1)
-        self._lp_free = auth < AUTHORITY * float(np.max(auth))
         self._lp_hi = self.limit - self.margin
         self._raw = (np.repeat(self.raw_limits, J) if self.raw_limits is not None
                      else np.full(2 * J, 1e12))
-        self._x = np.zeros(nb)
+        # two views of the problem: the whole plan (once the cut model has harmonics), and
+        # before that its first near_s: the moves that start within it and the rows up to it
+        # (with the far rows free, moves after near_s would be free to undo the near ones)
+        near = self.grid * self.inner.dt <= self.near_s + 1e-12
+        edges = np.concatenate([[0], np.cumsum(self.blocks)])[:-1]
+        cols_near = np.flatnonzero(edges * self.inner.dt < self.near_s - 1e-12)
+        self._views = {}
+        for key, rows_j, cols in ((True, np.ones(J, bool), np.arange(nb)),
+                                  (False, near, cols_near)):
+            rows = np.flatnonzero(np.tile(rows_j, 4))
+            nlp = 2 * int(rows_j.sum())
+            Aq = np.ascontiguousarray(self._Aq[np.ix_(rows, cols)])
+            # the low-passed rows the plan can move: a force k + j ahead that no move of it
+            # changes by AUTHORITY of the largest effect is the past's (F and N lag ~30 ms);
+            # bounding it would buy micro-newtons with hundreds of newtons of v
+            auth = np.max(np.abs(Aq[:nlp]), axis=1)
+            self._views[key] = (rows, cols, self._Hq[np.ix_(cols, cols)], Aq, nlp,
+                                self._sense[rows], np.full(len(rows), SOFT, dtype=np.int32),
+                                auth < AUTHORITY * float(np.max(auth)),
+                                self._raw[rows[nlp:] - 2 * J], np.zeros(len(cols)))
 
     def _design(self) -> None:
         """The forecast maps for the allocator's current loop and disturbance model."""
@@ -314,35 +345,32 @@ class BoundedOptimalAllocator:
         s = self._state()
         s[self._keep] -= self._sbuf[k % Hb]
         f = self._Phi @ s + self._ybuf[(k + self.grid) % Hb].T.ravel()
-        J2 = 2 * self._J
-        fF, fu = f[:J2], f[J2:]
+        rows, cols, Hq, Aq, nlp, sense, soft, lp_free, raw, x0 = \
+            self._views[bool(self.inner.dmodel.frequencies)]
+        f = f[rows]
+        fF, fu = f[:nlp], f[nlp:]
         hi = self._lp_hi
-        if np.all((np.abs(fF) <= hi) | self._lp_free) and np.all(np.abs(fu) <= self._raw):
+        if np.all((np.abs(fF) <= hi) | lp_free) and np.all(np.abs(fu) <= raw):
             return 0.0                                # nothing to correct: δ = 0 is optimal
         self.solves += 1
-        J2 = 2 * self._J
-        bu, bl = self._bu, self._bl
-        bu[:J2] = hi - fF
-        bl[:J2] = -hi - fF
-        bu[:J2][self._lp_free] = np.inf
-        bl[:J2][self._lp_free] = -np.inf
-        bu[J2:] = self._raw - fu
-        bl[J2:] = -self._raw - fu
-        self._fq = 2 * (self._Mc @ self._xc)
-        x, _, flag, info = daqp.solve(self._Hq, self._fq, self._Aq, bu, bl, self._sense.copy(),
-                                      primal_start=self._x, rho_soft=RHO_SOFT)
+        bu = np.concatenate([hi - fF, raw - fu])
+        bl = np.concatenate([-hi - fF, -raw - fu])
+        bu[:nlp][lp_free] = np.inf
+        bl[:nlp][lp_free] = -np.inf
+        fq = 2 * (self._Mc[cols] @ self._xc)
+        x, _, flag, info = daqp.solve(Hq, fq, Aq, bu, bl, sense.copy(), primal_start=x0,
+                                      rho_soft=RHO_SOFT)
         self.iterations += int(info['iterations'])
         if flag < 1:                      # the raw rows infeasible: least excess of them too
             self.raw_infeasible += 1
-            x, _, flag, info = daqp.solve(self._Hq, self._fq, self._Aq, bu, bl,
-                                          self._sense_all_soft.copy(), rho_soft=RHO_SOFT)
+            x, _, flag, info = daqp.solve(Hq, fq, Aq, bu, bl, soft.copy(), rho_soft=RHO_SOFT)
         if flag < 1 or not np.all(np.isfinite(x)):
             self.qp_failures += 1
             return 0.0
-        self._x = x
-        r = self._Aq @ x
-        t = float(max(0.0, np.max(r[:J2] - bu[:J2], initial=0.0),
-                      np.max(bl[:J2] - r[:J2], initial=0.0)))
+        x0[:] = x                                     # the next solve's warm start
+        r = Aq[:nlp] @ x
+        t = float(max(0.0, np.max(r - bu[:nlp], initial=0.0),
+                      np.max(bl[:nlp] - r, initial=0.0)))
         if t > EXCESS_TOL_N:
             self.bound_infeasible += 1
             self.bound_max_excess = max(self.bound_max_excess, t)
@@ -378,6 +406,8 @@ class BoundedOptimalAllocator:
         self.raw_infeasible = 0
         self._loop_key = None
         self._design_key = None
+        for view in self._views.values():
+            view[-1][:] = 0.0                         # the warm starts
         self._design()
 
     def counters(self) -> dict:
