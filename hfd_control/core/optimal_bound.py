@@ -46,7 +46,7 @@ tried first on the same problem with an exact-penalty slack: it stopped at its i
 """
 from __future__ import annotations
 
-from typing import Optional, Tuple
+from typing import NamedTuple, Optional, Tuple
 
 import daqp
 import numpy as np
@@ -81,6 +81,22 @@ PLAN_S = 0.1
 MOVE_S = 0.002
 #: [N] a solve whose least excess is above this is counted as infeasible
 EXCESS_TOL_N = 0.01
+
+
+class _View(NamedTuple):
+    """One form of the QP: which forecast rows it bounds and which moves it plans
+    (``x = [t, θ[cols]]``)."""
+
+    rows: np.ndarray          # indices into the forecast rows (F u1, F u2, u1, u2 at the grid)
+    cols: np.ndarray          # the moves planned
+    H: np.ndarray
+    A: np.ndarray             # upper low-passed rows, lower low-passed rows, raw rows
+    nlp: int                  # low-passed rows (both channels)
+    hard: np.ndarray          # DAQP senses: every row hard
+    raw_soft: np.ndarray      # the fallback: the raw rows soft
+    free: np.ndarray          # low-passed rows left unbounded (no authority)
+    raw: np.ndarray           # [N] raw limits of the raw rows
+    x0: np.ndarray            # the warm start (the last solution)
 
 
 class BoundedOptimalAllocator:
@@ -202,9 +218,6 @@ class BoundedOptimalAllocator:
         # free, and only the first move of each plan is applied
         self._Hq = 2 * (self._W + REGULARISATION * np.diag(np.diag(self._W)))
         self._Aq = self._Gamma                      # rows: F u1, F u2, u1, u2 at the grid
-        # the low-passed rows soft (their excess costs 1/rho_soft per N²), the raw rows hard
-        self._sense = np.zeros(4 * J, dtype=np.int32)
-        self._sense[:2 * J] = SOFT
         self._J = J
         self._lp_hi = self.limit - self.margin
         self._raw = (np.repeat(self.raw_limits, J) if self.raw_limits is not None
@@ -225,10 +238,25 @@ class BoundedOptimalAllocator:
             # changes by AUTHORITY of the largest effect is the past's (F and N lag ~30 ms);
             # bounding it would buy micro-newtons with hundreds of newtons of v
             auth = np.max(np.abs(Aq[:nlp]), axis=1)
-            self._views[key] = (rows, cols, self._Hq[np.ix_(cols, cols)], Aq, nlp,
-                                self._sense[rows], np.full(len(rows), SOFT, dtype=np.int32),
-                                auth < AUTHORITY * float(np.max(auth)),
-                                self._raw[rows[nlp:] - 2 * J], np.zeros(len(cols)))
+            free = auth < AUTHORITY * float(np.max(auth))
+            # x = [t, θ]: F û + Γθ ≤ U − m + t and ≥ −(U − m) − t on every bounded row, and
+            # t² costs 1/RHO_SOFT: t = 0 where the bound can be held, else the least largest
+            # excess (the bound's own measure), not a least-squares one over the rows
+            nc = len(cols)
+            A_lp, A_raw = Aq[:nlp], Aq[nlp:]
+            A = np.vstack([np.hstack([-np.ones((nlp, 1)), A_lp]),
+                           np.hstack([np.ones((nlp, 1)), A_lp]),
+                           np.hstack([np.zeros((len(A_raw), 1)), A_raw])])
+            Hq = np.zeros((nc + 1, nc + 1))
+            Hq[0, 0] = 2.0 / RHO_SOFT
+            Hq[1:, 1:] = self._Hq[np.ix_(cols, cols)]
+            m = len(A)
+            hard = np.zeros(m, dtype=np.int32)
+            raw_soft = hard.copy()
+            raw_soft[2 * nlp:] = SOFT                # the fallback: raw rows softened too
+            self._views[key] = _View(rows, cols, Hq, np.ascontiguousarray(A), nlp, hard,
+                                     raw_soft, free, self._raw[rows[nlp:] - 2 * J],
+                                     np.zeros(nc + 1))
 
     def _design(self) -> None:
         """The forecast maps for the allocator's current loop and disturbance model."""
@@ -345,36 +373,37 @@ class BoundedOptimalAllocator:
         s = self._state()
         s[self._keep] -= self._sbuf[k % Hb]
         f = self._Phi @ s + self._ybuf[(k + self.grid) % Hb].T.ravel()
-        rows, cols, Hq, Aq, nlp, sense, soft, lp_free, raw, x0 = \
-            self._views[bool(self.inner.dmodel.frequencies)]
-        f = f[rows]
+        view = self._views[bool(self.inner.dmodel.frequencies)]
+        f = f[view.rows]
+        nlp = view.nlp
         fF, fu = f[:nlp], f[nlp:]
         hi = self._lp_hi
-        if np.all((np.abs(fF) <= hi) | lp_free) and np.all(np.abs(fu) <= raw):
+        if np.all((np.abs(fF) <= hi) | view.free) and np.all(np.abs(fu) <= view.raw):
             return 0.0                                # nothing to correct: δ = 0 is optimal
         self.solves += 1
-        bu = np.concatenate([hi - fF, raw - fu])
-        bl = np.concatenate([-hi - fF, -raw - fu])
-        bu[:nlp][lp_free] = np.inf
-        bl[:nlp][lp_free] = -np.inf
-        fq = 2 * (self._Mc[cols] @ self._xc)
-        x, _, flag, info = daqp.solve(Hq, fq, Aq, bu, bl, sense.copy(), primal_start=x0,
-                                      rho_soft=RHO_SOFT)
+        up, lo = hi - fF, -hi - fF
+        up[view.free] = np.inf
+        lo[view.free] = -np.inf
+        inf = np.full(nlp, np.inf)
+        bu = np.concatenate([up, inf, view.raw - fu])
+        bl = np.concatenate([-inf, lo, -view.raw - fu])
+        fq = np.concatenate([[0.0], 2 * (self._Mc[view.cols] @ self._xc)])
+        x, _, flag, info = daqp.solve(view.H, fq, view.A, bu, bl, view.hard.copy(),
+                                      primal_start=view.x0)
         self.iterations += int(info['iterations'])
         if flag < 1:                      # the raw rows infeasible: least excess of them too
             self.raw_infeasible += 1
-            x, _, flag, info = daqp.solve(Hq, fq, Aq, bu, bl, soft.copy(), rho_soft=RHO_SOFT)
+            x, _, flag, info = daqp.solve(view.H, fq, view.A, bu, bl, view.raw_soft.copy(),
+                                          rho_soft=RHO_SOFT)
         if flag < 1 or not np.all(np.isfinite(x)):
             self.qp_failures += 1
             return 0.0
-        x0[:] = x                                     # the next solve's warm start
-        r = Aq[:nlp] @ x
-        t = float(max(0.0, np.max(r - bu[:nlp], initial=0.0),
-                      np.max(bl[:nlp] - r, initial=0.0)))
+        view.x0[:] = x                                # the next solve's warm start
+        t = float(x[0])
         if t > EXCESS_TOL_N:
             self.bound_infeasible += 1
             self.bound_max_excess = max(self.bound_max_excess, t)
-        return float(x[0])
+        return float(x[1])
 
     def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
         self.inner.update(u0_1, u0_2, u1, u2, v_applied, z)
@@ -407,7 +436,7 @@ class BoundedOptimalAllocator:
         self._loop_key = None
         self._design_key = None
         for view in self._views.values():
-            view[-1][:] = 0.0                         # the warm starts
+            view.x0[:] = 0.0                          # the warm starts
         self._design()
 
     def counters(self) -> dict:
