@@ -55,7 +55,7 @@ from .errors import ConfigError
 from .filters import lowpass_block
 from .lti import DiscreteStateSpace
 from .optimal import OptimalAllocator
-from .saturation import diag2
+from .saturation import RecedingHorizon, diag2
 
 #: penalty per N of the largest bound excess, relative to the correction's heat
 #: ``Σ (L_b/H) θ_b²`` (an exact penalty: above the constraints' multipliers)
@@ -84,16 +84,15 @@ EXCESS_TOL_N = 0.01
 
 
 class _View(NamedTuple):
-    """One form of the QP: which forecast rows it bounds and which moves it plans
-    (``x = [t, θ[cols]]``)."""
+    """One form of the QP: the forecast rows it bounds and the held moves it plans."""
 
     rows: np.ndarray          # indices into the forecast rows (F u1, F u2, u1, u2 at the grid)
-    cols: np.ndarray          # the moves planned
-    H: np.ndarray
-    A: np.ndarray             # upper low-passed rows, lower low-passed rows, raw rows
+    H: np.ndarray             # the moves' heat (and their amplitude's)
+    M2: np.ndarray            # 2 M: the linear term per unit state of x_c
+    A: np.ndarray             # the rows' response per unit move: low-passed, then raw
     nlp: int                  # low-passed rows (both channels)
-    hard: np.ndarray          # DAQP senses: every row hard
-    raw_soft: np.ndarray      # the fallback: the raw rows soft
+    sense: np.ndarray         # DAQP senses: low-passed rows soft, raw rows hard
+    all_soft: np.ndarray      # the fallback: every row soft
     free: np.ndarray          # low-passed rows left unbounded (no authority)
     raw: np.ndarray           # [N] raw limits of the raw rows
     x0: np.ndarray            # the warm start (the last solution)
@@ -159,13 +158,16 @@ class BoundedOptimalAllocator:
         self._keep = np.zeros(0, dtype=int)
         self._Phi = np.zeros((0, 0))
         self._ns = self._ne = self._nl = self._nd = self._nr = 0
-        self._Gamma = self._delta_response()
+        #: the held moves before the cut model has harmonics: those of the saturation
+        #: handler's horizon (2, 2, 4, 8, 16, 8 ms for 40 ms), over its rows only
+        self.near_blocks = np.asarray(
+            RecedingHorizon.from_seconds(dt, horizon_s, period_s, margin).blocks, dtype=int)
         self._setup_qp()
         self.reset()
 
     # -- design -------------------------------------------------------------------------------
-    def _delta_response(self) -> np.ndarray:
-        """``Γ``: the outputs ``(F u1, F u2, u1, u2)`` at the grid points per unit held move of
+    def _delta_response(self, blocks: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Γ, W, M)`` of the held moves ``blocks`` [samples]. ``Γ``: the outputs ``(F u1, F u2, u1, u2)`` at the grid points per unit held move of
         the correction ``c`` (open loop through ``N``: the LQ does not see it), rows
         output-major; and the correction's heat ``θᵀWθ + 2 θᵀ M x_c`` over the horizon and the
         decay after it (``x_c`` the state of ``N`` driven by the corrections so far)."""
@@ -178,9 +180,10 @@ class BoundedOptimalAllocator:
         A[nn:, nn:] = F.A
         C = np.vstack([np.hstack([F.D @ Cn, F.C]), np.hstack([Cn, np.zeros((2, nF))])])
         B = np.concatenate([Bn, np.zeros(nF)])
-        J, nb = len(self.grid), len(self.blocks)
-        edges = np.concatenate([[0], np.cumsum(self.blocks)])
-        L = int(COST_SPAN * self.H)            # heat counted until the response decayed
+        J, nb = len(self.grid), len(blocks)
+        edges = np.concatenate([[0], np.cumsum(blocks)])
+        # heat counted until the response decayed; every grid row within the response
+        L = max(int(COST_SPAN * edges[-1]), int(self.grid[-1]) + 1)
         # step response S[m] (m samples after the step's first sample; S[0] = 0, D = 0); a held
         # move over [e_b, e_b+1) is S[j − e_b] − S[j − e_b+1]
         S = np.zeros((L + 1, 4))
@@ -208,55 +211,39 @@ class BoundedOptimalAllocator:
         W = np.einsum('jib,ji,jic->bc', U, np.broadcast_to(Rd, (L, 2)), U)
         M = np.einsum('jib,ji,jic->bc', U, np.broadcast_to(Rd, (L, 2)), Fc)
         scale = float(np.max(np.diag(W)))
-        self._W, self._Mc = W / scale, M / scale
-        return G
+        return G, W / scale, M / scale
 
     def _setup_qp(self) -> None:
-        J, nb = len(self.grid), len(self.blocks)
-        # the correction's amplitude costs REGULARISATION × its held heat too: a plan's
-        # near-null directions (a doublet of short moves that N filters out) are otherwise
-        # free, and only the first move of each plan is applied
-        self._Hq = 2 * (self._W + REGULARISATION * np.diag(np.diag(self._W)))
-        self._Aq = self._Gamma                      # rows: F u1, F u2, u1, u2 at the grid
+        J = len(self.grid)
         self._J = J
         self._lp_hi = self.limit - self.margin
         self._raw = (np.repeat(self.raw_limits, J) if self.raw_limits is not None
                      else np.full(2 * J, 1e12))
-        # two views of the problem: the whole plan (once the cut model has harmonics), and
-        # before that its first near_s: the moves that start within it and the rows up to it
-        # (with the far rows free, moves after near_s would be free to undo the near ones)
+        # the low-passed rows soft (their excess costs 1/rho_soft per N²), the raw rows hard
+        sense = np.zeros(4 * J, dtype=np.int32)
+        sense[:2 * J] = SOFT
+        # two forms of the problem: the whole plan (once the cut model has harmonics), and
+        # before that the rows up to near_s with the handler's moves
         near = self.grid * self.inner.dt <= self.near_s + 1e-12
-        edges = np.concatenate([[0], np.cumsum(self.blocks)])[:-1]
-        cols_near = np.flatnonzero(edges * self.inner.dt < self.near_s - 1e-12)
         self._views = {}
-        for key, rows_j, cols in ((True, np.ones(J, bool), np.arange(nb)),
-                                  (False, near, cols_near)):
+        for key, rows_j, blocks in ((True, np.ones(J, bool), self.blocks),
+                                    (False, near, self.near_blocks)):
+            G, W, M = self._delta_response(blocks)
             rows = np.flatnonzero(np.tile(rows_j, 4))
             nlp = 2 * int(rows_j.sum())
-            Aq = np.ascontiguousarray(self._Aq[np.ix_(rows, cols)])
+            A = np.ascontiguousarray(G[rows])       # rows: F u1, F u2, u1, u2 at the grid
+            # the correction's amplitude costs REGULARISATION × its held heat too: a plan's
+            # near-null directions (a doublet of short moves that N filters out) are
+            # otherwise free, and only the first move of each plan is applied
+            Hq = 2 * (W + REGULARISATION * np.diag(np.diag(W)))
             # the low-passed rows the plan can move: a force k + j ahead that no move of it
             # changes by AUTHORITY of the largest effect is the past's (F and N lag ~30 ms);
             # bounding it would buy micro-newtons with hundreds of newtons of v
-            auth = np.max(np.abs(Aq[:nlp]), axis=1)
-            free = auth < AUTHORITY * float(np.max(auth))
-            # x = [t, θ]: F û + Γθ ≤ U − m + t and ≥ −(U − m) − t on every bounded row, and
-            # t² costs 1/RHO_SOFT: t = 0 where the bound can be held, else the least largest
-            # excess (the bound's own measure), not a least-squares one over the rows
-            nc = len(cols)
-            A_lp, A_raw = Aq[:nlp], Aq[nlp:]
-            A = np.vstack([np.hstack([-np.ones((nlp, 1)), A_lp]),
-                           np.hstack([np.ones((nlp, 1)), A_lp]),
-                           np.hstack([np.zeros((len(A_raw), 1)), A_raw])])
-            Hq = np.zeros((nc + 1, nc + 1))
-            Hq[0, 0] = 2.0 / RHO_SOFT
-            Hq[1:, 1:] = self._Hq[np.ix_(cols, cols)]
-            m = len(A)
-            hard = np.zeros(m, dtype=np.int32)
-            raw_soft = hard.copy()
-            raw_soft[2 * nlp:] = SOFT                # the fallback: raw rows softened too
-            self._views[key] = _View(rows, cols, Hq, np.ascontiguousarray(A), nlp, hard,
-                                     raw_soft, free, self._raw[rows[nlp:] - 2 * J],
-                                     np.zeros(nc + 1))
+            auth = np.max(np.abs(A[:nlp]), axis=1)
+            self._views[key] = _View(rows, Hq, 2 * M, A, nlp, sense[rows],
+                                     np.full(len(rows), SOFT, dtype=np.int32),
+                                     auth < AUTHORITY * float(np.max(auth)),
+                                     self._raw[rows[nlp:] - 2 * J], np.zeros(len(blocks)))
 
     def _design(self) -> None:
         """The forecast maps for the allocator's current loop and disturbance model."""
@@ -381,29 +368,29 @@ class BoundedOptimalAllocator:
         if np.all((np.abs(fF) <= hi) | view.free) and np.all(np.abs(fu) <= view.raw):
             return 0.0                                # nothing to correct: δ = 0 is optimal
         self.solves += 1
-        up, lo = hi - fF, -hi - fF
-        up[view.free] = np.inf
-        lo[view.free] = -np.inf
-        inf = np.full(nlp, np.inf)
-        bu = np.concatenate([up, inf, view.raw - fu])
-        bl = np.concatenate([-inf, lo, -view.raw - fu])
-        fq = np.concatenate([[0.0], 2 * (self._Mc[view.cols] @ self._xc)])
-        x, _, flag, info = daqp.solve(view.H, fq, view.A, bu, bl, view.hard.copy(),
-                                      primal_start=view.x0)
+        bu = np.concatenate([hi - fF, view.raw - fu])
+        bl = np.concatenate([-hi - fF, -view.raw - fu])
+        bu[:nlp][view.free] = np.inf
+        bl[:nlp][view.free] = -np.inf
+        fq = view.M2 @ self._xc
+        x, _, flag, info = daqp.solve(view.H, fq, view.A, bu, bl, view.sense.copy(),
+                                      primal_start=view.x0, rho_soft=RHO_SOFT)
         self.iterations += int(info['iterations'])
         if flag < 1:                      # the raw rows infeasible: least excess of them too
             self.raw_infeasible += 1
-            x, _, flag, info = daqp.solve(view.H, fq, view.A, bu, bl, view.raw_soft.copy(),
+            x, _, flag, info = daqp.solve(view.H, fq, view.A, bu, bl, view.all_soft.copy(),
                                           rho_soft=RHO_SOFT)
         if flag < 1 or not np.all(np.isfinite(x)):
             self.qp_failures += 1
             return 0.0
         view.x0[:] = x                                # the next solve's warm start
-        t = float(x[0])
+        r = view.A[:nlp] @ x
+        t = float(max(0.0, np.max(r - bu[:nlp], initial=0.0),
+                      np.max(bl[:nlp] - r, initial=0.0)))
         if t > EXCESS_TOL_N:
             self.bound_infeasible += 1
             self.bound_max_excess = max(self.bound_max_excess, t)
-        return float(x[1])
+        return float(x[0])
 
     def update(self, u0_1, u0_2, u1, u2, v_applied, z=None) -> None:
         self.inner.update(u0_1, u0_2, u1, u2, v_applied, z)
@@ -436,7 +423,7 @@ class BoundedOptimalAllocator:
         self._loop_key = None
         self._design_key = None
         for view in self._views.values():
-            view.x0[:] = 0.0                          # the warm starts
+            view[-1][:] = 0.0                         # the warm starts
         self._design()
 
     def counters(self) -> dict:
