@@ -150,7 +150,7 @@ class BoundedOptimalAllocator:
         self._k = self._count = 0
         self._delta = self._v = self._vlq = 0.0
         self._xc = np.zeros(self._nn)
-        self.solves = self.iterations = self.qp_failures = 0
+        self.solves = self.plan_solves = self.iterations = self.qp_failures = 0
         self.bound_infeasible = self.raw_infeasible = 0
         self.bound_max_excess = 0.0
         self._loop_key: Optional[int] = None
@@ -360,7 +360,8 @@ class BoundedOptimalAllocator:
         s = self._state()
         s[self._keep] -= self._sbuf[k % Hb]
         f = self._Phi @ s + self._ybuf[(k + self.grid) % Hb].T.ravel()
-        view = self._views[bool(self.inner.dmodel.frequencies)]
+        whole = bool(self.inner.dmodel.frequencies)
+        view = self._views[whole]
         f = f[view.rows]
         nlp = view.nlp
         fF, fu = f[:nlp], f[nlp:]
@@ -368,6 +369,7 @@ class BoundedOptimalAllocator:
         if np.all((np.abs(fF) <= hi) | view.free) and np.all(np.abs(fu) <= view.raw):
             return 0.0                                # nothing to correct: δ = 0 is optimal
         self.solves += 1
+        self.plan_solves += whole
         bu = np.concatenate([hi - fF, view.raw - fu])
         bl = np.concatenate([-hi - fF, -view.raw - fu])
         bu[:nlp][view.free] = np.inf
@@ -415,6 +417,7 @@ class BoundedOptimalAllocator:
         self._vlq = 0.0
         self._xc = np.zeros(self._nn)
         self.solves = 0
+        self.plan_solves = 0
         self.iterations = 0
         self.qp_failures = 0
         self.bound_infeasible = 0

@@ -59,3 +59,60 @@ def test_infeasible_bound_keeps_raw_limit_and_counts():
     end = lp[-200:].mean(axis=0)
     assert abs(end.sum() - 300.0) <= 15.0                # the DC balance, ±5 %
     assert end.min() > 100.0                             # both over: the excess is shared
+
+
+def test_plan_forms():
+    # Two forms of the QP (docs/optimal_allocator_agnostic.md, "The force bound in the
+    # allocator's own optimisation"): before the cut model has harmonics, the saturation
+    # handler's moves (RecedingHorizon.from_seconds: 2, 2, 4, 8, 16, 8 samples at 1 kHz for
+    # 40 ms) over the rows up to 40 ms; after it, 50 moves of 2 ms over 100 ms of rows.
+    import numpy as np
+    from hfd_control.core.simulation import offline_loop
+    al = offline_loop(_qp(load_scenario(PRESET_1K, allocator='optimal', duration_s=0.1))
+                      ).allocator
+    assert tuple(al.near_blocks) == (2, 2, 4, 8, 16, 8)
+    assert tuple(al.blocks) == (2,) * 50
+    whole, near = al._views[True], al._views[False]
+    assert whole.nlp == 2 * 100 and near.nlp == 2 * 40     # rows every 1 ms, two channels
+    lp = whole.A[:whole.nlp].sum(axis=1)
+    # One unit of c held over the whole plan, cross-checked against an independent
+    # simulation: the handler's copy of the null-space map N stepped sample by sample, then
+    # the metrics' 16 Hz low-pass (lfilter): Γ's rows are the response of F N to the held
+    # moves, to 1e-9 of the largest. Its sign is the DC normalisation of the null space,
+    # [Δu1, Δu2] → [−1, +1] per N of v (SPEC §2): F u1 < −0.9 and F u2 > 0.9 at 100 ms
+    # (the chain of two 16 Hz third-order filters and G2's lightly damped zeros at 11.4 Hz
+    # overshoots by ~5 % there).
+    loop = offline_loop(_qp(load_scenario(PRESET_1K, allocator='optimal', duration_s=0.1)))
+    null = loop.saturation.null
+    null.reset()
+    du = np.array([null.step((1.0,)).copy() for _ in range(101)])
+    want = lowpass_apply(du, 16.0, 1e-3)[1:101]          # outputs 1..100 ms after the start
+    got = np.stack([lp[:100], lp[100:200]], axis=1)
+    assert np.max(np.abs(got - want)) <= 1e-9 * np.max(np.abs(want))
+    assert lp[99] < -0.9 and lp[199] > 0.9
+
+
+def test_whole_plan_saves_energy_once_the_cut_is_identified():
+    # The 1 kHz preset's reference cut (10 Hz from 1.0 s), first 2.2 s. Once the allocator's
+    # cut model has its 10 Hz harmonic, the 100 ms plan sees the next low-passed peaks and
+    # shapes the correction for them; held against the same run with the near form throughout
+    # (the issue-19 design of main, c514000). Measured (offline, seed 0): 1.760 W at 98.70 N
+    # against 2.899 W at 99.09 N (−39 %); the test asks for at least −20 %.
+    from hfd_control.core.simulation import offline_loop, loop_metrics, run_loop
+    sc = _qp(load_scenario(PRESET_1K, allocator='optimal', duration_s=2.2))
+    runs = {}
+    for whole in (True, False):
+        loop = offline_loop(sc)
+        if not whole:
+            loop.allocator._views[True] = loop.allocator._views[False]
+        log = run_loop(loop)
+        runs[whole] = (loop_metrics(loop, log, None), loop.allocator)
+    none = run_offline(load_scenario(PRESET_1K, allocator='none', duration_s=2.2)).metrics
+    m, al = runs[True]
+    assert al.plan_solves > 0 and 9.5 < al.last_frequencies[0] < 10.5
+    assert m['max_lowpass_force_N'] <= 100.0              # the bound (aimed at 98.5 N)
+    assert m['max_raw_force_N'][0] <= 444.0 and m['raw_clamped_samples'] == 0
+    # the allocator moves in the null space only: tracking is the nominal loop's
+    assert abs(m['max_err_um'] - none['max_err_um']) <= 1e-3 * none['max_err_um']
+    assert abs(m['rms_err_um'] - none['rms_err_um']) <= 1e-3 * none['rms_err_um']
+    assert m['P_total_W'] < 0.8 * runs[False][0]['P_total_W']
