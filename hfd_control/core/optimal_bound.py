@@ -360,7 +360,9 @@ class BoundedOptimalAllocator:
         s = self._state()
         s[self._keep] -= self._sbuf[k % Hb]
         f = self._Phi @ s + self._ybuf[(k + self.grid) % Hb].T.ravel()
-        whole = bool(self.inner.dmodel.frequencies)
+        dm = self.inner.dmodel
+        assert dm is not None                      # reset() installs the empty model first
+        whole = bool(dm.frequencies)
         view = self._views[whole]
         f = f[view.rows]
         nlp = view.nlp
