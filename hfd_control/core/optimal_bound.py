@@ -17,11 +17,22 @@ this module solves
           \quad\text{s.t.}\quad |F(\hat u)[k+j] + \Gamma_F\theta| \le U - m\ \text{(soft)},\
           |\hat u[k+j] + \Gamma_u\theta| \le U_{raw}\ \text{(hard)},
 
-``θ`` the held moves of ``c`` (each ``MOVE_S`` = 2 ms long, over ``PLAN_S`` = 100 ms),
-``û`` the forecast forces at the grid points ``k + j`` of the horizon (the LQ's plan plus the
-free response of ``x_c``), ``F`` the 16 Hz Butterworth whose output is bounded (the same discrete
-filter the metrics apply), ``m`` the margin, ``W, M`` the heat of the moves over three horizons
-(until their response has decayed). The low-passed rows are soft (DAQP's soft constraints: each
+``θ`` the held moves of ``c``, ``û`` the forecast forces at the grid points ``k + j`` (every
+``period_s``; the LQ's plan plus the free response of ``x_c``), ``F`` the 16 Hz Butterworth whose
+output is bounded (the same discrete filter the metrics apply), ``m`` the margin, ``W, M`` the
+heat of the moves over three plan lengths (until their response has decayed).
+
+**Two forms.** The correction's low-passed effect lags it by ~30 ms (``N`` and ``F`` are both
+16 Hz third-order), so a plan as long as that lag can only push the force down early and far
+(the 40 ms form of the first version: median low-passed u1 79 N under a 98.5 N bound on the
+reference, 1.505 W). Once the cut model has harmonics (``dmodel.frequencies``), its forecast
+of the next ~100 ms is informative, and the plan is ``PLAN_S`` = 100 ms of ``MOVE_S`` = 2 ms
+moves with rows over all of it: it sees the next low-passed peak and shapes the correction
+for it (reference 0.789 W). Before that, the forecast beyond a few ms is a held random walk,
+and a 100 ms plan on it spends on peaks that never come (measured: 6.3 W/s in the cut's first
+100 ms against 2.7): the QP is then the first version's, the saturation handler's moves
+(:meth:`~.saturation.RecedingHorizon.from_seconds` of ``horizon_s``) over rows up to
+``horizon_s``. The low-passed rows are soft (DAQP's soft constraints: each
 excess costs ``1/rho_soft`` per N², so a forecast that no null-space input can keep under the
 bound is violated by the least amount in that sense); such solves are counted
 (``bound_infeasible_samples``, the largest excess in ``bound_max_excess_N``). The raw rows are
@@ -129,8 +140,8 @@ class BoundedOptimalAllocator:
         # held moves of move_s over the plan (the last one shorter if it does not divide)
         move = max(1, int(round(move_s / dt)))
         total = max(move, int(round(plan_s / dt)))
-        self.blocks = np.array([move] * (total // move) + ([total % move] if total % move
-                                                          else []), dtype=int)
+        tail = [total % move] if total % move else []
+        self.blocks = np.array([move] * (total // move) + tail, dtype=int)
         #: [s] the rows bounded from the start; the rest of the plan's rows once the cut
         #: model has harmonics (before that its forecast beyond this is a random walk held)
         self.near_s = float(horizon_s)
@@ -167,10 +178,13 @@ class BoundedOptimalAllocator:
 
     # -- design -------------------------------------------------------------------------------
     def _delta_response(self, blocks: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(Γ, W, M)`` of the held moves ``blocks`` [samples]. ``Γ``: the outputs ``(F u1, F u2, u1, u2)`` at the grid points per unit held move of
-        the correction ``c`` (open loop through ``N``: the LQ does not see it), rows
-        output-major; and the correction's heat ``θᵀWθ + 2 θᵀ M x_c`` over the horizon and the
-        decay after it (``x_c`` the state of ``N`` driven by the corrections so far)."""
+        """``(Γ, W, M)`` of the held moves ``blocks`` [samples]. ``Γ``: the outputs
+        ``(F u1, F u2, u1, u2)`` at the grid points per unit held move of the correction ``c``
+        (open loop through ``N``: the LQ does not see it), rows output-major; and the
+        correction's heat ``θᵀWθ + 2 θᵀ M x_c`` over the moves and the decay after them
+        (``x_c`` the state of ``N`` driven by the corrections so far), scaled by the largest
+        diagonal entry of ``W``. Each held move is the difference of two shifted step
+        responses of ``F N``."""
         inner, F = self.inner, self.F
         nn, nF = self._nn, F.n_states
         An, Bn, Cn = inner._An, inner._Bn, self._Cn
