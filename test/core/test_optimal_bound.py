@@ -79,7 +79,8 @@ def test_plan_forms():
     # simulation: the handler's copy of the null-space map N stepped sample by sample, then
     # the metrics' 16 Hz low-pass (lfilter): Γ's rows are the response of F N to the held
     # moves, to 1e-9 of the largest. Its sign is the DC normalisation of the null space,
-    # [Δu1, Δu2] → [−1, +1] per N of v (SPEC §2): F u1 < −0.9 and F u2 > 0.9 at 100 ms
+    # [Δu1, Δu2] → [−1, +1] per N of v (docs/design_basis.md: [−G2; G1]H_v → [−1; 1] at DC):
+    # F u1 < −0.9 and F u2 > 0.9 at 100 ms
     # (the chain of two 16 Hz third-order filters and G2's lightly damped zeros at 11.4 Hz
     # overshoots by ~5 % there).
     loop = offline_loop(_qp(load_scenario(PRESET_1K, allocator='optimal', duration_s=0.1)))
