@@ -17,11 +17,22 @@ this module solves
           \quad\text{s.t.}\quad |F(\hat u)[k+j] + \Gamma_F\theta| \le U - m\ \text{(soft)},\
           |\hat u[k+j] + \Gamma_u\theta| \le U_{raw}\ \text{(hard)},
 
-``θ`` the held moves of ``c`` (lengths ``L_b``, :meth:`~.saturation.RecedingHorizon.from_seconds`),
-``û`` the forecast forces at the grid points ``k + j`` of the horizon (the LQ's plan plus the
-free response of ``x_c``), ``F`` the 16 Hz Butterworth whose output is bounded (the same discrete
-filter the metrics apply), ``m`` the margin, ``W, M`` the heat of the moves over three horizons
-(until their response has decayed). The low-passed rows are soft (DAQP's soft constraints: each
+``θ`` the held moves of ``c``, ``û`` the forecast forces at the grid points ``k + j`` (every
+``period_s``; the LQ's plan plus the free response of ``x_c``), ``F`` the 16 Hz Butterworth whose
+output is bounded (the same discrete filter the metrics apply), ``m`` the margin, ``W, M`` the
+heat of the moves over three plan lengths (until their response has decayed).
+
+**Two forms.** The correction's low-passed effect lags it by ~30 ms (``N`` and ``F`` are both
+16 Hz third-order), so a plan as long as that lag can only push the force down early and far
+(the 40 ms form of the first version: median low-passed u1 79 N under a 98.5 N bound on the
+reference, 1.505 W). Once the cut model has harmonics (``dmodel.frequencies``), its forecast
+of the next ~100 ms is informative, and the plan is ``PLAN_S`` = 100 ms of ``MOVE_S`` = 2 ms
+moves with rows over all of it: it sees the next low-passed peak and shapes the correction
+for it (reference 0.789 W). Before that, the forecast beyond a few ms is a held random walk,
+and a 100 ms plan on it spends on peaks that never come (measured: 6.3 W/s in the cut's first
+100 ms against 2.7): the QP is then the first version's, the saturation handler's moves
+(:meth:`~.saturation.RecedingHorizon.from_seconds` of ``horizon_s``) over rows up to
+``horizon_s``. The low-passed rows are soft (DAQP's soft constraints: each
 excess costs ``1/rho_soft`` per N², so a forecast that no null-space input can keep under the
 bound is violated by the least amount in that sense); such solves are counted
 (``bound_infeasible_samples``, the largest excess in ``bound_max_excess_N``). The raw rows are
@@ -46,7 +57,7 @@ tried first on the same problem with an exact-penalty slack: it stopped at its i
 """
 from __future__ import annotations
 
-from typing import Optional, Tuple
+from typing import NamedTuple, Optional, Tuple
 
 import daqp
 import numpy as np
@@ -75,8 +86,27 @@ AUTHORITY = 0.01
 REGULARISATION = 0.01
 #: the correction's heat is counted over this many horizons (its response has decayed by then)
 COST_SPAN = 3
+#: [s] length of the plan: its held moves and the rows it bounds (see the module docstring)
+PLAN_S = 0.1
+#: [s] length of each held move of the plan
+MOVE_S = 0.002
 #: [N] a solve whose least excess is above this is counted as infeasible
 EXCESS_TOL_N = 0.01
+
+
+class _View(NamedTuple):
+    """One form of the QP: the forecast rows it bounds and the held moves it plans."""
+
+    rows: np.ndarray          # indices into the forecast rows (F u1, F u2, u1, u2 at the grid)
+    H: np.ndarray             # the moves' heat (and their amplitude's)
+    M2: np.ndarray            # 2 M: the linear term per unit state of x_c
+    A: np.ndarray             # the rows' response per unit move: low-passed, then raw
+    nlp: int                  # low-passed rows (both channels)
+    sense: np.ndarray         # DAQP senses: low-passed rows soft, raw rows hard
+    all_soft: np.ndarray      # the fallback: every row soft
+    free: np.ndarray          # low-passed rows left unbounded (no authority)
+    raw: np.ndarray           # [N] raw limits of the raw rows
+    x0: np.ndarray            # the warm start (the last solution)
 
 
 class BoundedOptimalAllocator:
@@ -90,7 +120,8 @@ class BoundedOptimalAllocator:
     def __init__(self, inner: OptimalAllocator, null: DiscreteStateSpace, limit: float,
                  raw_limits: Optional[Tuple[float, float]], lowpass_hz: float = 16.0,
                  horizon_s: float = 0.04, period_s: float = 1e-3, margin: float = 1.5,
-                 resolve_every: int = 1, R_diag=(1.0, 1.0)):
+                 resolve_every: int = 1, R_diag=(1.0, 1.0), plan_s: float = PLAN_S,
+                 move_s: float = MOVE_S):
         if not inner.model_recovery:
             raise ConfigError('the bounded optimal allocator needs an LQ whose state follows '
                               'its own v (model_recovery True): the correction is its own')
@@ -101,8 +132,19 @@ class BoundedOptimalAllocator:
         self.limit = float(limit)
         self.raw_limits = None if raw_limits is None else np.asarray(raw_limits, float)
         dt = null.dt
-        hz = RecedingHorizon.from_seconds(dt, horizon_s, period_s, margin)
-        self.blocks = np.asarray(hz.blocks, dtype=int)
+        if not (np.isfinite(plan_s) and np.isfinite(move_s) and 0 < move_s <= plan_s
+                and plan_s >= horizon_s > 0):
+            raise ConfigError('the bound QP needs 0 < move_s <= plan_s and 0 < horizon_s <= '
+                              f'plan_s [s], got move {move_s!r}, plan {plan_s!r}, horizon '
+                              f'{horizon_s!r}')
+        # held moves of move_s over the plan (the last one shorter if it does not divide)
+        move = max(1, int(round(move_s / dt)))
+        total = max(move, int(round(plan_s / dt)))
+        tail = [total % move] if total % move else []
+        self.blocks = np.array([move] * (total // move) + tail, dtype=int)
+        #: [s] the rows bounded from the start; the rest of the plan's rows once the cut
+        #: model has harmonics (before that its forecast beyond this is a random walk held)
+        self.near_s = float(horizon_s)
         H = self.H = int(self.blocks.sum())
         step = max(1, int(round(period_s / dt)))
         self.grid = np.arange(1, H + 1, step) if step > 1 else np.arange(1, H + 1)
@@ -119,7 +161,7 @@ class BoundedOptimalAllocator:
         self._k = self._count = 0
         self._delta = self._v = self._vlq = 0.0
         self._xc = np.zeros(self._nn)
-        self.solves = self.iterations = self.qp_failures = 0
+        self.solves = self.plan_solves = self.iterations = self.qp_failures = 0
         self.bound_infeasible = self.raw_infeasible = 0
         self.bound_max_excess = 0.0
         self._loop_key: Optional[int] = None
@@ -127,16 +169,22 @@ class BoundedOptimalAllocator:
         self._keep = np.zeros(0, dtype=int)
         self._Phi = np.zeros((0, 0))
         self._ns = self._ne = self._nl = self._nd = self._nr = 0
-        self._Gamma = self._delta_response()
+        #: the held moves before the cut model has harmonics: those of the saturation
+        #: handler's horizon (2, 2, 4, 8, 16, 8 ms for 40 ms), over its rows only
+        self.near_blocks = np.asarray(
+            RecedingHorizon.from_seconds(dt, horizon_s, period_s, margin).blocks, dtype=int)
         self._setup_qp()
         self.reset()
 
     # -- design -------------------------------------------------------------------------------
-    def _delta_response(self) -> np.ndarray:
-        """``Γ``: the outputs ``(F u1, F u2, u1, u2)`` at the grid points per unit held move of
-        the correction ``c`` (open loop through ``N``: the LQ does not see it), rows
-        output-major; and the correction's heat ``θᵀWθ + 2 θᵀ M x_c`` over the horizon and the
-        decay after it (``x_c`` the state of ``N`` driven by the corrections so far)."""
+    def _delta_response(self, blocks: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Γ, W, M)`` of the held moves ``blocks`` [samples]. ``Γ``: the outputs
+        ``(F u1, F u2, u1, u2)`` at the grid points per unit held move of the correction ``c``
+        (open loop through ``N``: the LQ does not see it), rows output-major; and the
+        correction's heat ``θᵀWθ + 2 θᵀ M x_c`` over the moves and the decay after them
+        (``x_c`` the state of ``N`` driven by the corrections so far), scaled by the largest
+        diagonal entry of ``W``. Each held move is the difference of two shifted step
+        responses of ``F N``."""
         inner, F = self.inner, self.F
         nn, nF = self._nn, F.n_states
         An, Bn, Cn = inner._An, inner._Bn, self._Cn
@@ -146,20 +194,27 @@ class BoundedOptimalAllocator:
         A[nn:, nn:] = F.A
         C = np.vstack([np.hstack([F.D @ Cn, F.C]), np.hstack([Cn, np.zeros((2, nF))])])
         B = np.concatenate([Bn, np.zeros(nF)])
-        J, nb = len(self.grid), len(self.blocks)
-        edges = np.concatenate([[0], np.cumsum(self.blocks)])
-        G = np.zeros((4 * J, nb))
-        want = {int(j): i for i, j in enumerate(self.grid)}
-        L = int(COST_SPAN * self.H)            # heat counted until the response decayed
-        U = np.zeros((L, 2, nb))                   # Δu[k+j] per unit move, j = 0..L−1
-        for b in range(nb):
-            x = np.zeros(nn + nF)
-            for j in range(L):
-                y = C @ x
-                U[j, :, b] = y[2:]
-                if j in want:
-                    G[want[j]::J, b] = y
-                x = A @ x + B * (1.0 if edges[b] <= j < edges[b + 1] else 0.0)
+        J, nb = len(self.grid), len(blocks)
+        edges = np.concatenate([[0], np.cumsum(blocks)])
+        # heat counted until the response decayed; every grid row within the response
+        L = max(int(COST_SPAN * edges[-1]), int(self.grid[-1]) + 1)
+        # step response S[m] (m samples after the step's first sample; S[0] = 0, D = 0); a held
+        # move over [e_b, e_b+1) is S[j − e_b] − S[j − e_b+1]
+        S = np.zeros((L + 1, 4))
+        x = np.zeros(nn + nF)
+        for m in range(1, L + 1):
+            x = A @ x + B
+            S[m] = C @ x
+
+        def shifted(e):
+            idx = np.arange(L) - e
+            out = np.zeros((L, 4))
+            ok = idx >= 0
+            out[ok] = S[idx[ok]]
+            return out
+        Y = np.stack([shifted(edges[b]) - shifted(edges[b + 1]) for b in range(nb)], axis=2)
+        U = Y[:, 2:, :]                            # Δu[k+j] per unit move, j = 0..L−1
+        G = Y[self.grid].transpose(1, 0, 2).reshape(4 * J, nb)   # rows output-major
         # free response of x_c: Δu[k+j] = C_n A_n^j x_c
         Fc = np.zeros((L, 2, nn))
         Aj = np.eye(nn)
@@ -170,34 +225,39 @@ class BoundedOptimalAllocator:
         W = np.einsum('jib,ji,jic->bc', U, np.broadcast_to(Rd, (L, 2)), U)
         M = np.einsum('jib,ji,jic->bc', U, np.broadcast_to(Rd, (L, 2)), Fc)
         scale = float(np.max(np.diag(W)))
-        self._W, self._Mc = W / scale, M / scale
-        return G
+        return G, W / scale, M / scale
 
     def _setup_qp(self) -> None:
-        J, nb = len(self.grid), len(self.blocks)
-        # the correction's amplitude costs REGULARISATION × its held heat too: a plan's
-        # near-null directions (a doublet of short moves that N filters out) are otherwise
-        # free, and only the first move of each plan is applied
-        self._Hq = 2 * (self._W + REGULARISATION * np.diag(np.diag(self._W)))
-        self._fq = np.zeros(nb)
-        self._Aq = self._Gamma                      # rows: F u1, F u2, u1, u2 at the grid
-        n = 4 * J
-        self._bu = np.empty(n)
-        self._bl = np.empty(n)
-        # the low-passed rows soft (their excess costs 1/rho_soft per N²), the raw rows hard
-        self._sense = np.zeros(n, dtype=np.int32)
-        self._sense[:2 * J] = SOFT
-        self._sense_all_soft = np.full(n, SOFT, dtype=np.int32)
+        J = len(self.grid)
         self._J = J
-        # the low-passed rows the correction can move: a force k + j ahead that no move of
-        # the plan changes by AUTHORITY of the largest effect is the past's (F and N lag
-        # ~30 ms); bounding it would buy micro-newtons with hundreds of newtons of v
-        auth = np.max(np.abs(self._Aq[:2 * J]), axis=1)
-        self._lp_free = auth < AUTHORITY * float(np.max(auth))
         self._lp_hi = self.limit - self.margin
         self._raw = (np.repeat(self.raw_limits, J) if self.raw_limits is not None
                      else np.full(2 * J, 1e12))
-        self._x = np.zeros(nb)
+        # the low-passed rows soft (their excess costs 1/rho_soft per N²), the raw rows hard
+        sense = np.zeros(4 * J, dtype=np.int32)
+        sense[:2 * J] = SOFT
+        # two forms of the problem: the whole plan (once the cut model has harmonics), and
+        # before that the rows up to near_s with the handler's moves
+        near = self.grid * self.inner.dt <= self.near_s + 1e-12
+        self._views = {}
+        for key, rows_j, blocks in ((True, np.ones(J, bool), self.blocks),
+                                    (False, near, self.near_blocks)):
+            G, W, M = self._delta_response(blocks)
+            rows = np.flatnonzero(np.tile(rows_j, 4))
+            nlp = 2 * int(rows_j.sum())
+            A = np.ascontiguousarray(G[rows])       # rows: F u1, F u2, u1, u2 at the grid
+            # the correction's amplitude costs REGULARISATION × its held heat too: a plan's
+            # near-null directions (a doublet of short moves that N filters out) are
+            # otherwise free, and only the first move of each plan is applied
+            Hq = 2 * (W + REGULARISATION * np.diag(np.diag(W)))
+            # the low-passed rows the plan can move: a force k + j ahead that no move of it
+            # changes by AUTHORITY of the largest effect is the past's (F and N lag ~30 ms);
+            # bounding it would buy micro-newtons with hundreds of newtons of v
+            auth = np.max(np.abs(A[:nlp]), axis=1)
+            self._views[key] = _View(rows, Hq, 2 * M, A, nlp, sense[rows],
+                                     np.full(len(rows), SOFT, dtype=np.int32),
+                                     auth < AUTHORITY * float(np.max(auth)),
+                                     self._raw[rows[nlp:] - 2 * J], np.zeros(len(blocks)))
 
     def _design(self) -> None:
         """The forecast maps for the allocator's current loop and disturbance model."""
@@ -314,35 +374,37 @@ class BoundedOptimalAllocator:
         s = self._state()
         s[self._keep] -= self._sbuf[k % Hb]
         f = self._Phi @ s + self._ybuf[(k + self.grid) % Hb].T.ravel()
-        J2 = 2 * self._J
-        fF, fu = f[:J2], f[J2:]
+        dm = self.inner.dmodel
+        assert dm is not None                      # reset() installs the empty model first
+        whole = bool(dm.frequencies)
+        view = self._views[whole]
+        f = f[view.rows]
+        nlp = view.nlp
+        fF, fu = f[:nlp], f[nlp:]
         hi = self._lp_hi
-        if np.all((np.abs(fF) <= hi) | self._lp_free) and np.all(np.abs(fu) <= self._raw):
+        if np.all((np.abs(fF) <= hi) | view.free) and np.all(np.abs(fu) <= view.raw):
             return 0.0                                # nothing to correct: δ = 0 is optimal
         self.solves += 1
-        J2 = 2 * self._J
-        bu, bl = self._bu, self._bl
-        bu[:J2] = hi - fF
-        bl[:J2] = -hi - fF
-        bu[:J2][self._lp_free] = np.inf
-        bl[:J2][self._lp_free] = -np.inf
-        bu[J2:] = self._raw - fu
-        bl[J2:] = -self._raw - fu
-        self._fq = 2 * (self._Mc @ self._xc)
-        x, _, flag, info = daqp.solve(self._Hq, self._fq, self._Aq, bu, bl, self._sense.copy(),
-                                      primal_start=self._x, rho_soft=RHO_SOFT)
+        self.plan_solves += whole
+        bu = np.concatenate([hi - fF, view.raw - fu])
+        bl = np.concatenate([-hi - fF, -view.raw - fu])
+        bu[:nlp][view.free] = np.inf
+        bl[:nlp][view.free] = -np.inf
+        fq = view.M2 @ self._xc
+        x, _, flag, info = daqp.solve(view.H, fq, view.A, bu, bl, view.sense.copy(),
+                                      primal_start=view.x0, rho_soft=RHO_SOFT)
         self.iterations += int(info['iterations'])
         if flag < 1:                      # the raw rows infeasible: least excess of them too
             self.raw_infeasible += 1
-            x, _, flag, info = daqp.solve(self._Hq, self._fq, self._Aq, bu, bl,
-                                          self._sense_all_soft.copy(), rho_soft=RHO_SOFT)
+            x, _, flag, info = daqp.solve(view.H, fq, view.A, bu, bl, view.all_soft.copy(),
+                                          rho_soft=RHO_SOFT)
         if flag < 1 or not np.all(np.isfinite(x)):
             self.qp_failures += 1
             return 0.0
-        self._x = x
-        r = self._Aq @ x
-        t = float(max(0.0, np.max(r[:J2] - bu[:J2], initial=0.0),
-                      np.max(bl[:J2] - r[:J2], initial=0.0)))
+        view.x0[:] = x                                # the next solve's warm start
+        r = view.A[:nlp] @ x
+        t = float(max(0.0, np.max(r - bu[:nlp], initial=0.0),
+                      np.max(bl[:nlp] - r, initial=0.0)))
         if t > EXCESS_TOL_N:
             self.bound_infeasible += 1
             self.bound_max_excess = max(self.bound_max_excess, t)
@@ -371,6 +433,7 @@ class BoundedOptimalAllocator:
         self._vlq = 0.0
         self._xc = np.zeros(self._nn)
         self.solves = 0
+        self.plan_solves = 0
         self.iterations = 0
         self.qp_failures = 0
         self.bound_infeasible = 0
@@ -378,6 +441,8 @@ class BoundedOptimalAllocator:
         self.raw_infeasible = 0
         self._loop_key = None
         self._design_key = None
+        for view in self._views.values():
+            view[-1][:] = 0.0                         # the warm starts
         self._design()
 
     def counters(self) -> dict:
