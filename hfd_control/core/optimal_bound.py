@@ -86,12 +86,53 @@ AUTHORITY = 0.01
 REGULARISATION = 0.01
 #: the correction's heat is counted over this many horizons (its response has decayed by then)
 COST_SPAN = 3
-#: [s] length of the plan: its held moves and the rows it bounds (see the module docstring)
-PLAN_S = 0.1
+#: the plan's length is the time the low-passed response ``F N`` of a step of the correction
+#: takes to stay within this fraction of its final value (both channels): every effect of the
+#: applied first move on the bounded forces lies inside the plan's rows (see the module docstring)
+SETTLE_TOL = 0.02
+#: [s] the longest plan (a null-space map that does not settle within it is refused)
+PLAN_MAX_S = 1.0
+#: plan over the slowest identified harmonic's period where it is longer than the settling
+PERIOD_PLAN = True
 #: [s] length of each held move of the plan
 MOVE_S = 0.002
 #: [N] a solve whose least excess is above this is counted as infeasible
 EXCESS_TOL_N = 0.01
+
+
+def settling_time(An: np.ndarray, Bn: np.ndarray, Cn: np.ndarray, F: DiscreteStateSpace,
+                  dt: float, tol: float = SETTLE_TOL, longest_s: float = PLAN_MAX_S) -> float:
+    """[s] Time after which the low-passed forces ``F N`` of a unit step of the correction stay
+    within ``tol`` of their final value, on both channels (``N``: ``x+ = A_n x + B_n c``,
+    ``Δu = C_n x``; ``F`` the two-channel low-pass). Raises ConfigError if the response has
+    not settled within ``longest_s``."""
+    nn, nF = len(An), F.n_states
+    A = np.zeros((nn + nF, nn + nF))
+    A[:nn, :nn] = An
+    A[nn:, :nn] = F.B @ Cn
+    A[nn:, nn:] = F.A
+    B = np.concatenate([Bn, np.zeros(nF)])
+    C = np.hstack([F.D @ Cn, F.C])
+    n = max(2, int(np.ceil(longest_s / dt)))
+    Y = np.empty((n, 2))
+    x = np.zeros(nn + nF)
+    for m in range(n):
+        x = A @ x + B
+        Y[m] = C @ x
+    # the final value from the model's DC gain (an unsettled tail does not fake one)
+    try:
+        final = C @ np.linalg.solve(np.eye(nn + nF) - A, B)
+    except np.linalg.LinAlgError:
+        final = np.zeros(2)
+    scale = np.abs(final)
+    if not np.all(scale > 0):
+        raise ConfigError('the bound QP derives its plan from the settling of the null-space '
+                          'map: its DC gain must be non-zero on both channels')
+    out = np.flatnonzero(np.any(np.abs(Y - final) > tol * scale, axis=1))
+    if len(out) and out[-1] >= n - 1 - int(round(0.05 / dt)):
+        raise ConfigError(f'the null-space map low-passed does not settle to {tol:g} within '
+                          f'{longest_s} s: give the bound QP a plan_s')
+    return (int(out[-1]) + 2 if len(out) else 1) * dt
 
 
 class _View(NamedTuple):
@@ -120,7 +161,7 @@ class BoundedOptimalAllocator:
     def __init__(self, inner: OptimalAllocator, null: DiscreteStateSpace, limit: float,
                  raw_limits: Optional[Tuple[float, float]], lowpass_hz: float = 16.0,
                  horizon_s: float = 0.04, period_s: float = 1e-3, margin: float = 1.5,
-                 resolve_every: int = 1, R_diag=(1.0, 1.0), plan_s: float = PLAN_S,
+                 resolve_every: int = 1, R_diag=(1.0, 1.0), plan_s: Optional[float] = None,
                  move_s: float = MOVE_S):
         if not inner.model_recovery:
             raise ConfigError('the bounded optimal allocator needs an LQ whose state follows '
@@ -132,6 +173,15 @@ class BoundedOptimalAllocator:
         self.limit = float(limit)
         self.raw_limits = None if raw_limits is None else np.asarray(raw_limits, float)
         dt = null.dt
+        # the low-pass F on both channels; A_c, B_n, C_n of the LQ
+        self.F = diag2(lowpass_block(lowpass_hz, dt))
+        if plan_s is None:
+            settle = settling_time(inner._An, inner._Bn, null.C, self.F, dt, SETTLE_TOL,
+                                   PLAN_MAX_S)
+            move_n = max(1, int(round(move_s / dt)))
+            plan_s = int(np.ceil(round(settle / dt) / move_n)) * move_n * dt   # whole moves
+        #: [s] the settling time the plan's length follows from (or the length asked for)
+        self.plan_s = float(plan_s)
         if not (np.isfinite(plan_s) and np.isfinite(move_s) and 0 < move_s <= plan_s
                 and plan_s >= horizon_s > 0):
             raise ConfigError('the bound QP needs 0 < move_s <= plan_s and 0 < horizon_s <= '
@@ -139,21 +189,24 @@ class BoundedOptimalAllocator:
                               f'{horizon_s!r}')
         # held moves of move_s over the plan (the last one shorter if it does not divide)
         move = max(1, int(round(move_s / dt)))
+        self._move = move
         total = max(move, int(round(plan_s / dt)))
         tail = [total % move] if total % move else []
         self.blocks = np.array([move] * (total // move) + tail, dtype=int)
         #: [s] the rows bounded from the start; the rest of the plan's rows once the cut
         #: model has harmonics (before that its forecast beyond this is a random walk held)
         self.near_s = float(horizon_s)
-        H = self.H = int(self.blocks.sum())
+        #: [samples] the longest plan: a harmonic's period is planned over whole (the slowest
+        #: the identification can find has one period in its window)
+        self._longest = max(int(self.blocks.sum()),
+                            move * int(np.ceil(round(inner.design.window_s / dt) / move)))
+        H = self.H = self._longest
         step = max(1, int(round(period_s / dt)))
         self.grid = np.arange(1, H + 1, step) if step > 1 else np.arange(1, H + 1)
         if self.grid[-1] != H:
             self.grid = np.append(self.grid, H)
         self.margin = float(margin)
         self.resolve_every = max(1, int(resolve_every))
-        # the low-pass F on both channels; A_c, B_n, C_n of the LQ
-        self.F = diag2(lowpass_block(lowpass_hz, dt))
         self._Cn = null.C
         self._nn = null.n_states
         self._R = np.asarray(R_diag, dtype=float)
@@ -168,6 +221,7 @@ class BoundedOptimalAllocator:
         self._design_key: Optional[tuple] = None
         self._keep = np.zeros(0, dtype=int)
         self._Phi = np.zeros((0, 0))
+        self._Phi_rows: dict = {}
         self._ns = self._ne = self._nl = self._nd = self._nr = 0
         #: the held moves before the cut model has harmonics: those of the saturation
         #: handler's horizon (2, 2, 4, 8, 16, 8 ms for 40 ms), over its rows only
@@ -233,31 +287,56 @@ class BoundedOptimalAllocator:
         self._lp_hi = self.limit - self.margin
         self._raw = (np.repeat(self.raw_limits, J) if self.raw_limits is not None
                      else np.full(2 * J, 1e12))
-        # the low-passed rows soft (their excess costs 1/rho_soft per N²), the raw rows hard
-        sense = np.zeros(4 * J, dtype=np.int32)
-        sense[:2 * J] = SOFT
-        # two forms of the problem: the whole plan (once the cut model has harmonics), and
+        # forms of the problem: the whole plan (once the cut model has harmonics; as long as
+        # the settling of F N or the slowest harmonic's period, whichever is longer), and
         # before that the rows up to near_s with the handler's moves
-        near = self.grid * self.inner.dt <= self.near_s + 1e-12
         self._views = {}
-        for key, rows_j, blocks in ((True, np.ones(J, bool), self.blocks),
-                                    (False, near, self.near_blocks)):
-            G, W, M = self._delta_response(blocks)
-            rows = np.flatnonzero(np.tile(rows_j, 4))
-            nlp = 2 * int(rows_j.sum())
-            A = np.ascontiguousarray(G[rows])       # rows: F u1, F u2, u1, u2 at the grid
-            # the correction's amplitude costs REGULARISATION × its held heat too: a plan's
-            # near-null directions (a doublet of short moves that N filters out) are
-            # otherwise free, and only the first move of each plan is applied
-            Hq = 2 * (W + REGULARISATION * np.diag(np.diag(W)))
-            # the low-passed rows the plan can move: a force k + j ahead that no move of it
-            # changes by AUTHORITY of the largest effect is the past's (F and N lag ~30 ms);
-            # bounding it would buy micro-newtons with hundreds of newtons of v
-            auth = np.max(np.abs(A[:nlp]), axis=1)
-            self._views[key] = _View(rows, Hq, 2 * M, A, nlp, sense[rows],
-                                     np.full(len(rows), SOFT, dtype=np.int32),
-                                     auth < AUTHORITY * float(np.max(auth)),
-                                     self._raw[rows[nlp:] - 2 * J], np.zeros(len(blocks)))
+        near = self.grid * self.inner.dt <= self.near_s + 1e-12
+        self._views[False] = self._make_view(near, self.near_blocks)
+        self._views[True] = self._make_view(self.grid <= int(self.blocks.sum()), self.blocks)
+
+    def _make_view(self, rows_j: np.ndarray, blocks: np.ndarray) -> _View:
+        J = self._J
+        sense = np.zeros(4 * J, dtype=np.int32)
+        sense[:2 * J] = SOFT                         # the low-passed rows soft, the raw hard
+        G, W, M = self._delta_response(blocks)
+        rows = np.flatnonzero(np.tile(rows_j, 4))
+        nlp = 2 * int(rows_j.sum())
+        A = np.ascontiguousarray(G[rows])           # rows: F u1, F u2, u1, u2 at the grid
+        # the correction's amplitude costs REGULARISATION × its held heat too: a plan's
+        # near-null directions (a doublet of short moves that N filters out) are
+        # otherwise free, and only the first move of each plan is applied
+        Hq = 2 * (W + REGULARISATION * np.diag(np.diag(W)))
+        # the low-passed rows the plan can move: a force k + j ahead that no move of it
+        # changes by AUTHORITY of the largest effect is the past's (F and N lag ~30 ms);
+        # bounding it would buy micro-newtons with hundreds of newtons of v
+        auth = np.max(np.abs(A[:nlp]), axis=1)
+        return _View(rows, Hq, 2 * M, A, nlp, sense[rows],
+                     np.full(len(rows), SOFT, dtype=np.int32),
+                     auth < AUTHORITY * float(np.max(auth)),
+                     self._raw[rows[nlp:] - 2 * J], np.zeros(len(blocks)))
+
+    def _whole_view(self, frequencies) -> _View:
+        """The whole plan's form for the cut model's harmonics: its length the settling
+        time of ``F N`` or the slowest harmonic's period, whichever is longer (whole moves,
+        at most the identification window); built once per length."""
+        dt, move = self.inner.dt, self._move
+        base = int(self.blocks.sum())
+        if PERIOD_PLAN:
+            period = int(np.ceil(round(1.0 / (min(frequencies) * dt), 6) / move)) * move
+            n = min(max(base, period), self._longest)
+        else:
+            n = base
+        key = ('plan', n)
+        view = self._views.get(key)
+        if view is None:
+            if n == base:
+                view = self._views[True]
+            else:
+                blocks = np.full(n // move, move, dtype=int)
+                view = self._make_view(self.grid <= n, blocks)
+            self._views[key] = view
+        return view
 
     def _design(self) -> None:
         """The forecast maps for the allocator's current loop and disturbance model."""
@@ -296,6 +375,7 @@ class BoundedOptimalAllocator:
         C[2:, xc] = self._Cn
         sys_ = DiscreteStateSpace(A, np.zeros((ns, 1)), C, np.zeros((4, 1)), inner.dt)
         self._Phi = sys_.free_response(self.grid)   # (4J, ns), output-major
+        self._Phi_rows = {}                          # its rows per form, built when used
         self._ns, self._ne, self._nl, self._nd = ns, ne, nl, nd
         self._design_key = (id(loop), id(dm), id(S))
         # the reference run's states (x_n, the loop, x_F) within s: they move with nd
@@ -373,12 +453,16 @@ class BoundedOptimalAllocator:
         Hb = self.H + 1
         s = self._state()
         s[self._keep] -= self._sbuf[k % Hb]
-        f = self._Phi @ s + self._ybuf[(k + self.grid) % Hb].T.ravel()
         dm = self.inner.dmodel
         assert dm is not None                      # reset() installs the empty model first
         whole = bool(dm.frequencies)
-        view = self._views[whole]
-        f = f[view.rows]
+        view = self._whole_view(dm.frequencies) if whole else self._views[False]
+        # the forecast on the view's rows only (its grid points are a prefix of the grid)
+        Phi = self._Phi_rows.get(id(view))
+        if Phi is None:
+            Phi = self._Phi_rows[id(view)] = np.ascontiguousarray(self._Phi[view.rows])
+        jv = view.nlp // 2
+        f = Phi @ s + self._ybuf[(k + self.grid[:jv]) % Hb].T.ravel()
         nlp = view.nlp
         fF, fu = f[:nlp], f[nlp:]
         hi = self._lp_hi

@@ -65,15 +65,18 @@ def test_plan_forms():
     # Two forms of the QP (docs/optimal_allocator_agnostic.md, "The force bound in the
     # allocator's own optimisation"): before the cut model has harmonics, the saturation
     # handler's moves (RecedingHorizon.from_seconds: 2, 2, 4, 8, 16, 8 samples at 1 kHz for
-    # 40 ms) over the rows up to 40 ms; after it, 50 moves of 2 ms over 100 ms of rows.
+    # 40 ms) over the rows up to 40 ms; after it, 2 ms moves over the plan's length, which
+    # follows from the model: the 2 % settling time of F N (checked below against an
+    # independent simulation), 117 ms at the 1 kHz preset -> 59 moves (118 ms).
     import numpy as np
+    from hfd_control.core.optimal_bound import SETTLE_TOL
     from hfd_control.core.simulation import offline_loop
-    al = offline_loop(_qp(load_scenario(PRESET_1K, allocator='optimal', duration_s=0.1))
-                      ).allocator
+    loop = offline_loop(_qp(load_scenario(PRESET_1K, allocator='optimal', duration_s=0.1)))
+    al = loop.allocator
     assert tuple(al.near_blocks) == (2, 2, 4, 8, 16, 8)
-    assert tuple(al.blocks) == (2,) * 50
+    assert tuple(al.blocks) == (2,) * 59
     whole, near = al._views[True], al._views[False]
-    assert whole.nlp == 2 * 100 and near.nlp == 2 * 40     # rows every 1 ms, two channels
+    assert whole.nlp == 2 * 118 and near.nlp == 2 * 40     # rows every 1 ms, two channels
     lp = whole.A[:whole.nlp].sum(axis=1)
     # One unit of c held over the whole plan, cross-checked against an independent
     # simulation: the handler's copy of the null-space map N stepped sample by sample, then
@@ -83,14 +86,23 @@ def test_plan_forms():
     # F u1 < −0.9 and F u2 > 0.9 at 100 ms
     # (the chain of two 16 Hz third-order filters and G2's lightly damped zeros at 11.4 Hz
     # overshoots by ~5 % there).
-    loop = offline_loop(_qp(load_scenario(PRESET_1K, allocator='optimal', duration_s=0.1)))
     null = loop.saturation.null
     null.reset()
-    du = np.array([null.step((1.0,)).copy() for _ in range(101)])
-    want = lowpass_apply(du, 16.0, 1e-3)[1:101]          # outputs 1..100 ms after the start
-    got = np.stack([lp[:100], lp[100:200]], axis=1)
-    assert np.max(np.abs(got - want)) <= 1e-9 * np.max(np.abs(want))
-    assert lp[99] < -0.9 and lp[199] > 0.9
+    du = np.array([null.step((1.0,)).copy() for _ in range(400)])
+    want = lowpass_apply(du, 16.0, 1e-3)[1:401]          # outputs 1..400 ms after the start
+    got = np.stack([lp[:118], lp[118:236]], axis=1)
+    assert np.max(np.abs(got - want[:118])) <= 1e-9 * np.max(np.abs(want))
+    assert lp[99] < -0.9 and lp[217] > 0.9
+    # the plan's length: the last sample the step response is outside ±2 % of its final
+    # value (the 400 ms value, settled to 1e-4) lies inside the plan, within one move of its end
+    out = np.flatnonzero(np.any(np.abs(want - want[-1]) > SETTLE_TOL * np.abs(want[-1]),
+                                axis=1))
+    last_ms = int(out[-1]) + 1
+    assert 118 - 2 < last_ms + 1 <= 118
+    # a slow harmonic is planned over its whole period: 4 Hz -> 250 ms of 2 ms moves
+    slow = al._whole_view((4.0, 45.0))
+    assert slow.nlp == 2 * 250 and len(slow.x0) == 125
+    assert al._whole_view((10.0,)) is whole                # 100 ms < the settling: unchanged
 
 
 def test_whole_plan_saves_energy_once_the_cut_is_identified():
