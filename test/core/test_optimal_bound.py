@@ -109,15 +109,17 @@ def test_whole_plan_saves_energy_once_the_cut_is_identified():
     # The 1 kHz preset's reference cut (10 Hz from 1.0 s), first 2.2 s. Once the allocator's
     # cut model has its 10 Hz harmonic, the 100 ms plan sees the next low-passed peaks and
     # shapes the correction for them; held against the same run with the near form throughout
-    # (the issue-19 design of main, c514000). Measured (offline, seed 0): 1.760 W at 98.70 N
-    # against 2.899 W at 99.09 N (−39 %); the test asks for at least −20 %.
+    # (the issue-19 design of main, c514000). Measured (offline, seed 0): 1.530 W at 98.70 N
+    # against 2.899 W at 99.09 N (−47 %; with the 100 ms plan of bound-qp2 1.760 W); the test
+    # asks for at least −20 %.
     from hfd_control.core.simulation import offline_loop, loop_metrics, run_loop
     sc = _qp(load_scenario(PRESET_1K, allocator='optimal', duration_s=2.2))
     runs = {}
     for whole in (True, False):
         loop = offline_loop(sc)
         if not whole:
-            loop.allocator._views[True] = loop.allocator._views[False]
+            near = loop.allocator._views[False]
+            loop.allocator._whole_view = lambda frequencies, near=near: near
         log = run_loop(loop)
         runs[whole] = (loop_metrics(loop, log, None), loop.allocator)
     none = run_offline(load_scenario(PRESET_1K, allocator='none', duration_s=2.2)).metrics
@@ -129,3 +131,25 @@ def test_whole_plan_saves_energy_once_the_cut_is_identified():
     assert abs(m['max_err_um'] - none['max_err_um']) <= 1e-3 * none['max_err_um']
     assert abs(m['rms_err_um'] - none['rms_err_um']) <= 1e-3 * none['rms_err_um']
     assert m['P_total_W'] < 0.8 * runs[False][0]['P_total_W']
+
+
+def test_settling_time_checks_its_map():
+    # The plan's length is the 2 % settling of F N (core/optimal_bound.settling_time). A first
+    # order N (pole 0.9 per 1 ms, DC gain [1, −1]) through the 16 Hz low-pass: the time
+    # against a direct simulation (lfilter of the metrics), within one sample; a map that does
+    # not settle within the longest plan (pole 1 − 1e-5: 100 s) is refused by name.
+    import numpy as np
+    from scipy.signal import lfilter
+    from hfd_control.core.filters import lowpass_block
+    from hfd_control.core.optimal_bound import settling_time
+    from hfd_control.core.saturation import diag2
+    dt = 1e-3
+    F = diag2(lowpass_block(16.0, dt))
+    An, Bn, Cn = np.array([[0.9]]), np.array([0.1]), np.array([[1.0], [-1.0]])
+    t = settling_time(An, Bn, Cn, F, dt, 0.02, 1.0)
+    x = lfilter([0.0, 0.1], [1.0, -0.9], np.ones(1000))          # N's step response
+    y = lowpass_apply(np.stack([x, -x], axis=1), 16.0, dt)[:, 0]
+    out = np.flatnonzero(np.abs(y - 1.0) > 0.02)
+    assert abs(t - (out[-1] + 1) * dt) <= 1.5 * dt
+    with pytest.raises(ConfigError, match='does not settle'):
+        settling_time(np.array([[1 - 1e-5]]), np.array([1e-5]), Cn, F, dt, 0.02, 1.0)
