@@ -26,9 +26,12 @@ heat of the moves over three plan lengths (until their response has decayed).
 16 Hz third-order), so a plan as long as that lag can only push the force down early and far
 (the 40 ms form of the first version: median low-passed u1 79 N under a 98.5 N bound on the
 reference, 1.505 W). Once the cut model has harmonics (``dmodel.frequencies``), its forecast
-of the next ~100 ms is informative, and the plan is ``PLAN_S`` = 100 ms of ``MOVE_S`` = 2 ms
-moves with rows over all of it: it sees the next low-passed peak and shapes the correction
-for it (reference 0.789 W). Before that, the forecast beyond a few ms is a held random walk,
+of the next ~100 ms is informative, and the plan is ``MOVE_S`` = 2 ms moves with rows over all
+of it: it sees the next low-passed peak and shapes the correction for it (reference 0.789 W).
+Its length follows from the model: the longer of the settling time of ``F N`` (a step of the
+correction's low-passed forces within ``SETTLE_TOL`` of their final value: every effect of the
+applied move lies in the plan; :func:`settling_time`, 118 ms on the presets here) and the
+period of the slowest identified harmonic (at most the identification window), in whole moves. Before that, the forecast beyond a few ms is a held random walk,
 and a 100 ms plan on it spends on peaks that never come (measured: 6.3 W/s in the cut's first
 100 ms against 2.7): the QP is then the first version's, the saturation handler's moves
 (:meth:`~.saturation.RecedingHorizon.from_seconds` of ``horizon_s``) over rows up to
