@@ -123,7 +123,7 @@ def run_inprocess(sc, record: Optional[str] = None, domain_id: Optional[int] = N
     rec.unwrap()
     if stats is not None:
         stats.update(handoff=str(Handoff.INTRA if bus is not None else Handoff.DDS),
-                     cpu_s=graph[4].cpu_s, bus=bus.stats() if bus is not None else {})
+                     cpu_s=graph[4].owner.cpu_s, bus=bus.stats() if bus is not None else {})
     return graph_metrics(sc, loop_metrics(loop, rec.log, wall), 'ros')
 
 
@@ -158,12 +158,13 @@ def spin_graph(build: Callable[[Any, List[Any]], Tuple[Any, Any]], n_steps: int,
             executor.add_node(node)
             if getattr(node, 'intra_process', None) is not None:
                 node.intra_process.use_executor(executor)
-        _spin_until_finished(executor, plant_node.finished)
-        if plant_node.error:
-            raise SimulationError(plant_node.error)
-        if not plant_node.finished.done():
+        owner = plant_node.owner         # the time owner's run record
+        _spin_until_finished(executor, owner.finished)
+        if owner.error:
+            raise SimulationError(owner.error)
+        if not owner.finished.done():
             raise SimulationError('the executor stopped before the end of the run')
-        wall = plant_node.wall_s
+        wall = owner.wall_s
         end = time.monotonic() + LAST_UPDATE_WAIT_S
         while settled is not None and not settled() and time.monotonic() < end:
             spin_for(executor, 0.01)

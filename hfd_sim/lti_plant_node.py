@@ -32,7 +32,7 @@ class LtiPlantSimNode(PlantSimNode):
         for codec in set(codecs.values()):
             m.check_layout(codec)
         self._output_codec = codecs[m.TOPIC_JOINT_STATES]
-        self.command_codec = codecs[m.TOPIC_FORCE_CMD]
+        self.owner.command_codec = codecs[m.TOPIC_FORCE_CMD]
         self.disturbance_codec = codecs[m.TOPIC_DISTURBANCE]
 
     def state_readers(self) -> int:
@@ -41,7 +41,7 @@ class LtiPlantSimNode(PlantSimNode):
 
     def encode_state(self, t_ns: int) -> bytes:
         """/hfd/joint_states ``[y1..ym]``: y[k] = C x[k] + D_d d[k]."""
-        return self._output_codec.encode(t_ns, *self.plant.output(self._d[self.k]))
+        return self._output_codec.encode(t_ns, *self.plant.output(self._d[self.owner.k]))
 
     def apply_command(self, u, d: float) -> None:
         """x[k+1] = A x[k] + B [u[k]; d[k]]."""

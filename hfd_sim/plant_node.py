@@ -7,19 +7,21 @@ stamp is dropped and counted. Nothing drives the simulation but the arrival of t
 two wall-clock timers only wait for the graph at start-up and stop the run with a clear error if
 the command does not come within ``step_timeout_s`` (a node died) instead of hanging. The start-up
 handshake, the command path and its stamp gate, the watchdog and the end of the run are those
-of every time owner (:class:`hfd_control.nodes.time_owner.TimeOwnerNode`, shared with
-``cia402_driver``); this node adds the ZOH model, the disturbance and the graph it waits for.
+of every time owner: the node holds a :class:`hfd_control.nodes.time_owner.TimeOwner` as
+``owner`` (as ``cia402_driver`` does); this node adds the ZOH model, the disturbance and the
+graph it waits for. The run's record (``owner.k``, ``owner.finished``, ``owner.error``,
+``owner.wall_s``) is the owner's.
 """
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
 
 from hfd_control.contract import EXTRA_TOPICS, GRAPH_MATCHES, GRAPH_NODES, GRAPH_TOPICS
 from hfd_control.nodes import messages as m
-from hfd_control.nodes.base import node_main, spin_until_done
+from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
 from hfd_control.nodes.diagnostics import parse_counts
 from hfd_control.nodes.params import Param
-from hfd_control.nodes.time_owner import CommandGate, TimeOwnerNode
+from hfd_control.nodes.time_owner import TIME_OWNER_PARAMS, CommandGate, TimeOwner, state_readers
 
 SUMMARY = ('Two-mass plant simulator (thesis eq. 2.9-2.11, ZOH at the scenario rate) owning '
            'simulated time: publishes /clock, /hfd/joint_states and /hfd/disturbance of sample k '
@@ -31,12 +33,12 @@ PUBLISHES = m.topic_docs(m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_DISTURBANC
                          m.TOPIC_DIAGNOSTICS)
 
 
-class PlantSimNode(TimeOwnerNode):
-    """Lock-step owner of simulated time. ``finished`` completes with ``True`` when the scenario
-    is done, or with ``False`` and :attr:`error` set when the run had to stop.
+class PlantSimNode(HfdNode):
+    """Lock-step owner of simulated time. ``owner.finished`` completes with ``True`` when the
+    scenario is done, or with ``False`` and ``owner.error`` set when the run had to stop.
 
     A plant other than the two-mass one (``hfd_sim.lti_plant_node``) sets the class tables
-    below and :attr:`command_codec`, and overrides :meth:`encode_state`,
+    below and ``owner.command_codec``, and overrides :meth:`encode_state`,
     :meth:`apply_command` and :meth:`state_readers`.
     """
 
@@ -48,7 +50,7 @@ class PlantSimNode(TimeOwnerNode):
     COMMAND_PATH = (f'saturation, which needs {m.TOPIC_NOMINAL_FORCE} (controller) and '
                     f'{m.TOPIC_ALLOCATION} (allocator)')
 
-    PARAMS = TimeOwnerNode.PARAMS + [
+    PARAMS = TIME_OWNER_PARAMS + [
         Param('step_timeout_s', 5.0, 'stop with an error if the force command of a sample does '
               'not arrive within this wall time [s]', lo=0.01, hi=3600.0),
         Param('extra_subscribers', 0, 'additional subscribers (recorder, probe) of '
@@ -62,10 +64,11 @@ class PlantSimNode(TimeOwnerNode):
 
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
         super().__init__('plant_sim', loop=loop, **kwargs)
+        self.owner = owner = TimeOwner(self, 'plant_sim', self._on_force_cmd)
         # lock-step: only the command of the sample just published (a repeated stamp is stale)
-        self.command_gate = CommandGate(ordered=False)
+        owner.command_gate = CommandGate(ordered=False)
         self.plant = self.loop.plant
-        self._d: List[float] = [float(x) for x in self.loop.disturbance[:self.n_steps]]
+        self._d: List[float] = [float(x) for x in self.loop.disturbance[:owner.n_steps]]
         self._pub_d = self.sampled_publisher(m.TOPIC_DISTURBANCE)
         self.disturbance_codec = m.DISTURBANCE
         self._peers: Dict[str, Dict[str, int]] = {}
@@ -88,7 +91,7 @@ class PlantSimNode(TimeOwnerNode):
                 missing.append(f'a publisher of {topic} ({who})')
             if self.count_subscribers(topic) < n_sub + extra_here:
                 missing.append(f'{n_sub + extra_here} subscriber(s) of {topic} ({who})')
-        missing += self.own_endpoints_missing(clock=self.CLOCK_READERS > 0)
+        missing += self.owner.own_endpoints_missing(readers, clock=self.CLOCK_READERS > 0)
         for name, wants in self.GRAPH_MATCHES.items():
             status = self._peers.get(name, {})
             for topic, n, plus_extra in wants:
@@ -97,8 +100,12 @@ class PlantSimNode(TimeOwnerNode):
                     missing.append(f'{name[4:]} reporting {need} matched subscriber(s) of {topic}')
         return missing
 
+    def state_readers(self) -> int:
+        """Subscribers of /hfd/joint_states besides the controller (:func:`state_readers`)."""
+        return state_readers(self.scenario)
+
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        if self.running:
+        if self.owner.running:
             return
         for st in msg.status:
             if st.name in self.GRAPH_MATCHES:
@@ -109,15 +116,16 @@ class PlantSimNode(TimeOwnerNode):
 
     def begin(self) -> None:
         """Publish sample 0."""
-        self.running_from_here()
+        self.owner.running_from_here()
         self._publish_sample()
 
     def _publish_sample(self) -> None:
         t_ns = self._k_ns
-        self.publish_clock(t_ns)
-        self._pub_js.publish(self.encode_state(t_ns))
+        owner = self.owner
+        owner.publish_clock(t_ns)
+        owner.pub_js.publish(self.encode_state(t_ns))
         if self._pub_d.get_subscription_count():
-            self._pub_d.publish(self.disturbance_codec.encode(t_ns, self._d[self.k]))
+            self._pub_d.publish(self.disturbance_codec.encode(t_ns, self._d[owner.k]))
 
     def encode_state(self, t_ns: int) -> bytes:
         """/hfd/joint_states of the current sample: z[k] of the two-mass plant."""
@@ -129,37 +137,42 @@ class PlantSimNode(TimeOwnerNode):
 
     # ---- lock-step ----
     def _on_force_cmd(self, data: bytes) -> None:
-        if not self.guard.sample_ok():
+        owner = self.owner
+        if not owner.guard.sample_ok():
             self.reject(m.TOPIC_FORCE_CMD, 'foreign_writer')
-            if self.running:
+            if owner.running:
                 self._refuse_writer()
             return
-        reason, t_ns, u = self.check_command(data)
+        reason, t_ns, u = owner.check_command(data)
         if reason:
             self.reject(m.TOPIC_FORCE_CMD, reason, t_ns)
             return
         self.count(m.TOPIC_FORCE_CMD)
-        k = self.k
+        k = owner.k
         self.apply_command(u, self._d[k])
         k += 1
-        self.k = k
+        owner.k = k
         self._k_ns = k * self.dt_ns
-        if k >= self.n_steps:
+        if k >= owner.n_steps:
             self.finish(None)
         else:
             self._publish_sample()
 
     def _refuse_writer(self) -> None:
-        self.finish(f'plant_sim: refused {m.TOPIC_FORCE_CMD} at sample {self.k}: '
-                    f'{self.writer_problem_text()}; '
+        self.finish(f'plant_sim: refused {m.TOPIC_FORCE_CMD} at sample {self.owner.k}: '
+                    f'{self.owner.writer_problem_text()}; '
                     f'stopping the simulation (no command of another writer was applied)')
 
     def watch(self, now: float) -> None:
         """A second writer of the command, or no command within ``step_timeout_s``: stop."""
-        if self.guard.writer_problem():
+        if self.owner.guard.writer_problem():
             self._refuse_writer()
-        elif self.since_command_s(now) > self.values['step_timeout_s']:
+        elif self.owner.since_command_s(now) > self.values['step_timeout_s']:
             self.finish(self._timeout_message())
+
+    def finish(self, error: Optional[str]) -> None:
+        """End the run (:meth:`TimeOwner.end`)."""
+        self.owner.end(error)
 
     def _timeout_message(self) -> str:
         try:
@@ -170,7 +183,8 @@ class PlantSimNode(TimeOwnerNode):
         lacking = [f'{topic} ({who})' for topic, n_pub, _, who in self.GRAPH_TOPICS
                    if topic != m.TOPIC_CLOCK and self.count_publishers(topic) < n_pub]
         text = (f'plant_sim: no {m.TOPIC_FORCE_CMD} stamped {self._k_ns / 1e9:.4f} s '
-                f'(sample {self.k} of {self.n_steps}) within {self.values["step_timeout_s"]} s; '
+                f'(sample {self.owner.k} of {self.owner.n_steps}) within '
+                f'{self.values["step_timeout_s"]} s; '
                 f'it comes from {self.COMMAND_PATH}. Stopping the simulation.')
         if gone:
             text += ' Node(s) gone from the graph: ' + ', '.join(gone) + '.'
@@ -180,16 +194,17 @@ class PlantSimNode(TimeOwnerNode):
 
     def diagnostic_values(self):
         """The current sample and the number of samples of the run."""
-        return self.owner_diagnostics()
+        return self.owner.diagnostics()
 
 
 def _run(node: PlantSimNode, executor: Any) -> int:
-    spin_until_done(executor, node.finished)
-    if node.error:
+    owner = node.owner
+    spin_until_done(executor, owner.finished)
+    if owner.error:
         return 1
-    sim_s = node.k * node.scenario.dt
-    node.get_logger().info(f'done: {node.k} samples, {sim_s:.3f} s simulated in '
-                           f'{node.wall_s:.3f} s wall (rtf {sim_s / node.wall_s:.3f})')
+    sim_s = owner.k * node.scenario.dt
+    node.get_logger().info(f'done: {owner.k} samples, {sim_s:.3f} s simulated in '
+                           f'{owner.wall_s:.3f} s wall (rtf {sim_s / owner.wall_s:.3f})')
     return 0
 
 

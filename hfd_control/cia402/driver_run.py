@@ -1,14 +1,18 @@
 """The ``cia402_driver`` node's run, without ROS (issue 20, item 5).
 
 :class:`DriverRun` holds a :class:`~hfd_control.cia402.hardware.Cia402Hardware` and the run's
-rules: what a force command does (its refusal reason, the lock-step cycle it triggers, the
-free-running cycle it starts), the three cycle forms (lock-step / timer, and the read and
-write halves of ``cycle: chain``), when a lock-step run ends and with which error, what the
-running watchdog does (a dead cycle thread, a stalled graph, a late command), the
-foreign-writer latch, and the texts of the node's log lines and diagnostics.
+rules: the lifecycle transitions (what configure, activate, deactivate, cleanup and shutdown
+do to the drives and the run, and the error a failed one reports), what a force command does
+(its refusal reason, the lock-step cycle it triggers, the free-running cycle it starts), the
+three cycle forms (lock-step / timer, and the read and write halves of ``cycle: chain``), when
+a lock-step run ends and with which error, what the running watchdog does (a dead cycle
+thread, a stalled graph, a late command), the foreign-writer latch, and the texts of the
+node's log lines and diagnostics.
 
-The node is its :class:`DriverPort`: it moves messages, services, parameters and log lines
-between ROS and these calls, and nothing else. The tests of this module need no ROS
+As in ros2_control, where the hardware component and the controller manager's read -> update
+-> write loop are plain classes and the node only wires them to ROS, the node is this run's
+:class:`DriverPort`: it moves messages, services, lifecycle transitions, parameters and log
+lines between ROS and these calls, and nothing else. The tests of this module need no ROS
 (``test/cia402/test_cia402_driver_run.py``).
 """
 from __future__ import annotations
@@ -36,17 +40,31 @@ FORCE_CMD = '/hfd/force_cmd'
 #: The reply to a plain reset while authentication is on (resets come as signed tokens).
 RESET_NEEDS_TOKEN = ('reset refused: authentication is on; send a signed token on '
                      '/hfd/reset_auth (python -m hfd_control.nodes.operator reset --key FILE)')
+#: The reply of the e-stop service.
+ESTOP_REPLY = 'e-stop latched: torque zero, quick stop; call /hfd/reset to clear'
+
+
+class RunRecord(Protocol):
+    """The run's record: the sample published last and whether the run is on (the node's
+    :class:`~hfd_control.nodes.time_owner.TimeOwner`)."""
+
+    k: int                              # the sample published last
+    running: bool
+
+    def active(self) -> bool:
+        """Running, and the ROS context is up."""
+
+    def running_from_here(self) -> None:
+        """Sample 0 of the run (activate): running, the wall clock of the run starts."""
+
+    def last_command_ns(self) -> Optional[int]:
+        """Stamp of the last command taken [ns] (None: none yet)."""
 
 
 class DriverPort(Protocol):
     """What a :class:`DriverRun` needs of its node (the ROS side)."""
 
-    k: int                              # the sample published last
-    running: bool
     values: Mapping[str, Any]           # live parameters (step/stall timeouts, stamp lead)
-
-    def active(self) -> bool:
-        """Running, and the ROS context is up."""
 
     def publish_sample(self, fb: Optional[Feedback]) -> None:
         """``/clock`` and (with ``fb``) ``/hfd/joint_states`` of the sample; sets ``k``."""
@@ -66,8 +84,24 @@ class DriverPort(Protocol):
     def foreign_writer(self) -> None:
         """A second writer of the force command is there."""
 
-    def last_command_ns(self) -> Optional[int]:
-        """Stamp of the last command taken [ns] (None: none yet)."""
+    def start_timer(self) -> None:
+        """``cycle: timer``: run :meth:`DriverRun.cycle` on a steady timer at the rate."""
+
+    def cycle_started(self, grant: RealtimeGrant) -> None:
+        """On the cycle thread, once: it started with the real-time settings ``grant``."""
+
+    def stop_cycle(self) -> None:
+        """Stop the cycle: the timer, the thread and the chain's delivery on it."""
+
+
+def attempt(call: Callable[[], Any], undo: Callable[[], Any]) -> Optional[str]:
+    """``call()``; on an exception ``undo()`` and the error's text (None: it succeeded)."""
+    try:
+        call()
+    except Exception as exc:  # noqa: BLE001 - bus / drive errors are the transition's result
+        undo()
+        return f'{type(exc).__name__}: {exc}'
+    return None
 
 
 def missing_endpoints(topics: Iterable[Tuple[str, int, int, str]], skip: Iterable[str],
@@ -89,16 +123,18 @@ def missing_endpoints(topics: Iterable[Tuple[str, int, int, str]], skip: Iterabl
 
 class DriverRun:
     """The rules of one driver run (see the module). ``n_steps`` the scenario's samples
-    (lock-step ends there), ``dt_ns`` [ns] the sample period, ``port`` the node."""
+    (lock-step ends there), ``dt_ns`` [ns] the sample period, ``port`` the node, ``record``
+    the run's record (the node's time owner; None: the port is it too)."""
 
     def __init__(self, hardware: Cia402Hardware, settings: DriverSettings, n_steps: int,
-                 dt_ns: int, port: DriverPort) -> None:
+                 dt_ns: int, port: DriverPort, record: Optional[RunRecord] = None) -> None:
         self.hardware = hardware
         self.settings = settings
         self.lockstep = settings.lockstep
         self.n_steps = int(n_steps)
         self.dt_ns = int(dt_ns)
         self.port = port
+        self.record: RunRecord = port if record is None else record
         self.driver, self.supervisor = hardware.driver, hardware.supervisor
         # on python-can's in-process bus the drives are the simulated pair beside the driver
         # (virtual_drives: DriveClock.SYNC, one sample per SYNC): after missed periods the
@@ -107,6 +143,46 @@ class DriverRun:
         hardware.sync_clocked_drives = self.driver.master.interface == VIRTUAL
         #: CLOCK_MONOTONIC of the last enable and of the last published sample [s]
         self.enabled_at = self.published_at = time.monotonic()
+
+    # ---- the lifecycle (each returns None, or the error text of a failed transition) ----
+    def configure(self) -> Optional[str]:
+        """Open the bus and check and configure the drives (they stay disabled); a failure
+        closes the bus again."""
+        return attempt(self.hardware.configure, self.hardware.close)
+
+    def activate(self) -> Optional[str]:
+        """Enable both drives (a failure disables them again), publish the sample (sample 0
+        the first time) and run the cycle: lock-step per command, ``cycle: timer`` on the
+        port's timer, else on the cycle thread once armed (:meth:`arm`)."""
+        fb: List[Feedback] = []
+        error = attempt(lambda: fb.append(self.hardware.enable()), self.driver.disable)
+        if error:
+            return error
+        port = self.port
+        self.record.running_from_here()
+        self.enabled_at = time.monotonic()
+        port.publish_sample(fb[0])
+        if self.settings.timer:
+            port.start_timer()
+        elif not self.lockstep:
+            self.arm(port.cycle_started)
+        return None
+
+    def halt(self) -> None:
+        """Deactivate (or a lifecycle error): the run and its cycle stop; torque 0 and both
+        drives disabled."""
+        self.record.running = False
+        self.port.stop_cycle()
+        self.hardware.halt()
+
+    def cleanup(self) -> None:
+        """Close the bus."""
+        self.hardware.close()
+
+    def shutdown(self) -> None:
+        """The run stops; torque 0, drives disabled, bus closed."""
+        self.record.running = False
+        self.hardware.shutdown()
 
     def check_faults(self) -> None:
         """Tell the port when the latched faults changed."""
@@ -130,7 +206,7 @@ class DriverRun:
         one starts the cycle."""
         self.check_faults()
         if self.lockstep and (reason is None or (reason == 'non_finite'
-                                                 and t_ns == self.port.k * self.dt_ns)):
+                                                 and t_ns == self.record.k * self.dt_ns)):
             self.cycle()
         elif reason is None:
             self.hardware.command_arrived()
@@ -162,23 +238,31 @@ class DriverRun:
         with self.driver.lock:
             self.supervisor.latch(Fault.FOREIGN_WRITER, problem)
         self.check_faults()
-        if self.lockstep and self.port.running:
+        if self.lockstep and self.record.running:
             self.cycle()
             return True
         return False
 
+    def refuse_writer(self, problem: str) -> None:
+        """A second writer (``problem``: why it is refused): :meth:`latch_foreign_writer`; a
+        lock-step run then ends with the reason."""
+        if self.latch_foreign_writer(problem):
+            self.port.finish(f'cia402_driver: refused {FORCE_CMD}: {problem}; stopping the run '
+                             f'(torque 0, drives quick-stopped)')
+
     # ---- the cycle ----
     def command_late(self) -> bool:
         """The command of the sample published last has not arrived (an older one applies)."""
-        last_ns = self.port.last_command_ns()
-        return last_ns is None or last_ns < self.port.k * self.dt_ns
+        record = self.record
+        last_ns = record.last_command_ns()
+        return last_ns is None or last_ns < record.k * self.dt_ns
 
     def cycle(self) -> None:
         """One bus cycle (lock-step, per command; free-running on the timer or the thread).
         Lock-step waits for the (simulated) drives as long as for a command: a missing joint
         state would stall the graph, so a missing answer ends the run."""
         port = self.port
-        if not port.active():
+        if not self.record.active():
             return
         timeout = port.values['step_timeout_s']
         fb = self.hardware.step(timeout if self.lockstep else None)
@@ -193,7 +277,7 @@ class DriverRun:
                 port.finish(f'cia402_driver: no TPDO from the drives within {timeout} s at '
                             f'sample {self.driver.k}')
         elif self.driver.k >= self.n_steps:
-            port.k = self.driver.k
+            self.record.k = self.driver.k
             # like plant_sim, sample n_steps is not published; a run that latched a fault
             # is a failed run (its metrics are those of a stopped machine)
             faults = self.hardware.fault_text()
@@ -212,7 +296,7 @@ class DriverRun:
         chain's nodes and leave it deaf for good. The lead counts from the last sample *with*
         feedback (:meth:`Cia402Hardware.read`): the chain saw no sample in between."""
         port = self.port
-        if not port.active():
+        if not self.record.active():
             return
         rate = self.hardware.rate_hz
         fb = self.hardware.read(READ_WAIT_PERIODS / rate, periods,
@@ -224,7 +308,7 @@ class DriverRun:
     def cycle_write(self) -> None:
         """``cycle: chain``: the write half (supervisor on sample k and command k, RPDOs and
         the SYNC of sample k + 1; the drives latch the command at that SYNC)."""
-        if self.port.active():
+        if self.record.active():
             self.hardware.write()
             self.check_faults()
 
@@ -257,14 +341,14 @@ class DriverRun:
         if tick % WRITER_CHECK_TICKS == 0 \
                 and Fault.FOREIGN_WRITER not in self.supervisor.faults and writer_problem():
             port.foreign_writer()
-            if not port.running:
+            if not self.record.running:
                 return
         if not self.lockstep:
             return
         stall_s = port.values['stall_timeout_s']
         if since_command_s > stall_s:
             port.finish(f'cia402_driver: no valid {FORCE_CMD} for {stall_s} s at sample '
-                        f'{port.k} (the graph stalled); faults: '
+                        f'{self.record.k} (the graph stalled); faults: '
                         + (', '.join(f.name for f in self.supervisor.faults) or 'none'))
         elif now - self.published_at > port.values['step_timeout_s']:
             self.cycle()

@@ -2,8 +2,8 @@
 
 A node is thin: declare parameters -> build the scenario in one place and take its own core
 block from the factories (:mod:`hfd_control.core.factory`) -> subscription callbacks validate,
-convert and call the block. The nodes that own time (plant_sim, cia402_driver) derive from
-:class:`hfd_control.nodes.time_owner.TimeOwnerNode`; the nodes that join several inputs of one
+convert and call the block. The nodes that own time (plant_sim, cia402_driver) hold a
+:class:`hfd_control.nodes.time_owner.TimeOwner`; the nodes that join several inputs of one
 sample use :mod:`hfd_control.nodes.inputs`. No node uses a timer to drive the simulation; the
 timers are wall-clock ones (diagnostics, the time owners' start-up wait and watchdog).
 """

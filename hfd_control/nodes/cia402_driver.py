@@ -33,14 +33,19 @@ it); with ``auth_key_file`` only signed commands and signed reset tokens on ``/h
 ``FOREIGN_WRITER`` (:mod:`hfd_control.nodes.guard`); an exception of the bus in a cycle latches
 ``BUS_ERROR`` with torque 0 and quick stop.
 
-Without ROS: the hardware side (bus cycle, safety supervisor, free-running cycle thread,
-operator decisions) is :class:`~hfd_control.cia402.hardware.Cia402Hardware`; the run's rules
-(lock-step end, watchdog, foreign writer, log texts) :class:`~hfd_control.cia402.driver_run.
-DriverRun`; the read-only parameters :class:`~hfd_control.cia402.driver_settings.
-DriverSettings`. This node turns parameters into the settings, messages and services into
-their calls, and their feedback into messages, log lines and diagnostics.
+Without ROS (as ros2_control keeps its hardware components and the controller manager's
+loop apart from the node): the hardware side (bus cycle, safety supervisor, free-running cycle
+thread, operator decisions) is :class:`~hfd_control.cia402.hardware.Cia402Hardware`; the run's
+rules (lifecycle transitions, lock-step end, watchdog, foreign writer, log texts)
+:class:`~hfd_control.cia402.driver_run.DriverRun`; the read-only parameters
+:class:`~hfd_control.cia402.driver_settings.DriverSettings`. The time owner's part (start-up
+handshake, command path and stamp gate, the run's record ``owner.finished`` / ``owner.error``)
+is the :class:`~hfd_control.nodes.time_owner.TimeOwner` the node holds, as ``plant_sim``
+does. This node turns parameters into the settings, messages, services and lifecycle
+transitions into their calls, and their feedback into messages, log lines and diagnostics.
 
-It is a managed node (``rclpy.lifecycle``, as ros2_control's hardware components): *configure*
+It is a managed node (``rclpy.lifecycle``'s ``LifecycleNodeMixin`` on the package's node
+class, as ros2_control's hardware components are managed): *configure*
 opens the bus and checks the drives (device type, rated torque, PDO mapping), *activate* enables
 them (sample 0), *deactivate* sends torque 0 and disables them, *cleanup* closes the bus. With
 ``autostart`` (default) it configures and activates itself once the graph is complete; without,
@@ -50,17 +55,19 @@ drives disabled, bus closed, exit code 0.
 import signal
 import sys
 import time
-from typing import Any, List, Optional
+from typing import Any, List, Optional, Tuple
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.lifecycle import (LifecycleNodeMixin, LifecycleState, ManagedEntity,
+                             TransitionCallbackReturn)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from hfd_control.cia402.driver_run import RESET_NEEDS_TOKEN, DriverRun, missing_endpoints
+from hfd_control.cia402.driver_run import (ESTOP_REPLY, RESET_NEEDS_TOKEN, DriverRun,
+                                           missing_endpoints)
 from hfd_control.cia402.driver_settings import (CycleMode, DriverSettings, GraphWait,
                                                 process_age_s)
 from hfd_control.cia402.hardware import Cia402Hardware
@@ -69,15 +76,16 @@ from hfd_control.cia402.units import load_config
 from hfd_control.contract import GRAPH_TOPICS, SERVICE_ESTOP, SERVICE_RESET, TOPIC_ESTOP
 from hfd_control.nodes import messages as m
 from hfd_control.nodes.auth import TOPIC_RESET_AUTH
-from hfd_control.nodes.base import node_main, spin_until_done
-from hfd_control.nodes.diagnostics import diagnostic_array
+from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
+from hfd_control.nodes.diagnostics import diagnostic_array, key_values, status_of
 from hfd_control.nodes.guard import DEFAULT_RESET_OPERATORS
 from hfd_control.nodes.params import Param
-from hfd_control.nodes.time_owner import CommandGate, TimeOwnerNode
+from hfd_control.nodes.time_owner import (TIME_OWNER_PARAMS, CommandGate, TimeOwner,
+                                          state_readers)
 
 #: The standard aggregator topic (diagnostic_aggregator, rqt_robot_monitor read it).
 TOPIC_ROS_DIAGNOSTICS = '/diagnostics'
-#: The node's own endpoints, checked as matched (:meth:`TimeOwnerNode.own_endpoints_missing`).
+#: The node's own endpoints, checked as matched (:meth:`TimeOwner.own_endpoints_missing`).
 OWN_TOPICS = (m.TOPIC_CLOCK, m.TOPIC_JOINT_STATES, m.TOPIC_FORCE_CMD)
 
 SUMMARY = ('CANopen CiA 402 driver for the screw drive and the linear motor (cyclic synchronous '
@@ -140,45 +148,131 @@ DRIVER_PARAMS = [
 ]
 
 
-class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
-    """The driver, a managed node around :class:`Cia402Hardware`, and the
-    :class:`~hfd_control.cia402.driver_run.DriverPort` of its :class:`DriverRun`.
-    ``finished`` completes after the scenario's ``n_steps`` (lock-step), or with an error
-    (start-up timeout, refused writer in lock-step, ...)."""
+class DriverTransitions(ManagedEntity):
+    """The driver's lifecycle transitions, the managed entity (``rclpy.lifecycle``) of its node:
+    as ros2_control's resource manager drives the lifecycle of a hardware component, the node
+    only forwards each transition to :class:`DriverRun` (configure: bus open, drives checked;
+    activate: enabled, sample 0, the cycle; deactivate and error: torque 0, disabled; cleanup:
+    bus closed; shutdown: all of it). A failed one is logged and kept as :attr:`error`; a
+    successful one sets the diagnostics state."""
 
-    PARAMS = TimeOwnerNode.PARAMS + DRIVER_PARAMS
+    def __init__(self, run: DriverRun, logger: Any, counters: Any) -> None:
+        self.run, self.logger, self.counters = run, logger, counters
+        self.error = ''
+
+    def _done(self, what: str, error: Optional[str] = None,
+              state: Optional[str] = None) -> TransitionCallbackReturn:
+        if error:
+            self.error = error
+            self.logger.error(f'{what} failed: {error}')
+            return TransitionCallbackReturn.FAILURE
+        self.counters.state = state or self.counters.state
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._done('configure', self.run.configure(), 'configured (drives disabled)')
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._done('activate', self.run.activate())
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._done('deactivate', self.run.halt(), 'inactive (torque 0, drives disabled)')
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._done('cleanup', self.run.cleanup(), 'unconfigured')
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._done('shutdown', self.run.shutdown())
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._done('error', self.run.halt())
+
+
+class OperatorInputs:
+    """The operator's inputs of the driver ``node``: e-stop (service ``/hfd/estop``:
+    momentary; topic ``/hfd/estop``: held) and reset (service ``/hfd/reset``, refused while a
+    node not in ``reset_operators`` holds a client of it; with HMAC on, only signed tokens on
+    ``/hfd/reset_auth``). Each is one call of the run or the hardware; a reset's outcome is
+    logged, a refused one counted."""
+
+    def __init__(self, node: 'Cia402DriverNode') -> None:
+        self.node, self.run, self.owner = node, node.run, node.owner
+        node.create_subscription(Bool, TOPIC_ESTOP, self._on_estop_topic, 10)
+        node.create_service(Trigger, SERVICE_ESTOP, self._on_estop_service)
+        node.create_service(Trigger, SERVICE_RESET, self._on_reset_service)
+        if self.owner.auth is not None:
+            node.create_subscription(String, TOPIC_RESET_AUTH, self._on_reset_token, 10)
+
+    def _on_estop_topic(self, msg: Bool) -> None:
+        self.run.estop(bool(msg.data), 'topic ' + TOPIC_ESTOP)
+
+    def _on_estop_service(self, request, response):
+        self.run.estop(True, 'service', latch=True)
+        response.success, response.message = True, ESTOP_REPLY
+        return response
+
+    def _on_reset_service(self, request, response):
+        owner = self.owner
+        response.success, response.message = self.reset(
+            RESET_NEEDS_TOKEN if owner.auth is not None else owner.guard.reset_problem())
+        return response
+
+    def _on_reset_token(self, msg: String) -> None:
+        ok, text = self.owner.auth.check_reset_token(msg.data)
+        self.reset(None if ok else 'reset refused: ' + text)
+
+    def reset(self, problem: Optional[str]) -> Tuple[bool, str]:
+        """A reset request (``problem``: why it is refused before it reaches the supervisor)."""
+        node = self.node
+        ok, text = node.hardware.request_reset(problem)
+        if ok:
+            node.get_logger().warning(f'reset requested: {text}')
+        else:
+            node.counters.reject(SERVICE_RESET, 'refused')
+            node.get_logger().error(f'reset refused: {text}')
+        node.publish_diagnostics()
+        return ok, text
+
+
+class Cia402DriverNode(LifecycleNodeMixin, HfdNode):
+    """The driver node: parameters -> :class:`DriverSettings` -> :class:`Cia402Hardware` and
+    :class:`DriverRun`, whose :class:`~hfd_control.cia402.driver_run.DriverPort` it is; it
+    holds a :class:`TimeOwner` (the cycle's topics, the start-up handshake, the run's record:
+    ``owner.finished`` completes after the scenario's ``n_steps`` in lock-step, or with an
+    error), its :class:`DriverTransitions` and its :class:`OperatorInputs`."""
+
+    PARAMS = TIME_OWNER_PARAMS + DRIVER_PARAMS
     WATCHDOG_PERIOD_S = 0.01
     #: the run's rules (a bench subclasses it to time the cycle)
     RUN = DriverRun
 
     def __init__(self, *, loop: Any = None, **kwargs: Any) -> None:
-        super().__init__('cia402_driver', loop=loop, **kwargs)
+        HfdNode.__init__(self, 'cia402_driver', loop=loop, **kwargs)
+        LifecycleNodeMixin.__init__(self)
+        self.owner = owner = TimeOwner(self, 'cia402_driver', self._on_force_cmd,
+                                       self.WATCHDOG_PERIOD_S)
         self.settings = s = DriverSettings.from_values(self.values, self.lockstep,
                                                        self.intra_process is not None)
         self.config = load_config(s.units_file)
         # lock-step: only the command of sample k; free-running: one up to the command
         # watchdog's age; never one that is not later than the last one taken
-        self.command_gate = CommandGate(
+        owner.command_gate = CommandGate(
             0 if self.lockstep else self.config.safety.watchdog_cycles * self.dt_ns)
         self.rate_hz = float(self.scenario.rate_hz)
         self.hardware = Cia402Hardware(self.config, self.rate_hz, s.interface, s.channel,
                                        s.realtime)
-        self.run = self.RUN(self.hardware, s, self.n_steps, self.dt_ns, port=self)
+        self.run = self.RUN(self.hardware, s, owner.n_steps, self.dt_ns, port=self,
+                            record=owner)
         self.driver, self.supervisor = self.hardware.driver, self.hardware.supervisor
+        self.transitions = DriverTransitions(self.run, self.get_logger(), self.counters)
+        self.add_managed_entity(self.transitions)
         self.create_subscription(JointState, m.TOPIC_REFERENCE, self._on_ref, m.SAMPLED_QOS,
                                  raw=True)
-        self.create_subscription(Bool, TOPIC_ESTOP, self._on_estop_topic, 10)
-        self.create_service(Trigger, SERVICE_ESTOP, self._on_estop_service)
-        self.create_service(Trigger, SERVICE_RESET, self._on_reset_service)
-        if self._auth is not None:
-            self.create_subscription(String, TOPIC_RESET_AUTH, self._on_reset_token, 10)
+        self.operator = OperatorInputs(self)
         self._ros_diag_pub = self.create_publisher(DiagnosticArray, TOPIC_ROS_DIAGNOSTICS, 10)
         self._cycle_timer = None
 
-    cycle_thread = property(lambda self: self.hardware.cycle)
-    last_reset = property(lambda self: self.hardware.last_reset)
-
-    # ---- start-up and lifecycle ----
+    # ---- start-up ----
     def graph_missing(self) -> List[str]:
         """What the graph lacks before the drives may be enabled (lock-step: every endpoint
         matched, as plant_sim checks: a sample published before a subscription matches is
@@ -186,104 +280,23 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         missing = missing_endpoints(GRAPH_TOPICS, OWN_TOPICS, self.count_publishers,
                                     self.count_subscribers) \
             if self.lockstep and self.settings.wait_for_graph is GraphWait.LOCKSTEP else []
-        return missing + self.own_endpoints_missing(clock=self.lockstep)
+        return missing + self.owner.own_endpoints_missing(state_readers(self.scenario),
+                                                          clock=self.lockstep)
 
     def begin(self) -> None:
         """The graph is complete (autostart): configure, then activate."""
         for name, trigger in (('configure', self.trigger_configure),
                               ('activate', self.trigger_activate)):
             if trigger() != TransitionCallbackReturn.SUCCESS:
-                return self.finish(f'cia402_driver: {name} failed: {self._transition_error}')
+                return self.finish(f'cia402_driver: {name} failed: {self.transitions.error}')
 
-    _transition_error = ''
-
-    def _transition(self, what: str, call, undo,
-                    state: Optional[str] = None) -> TransitionCallbackReturn:
-        """``call()``; on an exception ``undo()``, log and keep the reason, FAILURE."""
-        try:
-            call()
-        except Exception as exc:  # noqa: BLE001 - bus / drive errors are the transition's result
-            undo()
-            self._transition_error = f'{type(exc).__name__}: {exc}'
-            self.get_logger().error(f'{what} failed: {self._transition_error}')
-            return TransitionCallbackReturn.FAILURE
-        self.counters.state = state or self.counters.state
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Open the bus and check and configure the drives (they stay disabled)."""
-        return self._transition('configure', self.hardware.configure, self.hardware.close,
-                                'configured (drives disabled)')
-
-    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Enable both drives, publish sample 0 (first time) and run the cycle."""
-        fb = []
-        if self._transition('activate', lambda: fb.append(self.hardware.enable()),
-                            self.driver.disable) != TransitionCallbackReturn.SUCCESS:
-            return TransitionCallbackReturn.FAILURE
-        self.running_from_here()
-        self.run.enabled_at = time.monotonic()
-        self.publish_sample(fb[0])
-        if self.settings.timer and self._cycle_timer is None:
-            steady = RosClock(clock_type=ClockType.STEADY_TIME)
-            self._cycle_timer = self.create_timer(1.0 / self.rate_hz, self.run.cycle,
-                                                  clock=steady)
-        elif not self.lockstep and not self.settings.timer:
-            self.run.arm(self._cycle_started)
-        return super().on_activate(state)
-
-    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Torque 0 and disable both drives; the cycle stops."""
-        self._halt()
-        self.counters.state = 'inactive (torque 0, drives disabled)'
-        return super().on_deactivate(state)
-
-    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Close the bus."""
-        self.hardware.close()
-        self.counters.state = 'unconfigured'
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Torque 0, drives disabled, bus closed."""
-        self.running = False
-        self.hardware.shutdown()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self._halt()
-        return TransitionCallbackReturn.SUCCESS
-
-    def _halt(self) -> None:
-        self.running = False
-        self._stop_cycle()
-        self.hardware.halt()
-
-    def _stop_timer(self) -> None:
-        if self._cycle_timer is not None:
-            self._cycle_timer.cancel()
-            self._cycle_timer = None
-
-    def _stop_cycle(self) -> None:
-        self._stop_timer()
-        self.hardware.stop_cycle()
-        if self.settings.chain and self.intra_process is not None:
-            self.intra_process.inline_off()
-
-    def _cycle_started(self, grant) -> None:
-        """On the cycle thread, once: log the grant; ``cycle: chain``: the chain's samples
-        published on this thread are delivered on it."""
-        if self.settings.chain:
-            self.intra_process.inline_here()
-        self.get_logger().info(self.run.cycle_started_text(grant))
-
-    # ---- inputs ----
+    # ---- the cycle's inputs ----
     def _on_force_cmd(self, data: bytes) -> None:
         if not self.context.ok():
             return
-        if not self.guard.sample_ok():
+        if not self.owner.guard.sample_ok():
             return self.foreign_writer()
-        reason, t_ns, u = self.check_command(data)
+        reason, t_ns, u = self.owner.check_command(data)
         self._tally(m.TOPIC_FORCE_CMD, self.run.command(reason, t_ns, u), t_ns)
         self.run.after_command(reason, t_ns)
 
@@ -298,61 +311,43 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         else:
             self.count(topic)
 
-    def _on_estop_topic(self, msg: Bool) -> None:
-        self.run.estop(bool(msg.data), 'topic ' + TOPIC_ESTOP)
-
-    def _on_estop_service(self, request, response):
-        self.run.estop(True, 'service', latch=True)
-        response.success = True
-        response.message = 'e-stop latched: torque zero, quick stop; call /hfd/reset to clear'
-        return response
-
-    def _on_reset_service(self, request, response):
-        response.success, response.message = self._reset(
-            RESET_NEEDS_TOKEN if self._auth is not None else self.guard.reset_problem())
-        return response
-
-    def _on_reset_token(self, msg: String) -> None:
-        ok, text = self._auth.check_reset_token(msg.data)
-        self._reset(None if ok else 'reset refused: ' + text)
-
-    def _reset(self, problem: Optional[str]):
-        ok, text = self.hardware.request_reset(problem)
-        if ok:
-            self.get_logger().warning(f'reset requested: {text}')
-        else:
-            self.counters.reject(SERVICE_RESET, 'refused')
-            self.get_logger().error(f'reset refused: {text}')
-        self.publish_diagnostics()
-        return ok, text
-
     # ---- the DriverPort ----
-    def active(self) -> bool:
-        return self.running and self.context.ok()
-
-    def last_command_ns(self) -> Optional[int]:
-        return self.command_gate.last_ns
-
     def publish_sample(self, fb) -> None:
-        self.k = fb.k if fb is not None else self.driver.k
-        t_ns = self.k * self.dt_ns
-        self._send(self.publish_clock, t_ns)
+        owner = self.owner
+        owner.k = k = fb.k if fb is not None else self.driver.k
+        t_ns = k * self.dt_ns
+        owner.send(owner.publish_clock, t_ns)
         if fb is not None:
-            self._send(self._pub_js.publish, m.JOINT_STATES.encode(t_ns, *fb.position_m,
-                                                                   *fb.velocity_m_s))
+            owner.send(owner.pub_js.publish,
+                       m.JOINT_STATES.encode(t_ns, *fb.position_m, *fb.velocity_m_s))
         self.run.published_at = time.monotonic()
 
-    def _send(self, publish, msg) -> None:
-        """``publish(msg)``; dropped when a signal shut the context down meanwhile (a queued
-        cycle or diagnostics tick after SIGINT/SIGTERM)."""
-        try:
-            publish(msg)
-        except Exception:  # noqa: BLE001 - the context went down between check and publish
-            if self.context.ok():
-                raise
+    def start_timer(self) -> None:
+        if self._cycle_timer is None:
+            self._cycle_timer = self.create_timer(
+                1.0 / self.rate_hz, self.run.cycle,
+                clock=RosClock(clock_type=ClockType.STEADY_TIME))
+
+    def cycle_started(self, grant) -> None:
+        """``cycle: chain``: the chain's samples published on the cycle thread are delivered
+        on it."""
+        if self.settings.chain:
+            self.intra_process.inline_here()
+        self.get_logger().info(self.run.cycle_started_text(grant))
 
     def step_chain(self) -> None:
         self.intra_process.run_inline()
+
+    def stop_cycle(self) -> None:
+        self._stop_timer()
+        self.hardware.stop_cycle()
+        if self.settings.chain and self.intra_process is not None:
+            self.intra_process.inline_off()
+
+    def _stop_timer(self) -> None:
+        if self._cycle_timer is not None:
+            self._cycle_timer.cancel()
+            self._cycle_timer = None
 
     def faults_changed(self, latched: Optional[str]) -> None:
         if latched:
@@ -360,22 +355,21 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
         self.publish_diagnostics()
 
     def foreign_writer(self) -> None:
-        """A sample while /hfd/force_cmd has more than one writer: refused, ``FOREIGN_WRITER``
-        latched (:meth:`DriverRun.latch_foreign_writer`); a lock-step run ends."""
-        problem = self.writer_problem_text()
+        """A sample while /hfd/force_cmd has more than one writer (:meth:`DriverRun.
+        refuse_writer`)."""
+        problem = self.owner.writer_problem_text()
         self.reject(m.TOPIC_FORCE_CMD, 'foreign_writer')
-        if self.run.latch_foreign_writer(problem):
-            self.finish(f'cia402_driver: refused {m.TOPIC_FORCE_CMD}: {problem}; '
-                        f'stopping the run (torque 0, drives quick-stopped)')
+        self.run.refuse_writer(problem)
 
     def finish(self, error: Optional[str]) -> None:
         """End the run (the cycle stops; the drives stay as the last cycle left them)."""
-        self._stop_cycle()
-        super().finish(error)
+        self.stop_cycle()
+        self.owner.end(error)
 
     def watch(self, now: float) -> None:
-        self.run.watch(now, self.watchdog_ticks, self.since_command_s(now),
-                       self.guard.writer_problem)
+        owner = self.owner
+        self.run.watch(now, owner.watchdog_ticks, owner.since_command_s(now),
+                       owner.guard.writer_problem)
 
     def publish_diagnostics(self) -> None:
         if self.context.ok():
@@ -383,32 +377,27 @@ class Cia402DriverNode(TimeOwnerNode, LifecycleNode):
             message = self.run.fault_message()
             if message:
                 st.level, st.message = DiagnosticStatus.ERROR, message
-            st.values += [KeyValue(key=k, value=str(val)) for k, val in
-                          self.owner_diagnostics() + self.hardware.status_values()]
-            self._send(self._diag_pub.publish,
-                       diagnostic_array([st], self.get_clock().now().to_msg()))
+            st.values += key_values(self.owner.diagnostics() + self.hardware.status_values())
+            self.owner.send(self._diag_pub.publish,
+                            diagnostic_array([st], self.get_clock().now().to_msg()))
 
     def publish_cycle_diagnostics(self) -> None:
         """The cycle's window on /diagnostics and /hfd/diagnostics, as controller_manager
         reports its loop (periodicity, execution time, overruns)."""
         status = self.hardware.cycle_status()
         if status is not None and self.context.ok():
-            level, message, values = status
-            array = diagnostic_array([DiagnosticStatus(
-                level=bytes([int(level)]), name=f'{self.get_name()}: cycle',
-                hardware_id='cia402', message=message,
-                values=[KeyValue(key=k, value=v) for k, v in values])],
-                self.get_clock().now().to_msg())
-            self._send(self._ros_diag_pub.publish, array)
-            self._send(self._diag_pub.publish, array)
+            array = diagnostic_array([status_of(f'{self.get_name()}: cycle', *status,
+                                                hardware_id='cia402')],
+                                     self.get_clock().now().to_msg())
+            for pub in (self._ros_diag_pub, self._diag_pub):
+                self.owner.send(pub.publish, array)
 
     def destroy_node(self) -> None:
         """Torque 0, drives disabled, bus closed (also after SIGINT/SIGTERM), then destroy."""
         try:
-            self.running = False
             self._stop_timer()
-            self.hardware.shutdown()
-            text = self.run.stopped_text(not (self.finished.done() or self.context.ok()))
+            self.run.shutdown()
+            text = self.run.stopped_text(not (self.owner.finished.done() or self.context.ok()))
             if self.context.ok():
                 self.get_logger().info(text)
             else:                       # rosout is gone with the context
@@ -423,12 +412,12 @@ class _Executable(Cia402DriverNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self._created -= process_age_s()
+        self.owner.created -= process_age_s()
 
 
 def _run(node: Cia402DriverNode, executor: Any) -> int:
-    spin_until_done(executor, node.finished, step_s=0.1)
-    return 1 if node.error else 0
+    spin_until_done(executor, node.owner.finished, step_s=0.1)
+    return 1 if node.owner.error else 0
 
 
 def main(args=None) -> int:

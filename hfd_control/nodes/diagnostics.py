@@ -1,5 +1,5 @@
 """Counters of accepted and rejected messages, and their ``diagnostic_msgs`` form."""
-from typing import Dict, Tuple
+from typing import Any, Dict, Iterable, List, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -43,6 +43,18 @@ class Counters:
                    for (t, r), n in sorted(self.rejected.items())]
         st.values = values
         return st
+
+
+def key_values(pairs: Iterable[Tuple[str, Any]]) -> List[KeyValue]:
+    """``KeyValue`` of each ``(key, value)`` (the value as ``str``)."""
+    return [KeyValue(key=k, value=str(v)) for k, v in pairs]
+
+
+def status_of(name: str, level: int, message: str, values: Iterable[Tuple[str, Any]],
+              hardware_id: str = 'hfd') -> DiagnosticStatus:
+    """One ``DiagnosticStatus`` (``level`` 0..3: OK, WARN, ERROR, STALE) with ``values``."""
+    return DiagnosticStatus(level=bytes([int(level)]), name=name, hardware_id=hardware_id,
+                            message=message, values=key_values(values))
 
 
 def diagnostic_array(statuses, stamp) -> DiagnosticArray:

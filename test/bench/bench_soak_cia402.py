@@ -107,7 +107,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         def cycle(self):
             d = self.port
             d.t_cycle.append(time.perf_counter())
-            if d.running and self.command_late():
+            if self.record.running and self.command_late():
                 d.late += 1
             super().cycle()
 
@@ -118,7 +118,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
             super().cycle_update(periods)
 
         def cycle_write(self):
-            if self.port.running and self.command_late():
+            if self.record.running and self.command_late():
                 self.port.late += 1
             super().cycle_write()
             self.port.t_write.extend((time.monotonic(), float(self.driver.k)))
@@ -138,8 +138,9 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
 
         def publish_sample(self, fb):
             super().publish_sample(fb)
-            if 0 <= self.k <= n:
-                self.t_pub[self.k] = time.perf_counter()
+            k = self.owner.k
+            if 0 <= k <= n:
+                self.t_pub[k] = time.perf_counter()
 
         def _on_force_cmd(self, data):
             t = time.perf_counter()
@@ -242,13 +243,13 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
 
         def tick():
             nonlocal stop_at
-            if stop_at is None and driver.running:
+            if stop_at is None and driver.owner.running:
                 stop_at = time.monotonic() + duration_s
                 print(f'soak: drives enabled after {time.monotonic() - t_wall:.1f} s; running '
                       f'{duration_s:g} s', file=sys.stderr, flush=True)
                 if announce:
                     announce()
-            if (stop_at is not None and time.monotonic() >= stop_at) or driver.finished.done() \
+            if (stop_at is not None and time.monotonic() >= stop_at) or driver.owner.finished.done() \
                     or time.monotonic() - t_wall > duration_s + 120.0:
                 if not done.done():
                     done.set_result(True)
@@ -258,7 +259,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
                 executor.spin_until_future_complete(done, timeout_sec=1.0)
         except KeyboardInterrupt:
             print('soak: interrupted, partial figures', file=sys.stderr)
-        cycle = driver.cycle_thread
+        cycle = driver.hardware.cycle
         diag = cycle.stats.as_dict() if cycle is not None else {}
         driver.hardware.stop_cycle()        # no append while the arrays are read
         t_cycle = np.asarray(driver.t_cycle)
@@ -266,7 +267,7 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
         faults = [f'{f.name}: {r}' for f, r in sup.faults.items()]
         latency = np.asarray(driver.latency)
         late = driver.late
-        error = driver.error
+        error = driver.owner.error
         phase = driver.config.cycle.sync_phase
         if trace:
             np.save(trace + '_master.npy', np.asarray(driver.t_write).reshape(-1, 2))

@@ -107,11 +107,11 @@ def test_foreign_force_cmd_writer_is_refused_and_named(rig, request):
     sent = record_torques(h)
     intruder = Intruder(h)
     request.addfinalizer(intruder.close)
-    h.spin_until(lambda: h.driver.finished.done())
+    h.spin_until(lambda: h.driver.owner.finished.done())
     assert Fault.FOREIGN_WRITER in h.driver.supervisor.faults
     reason = h.driver.supervisor.faults[Fault.FOREIGN_WRITER]
     assert '/intruder' in reason and '/fake_controller' in reason
-    assert '/intruder' in h.driver.error and 'stopping the run' in h.driver.error
+    assert '/intruder' in h.driver.owner.error and 'stopping the run' in h.driver.owner.error
     assert h.applied == (0, 0)
     assert h.driver.counters.rejected[(m.TOPIC_FORCE_CMD, 'foreign_writer')] >= 1
     # no sample of the intruder was applied: the largest u2 target ever sent is U's 10 N
@@ -130,7 +130,7 @@ def test_foreign_writer_free_running_latches_torque_zero(rig, request):
     request.addfinalizer(intruder.close)
     h.spin_until(lambda: Fault.FOREIGN_WRITER in h.driver.supervisor.faults)
     h.spin_samples(3)
-    assert h.applied == (0, 0) and not h.driver.finished.done()
+    assert h.applied == (0, 0) and not h.driver.owner.finished.done()
 
 
 @pytest.mark.parametrize('rig', [dict(lockstep=False)], indirect=True)
@@ -148,7 +148,7 @@ def test_foreign_reset_is_refused(rig):
     assert h.driver.supervisor.faulted and h.applied == (0, 0)
     # the operator's reset works once the foreign client is gone
     intruder.destroy_client(client)
-    h.spin_until(lambda: not h.driver.guard.reset_problem())
+    h.spin_until(lambda: not h.driver.owner.guard.reset_problem())
     assert h.call(h.reset).success
     h.spin_samples(8)
     assert not h.driver.supervisor.faulted and h.applied != (0, 0)
@@ -200,7 +200,7 @@ def test_authenticated_commands_and_reset(ctx, tmp_path, relaxed_units):
         assert h.call(h.estop).success
         h.spin_until(lambda: h.driver.supervisor.faulted)
         h.token_pub.publish(String(data=token))          # replay of the used token
-        h.spin_until(lambda: 'already used' in h.driver.last_reset)
+        h.spin_until(lambda: 'already used' in h.driver.hardware.last_reset)
         h.spin_samples(5)
         assert h.driver.supervisor.faulted and h.applied == (0, 0)
     finally:
@@ -222,8 +222,8 @@ def _fail_next_exchange(h):
 def test_bus_error_in_a_lockstep_cycle_ends_the_run_with_torque_zero(rig):
     h = rig
     _fail_next_exchange(h)
-    h.spin_until(lambda: h.driver.finished.done())
-    assert 'bus error' in h.driver.error and 'CanOperationError' in h.driver.error
+    h.spin_until(lambda: h.driver.owner.finished.done())
+    assert 'bus error' in h.driver.owner.error and 'CanOperationError' in h.driver.owner.error
     assert Fault.BUS_ERROR in h.driver.supervisor.faults
     assert h.applied == (0, 0)
 

@@ -101,5 +101,5 @@ def test_configure_fails_with_the_reason_on_a_wrong_drive(managed):
     h.sim.drives[0].node.sdo[od.MOTOR_RATED_TORQUE].raw = axis.rated_drive_units + 1
     assert not transition(h, Transition.TRANSITION_CONFIGURE)
     assert state(h) == 'unconfigured'
-    assert 'motor rated torque 0x6076' in h.driver._transition_error
+    assert 'motor rated torque 0x6076' in h.driver.transitions.error
     assert not h.driver.driver.master.connected

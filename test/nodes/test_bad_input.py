@@ -64,7 +64,7 @@ def plant_rig(ros):
     ex.add_node(plant)
     ex.add_node(tester)
     assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 10.0)
-    plant.start()
+    plant.owner.start()
     yield plant, spy, pub, ex, diags
     ex.shutdown()
     plant.destroy_node()
@@ -86,7 +86,7 @@ def test_bad_force_cmd_never_reaches_the_plant(plant_rig, effort, names, reason)
     plant, spy, pub, ex, diags = plant_rig
     pub.publish(force_msg(0, effort, names))
     assert spin_until(ex, lambda: rejected(plant, reason) == 1, 10.0)
-    assert spy.calls == [] and plant.k == 0
+    assert spy.calls == [] and plant.owner.k == 0
     # the count is on /hfd/diagnostics
 
     def counted():
@@ -99,19 +99,19 @@ def test_bad_force_cmd_never_reaches_the_plant(plant_rig, effort, names, reason)
     assert spin_until(ex, counted, 10.0)
     # a good command for sample 0 is then applied
     pub.publish(force_msg(0, (3.0, 4.0)))
-    assert spin_until(ex, lambda: plant.k == 1, 10.0)
+    assert spin_until(ex, lambda: plant.owner.k == 1, 10.0)
     assert spy.calls == [(3.0, 4.0)]
 
 
 def test_stale_and_future_force_cmd_are_rejected(plant_rig):
     plant, spy, pub, ex, _ = plant_rig
     pub.publish(force_msg(0, (1.0, 2.0)))
-    assert spin_until(ex, lambda: plant.k == 1, 10.0)
+    assert spin_until(ex, lambda: plant.owner.k == 1, 10.0)
     pub.publish(force_msg(0, (5.0, 6.0)))          # sample 0 again: stale
     pub.publish(force_msg(7, (5.0, 6.0)))          # sample 7 while waiting for 1: future
     assert spin_until(ex, lambda: rejected(plant, 'stale') == 1
                       and rejected(plant, 'future') == 1, 10.0)
-    assert plant.k == 1 and spy.calls == [(1.0, 2.0)]
+    assert plant.owner.k == 1 and spy.calls == [(1.0, 2.0)]
 
 
 def test_controller_drops_a_stale_reference(ros):

@@ -218,9 +218,9 @@ def test_lockstep_graph_with_a_reader_elsewhere_records_every_sample_once(ros, t
         # topic (its readers are discovered over DDS, not at once as in one participant)
         assert spin_until(ex_a, lambda: not plant.graph_missing() and there.matched(), 30.0)
         spin_for(ex_a, 0.5)
-        plant.start()
-        assert spin_until(ex_a, plant.finished.done, 60.0), 'the graph did not finish'
-        assert plant.error is None, plant.error
+        plant.owner.start()
+        assert spin_until(ex_a, plant.owner.finished.done, 60.0), 'the graph did not finish'
+        assert plant.owner.error is None, plant.owner.error
         readers = {t: len(bus.subscriptions(t)) for t in want}     # co-located, per topic
         copies = {t: want[t] * readers[t] for t in want}
 
@@ -229,7 +229,7 @@ def test_lockstep_graph_with_a_reader_elsewhere_records_every_sample_once(ros, t
                         for t, k in want.items())
                     and bus.stats()['copies_dropped'] == copies)
         spin_until(ex_a, all_in, 20.0)
-        wall = plant.wall_s
+        wall = plant.owner.wall_s
     finally:
         stop.set()
         thread.join(5.0)
