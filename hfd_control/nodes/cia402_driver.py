@@ -44,10 +44,12 @@ is the :class:`~hfd_control.nodes.time_owner.TimeOwner` the node holds, as ``pla
 does. This node turns parameters into the settings, messages, services and lifecycle
 transitions into their calls, and their feedback into messages, log lines and diagnostics.
 
-It is a managed node (``rclpy.lifecycle``'s ``LifecycleNodeMixin`` on the package's node
-class, as ros2_control's hardware components are managed): *configure*
-opens the bus and checks the drives (device type, rated torque, PDO mapping), *activate* enables
-them (sample 0), *deactivate* sends torque 0 and disables them, *cleanup* closes the bus. With
+It is a managed node (``rclpy.lifecycle``'s ``LifecycleNodeMixin`` on the package's
+``HfdNode``, no second node class; the transitions are a ``ManagedEntity``,
+:class:`DriverTransitions`, as ros2_control's resource manager drives a hardware component's
+lifecycle): *configure* opens the bus and checks the drives (device type, rated torque, PDO
+mapping), *activate* enables them (sample 0), *deactivate* sends torque 0 and disables them,
+*cleanup* closes the bus. With
 ``autostart`` (default) it configures and activates itself once the graph is complete; without,
 ``ros2 lifecycle set /cia402_driver configure`` / ``activate`` do it. SIGINT/SIGTERM: torque 0,
 drives disabled, bus closed, exit code 0.

@@ -125,7 +125,7 @@ class TimeOwner:
     def __init__(self, node: Any, name: str, on_command: Callable[[bytes], None],
                  watchdog_period_s: float = 0.05) -> None:
         v = node.values
-        self.node: TimeOwnerPort = node
+        self.node: Any = node              # an HfdNode, and a TimeOwnerPort
         self.n_steps = int(node.scenario.n_steps)
         self.dt_ns = node.dt_ns
         self.auth = authenticator(v['auth_key_file'])

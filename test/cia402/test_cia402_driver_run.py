@@ -69,7 +69,7 @@ class Port:
     def __init__(self, values):
         self.k, self.running, self.values = 0, True, values
         self.samples, self.ended, self.faults = [], [], []
-        self.foreign = self.cycle_diagnostics = 0
+        self.foreign = self.cycle_diagnostics = self.started = self.timers = self.stops = 0
         self.last_ns = None
 
     def active(self):
@@ -97,6 +97,19 @@ class Port:
 
     def last_command_ns(self):
         return self.last_ns
+
+    def running_from_here(self):
+        self.running = True
+        self.started += 1
+
+    def start_timer(self):
+        self.timers += 1
+
+    def cycle_started(self, grant):
+        raise AssertionError('no cycle thread in these tests')
+
+    def stop_cycle(self):
+        self.stops += 1
 
 
 @pytest.fixture
@@ -190,3 +203,63 @@ def test_the_estop_and_a_non_finite_reference_latch_their_faults(lockstep_run):
     assert 'ESTOP' in port.faults[-1] and 'NON_FINITE' in port.faults[-1]
     assert run.reference(None, (0.0,)) is None     # a valid reference is taken, no change
     assert len(port.faults) == 2
+
+
+def test_the_lifecycle_transitions_move_the_drives():
+    """configure (bus open, drives disabled) -> activate (enabled, sample 0 published, the
+    timer asked for: ``cycle: timer``) -> halt (deactivate: the run and the cycle stop, torque
+    0, drives disabled) -> activate again (the sample count goes on) -> cleanup (bus closed):
+    the node's transitions without ROS (test_cia402_lifecycle.py does them over ROS)."""
+    from hfd_control.cia402.state_machine import DriveState
+    loop = build_loop(load_scenario(SCENARIO, allocator='none', duration_s=0.01))
+    channel = unique_channel('transitions')
+    drives = start_virtual_drives(loop, channel)
+    settings = DriverSettings.from_values(dict(VALUES, channel=channel, cycle='timer'),
+                                          lockstep=False)
+    hardware = Cia402Hardware(load_config(), 1000.0, settings.interface, settings.channel)
+    port = Port(VALUES)
+    port.running = False
+    run = DriverRun(hardware, settings, N_STEPS, 1_000_000, port)
+    try:
+        assert run.configure() is None and hardware.connected
+        assert all(d.machine.state is not DriveState.OPERATION_ENABLED for d in drives.drives)
+        assert run.activate() is None
+        assert port.running and port.started == 1 and port.timers == 1
+        assert port.samples == [0]                      # sample 0 at enable
+        assert [d.machine.state for d in drives.drives] == [DriveState.OPERATION_ENABLED] * 2
+        run.command(None, 0, (20.0, 10.0))
+        run.cycle()                                     # one timer tick: torque applied
+        assert tuple(d.torque_per_mille for d in drives.drives) != (0, 0)
+        run.halt()
+        assert not port.running and port.stops == 1
+        assert tuple(d.torque_per_mille for d in drives.drives) == (0, 0)
+        assert [d.machine.state for d in drives.drives] == [DriveState.SWITCH_ON_DISABLED] * 2
+        run.cycle()                                     # a queued tick after halt: nothing
+        assert port.samples == [0, 1]
+        assert run.activate() is None and port.samples[-1] > 1    # counting goes on
+        run.halt()
+        assert run.cleanup() is None and not hardware.connected
+    finally:
+        hardware.shutdown()
+        drives.stop()
+
+
+def test_a_failed_configure_says_why_and_closes_the_bus():
+    """A drive whose rated torque 0x6076 is not the units file's: configure returns the
+    reason (the node logs it and reports FAILURE) and the bus is closed again."""
+    from hfd_control.cia402 import od
+    loop = build_loop(load_scenario(SCENARIO, allocator='none', duration_s=0.01))
+    channel = unique_channel('configure')
+    drives = start_virtual_drives(loop, channel)
+    config = load_config()
+    drives.drives[0].node.sdo[od.MOTOR_RATED_TORQUE].raw = config.axes[0].rated_drive_units + 1
+    settings = DriverSettings.from_values(dict(VALUES, channel=channel), lockstep=True)
+    hardware = Cia402Hardware(config, 1000.0, settings.interface, settings.channel)
+    run = DriverRun(hardware, settings, N_STEPS, 1_000_000, Port(VALUES))
+    try:
+        error = run.configure()
+        assert error is not None and 'motor rated torque 0x6076' in error, error
+        assert not hardware.connected
+    finally:
+        hardware.shutdown()
+        drives.stop()
