@@ -67,7 +67,8 @@ class DriverPort(Protocol):
     values: Mapping[str, Any]           # live parameters (step/stall timeouts, stamp lead)
 
     def publish_sample(self, fb: Optional[Feedback]) -> None:
-        """``/clock`` and (with ``fb``) ``/hfd/joint_states`` of the sample; sets ``k``."""
+        """``/clock`` and (with ``fb``) ``/hfd/joint_states`` of the sample; sets the record's
+        ``k``."""
 
     def finish(self, error: Optional[str]) -> None:
         """End the run (None: complete)."""
