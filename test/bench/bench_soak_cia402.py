@@ -249,7 +249,8 @@ def soak(duration_s: float, allocator: str = 'none', rate_hz: float = 1000.0,
                       f'{duration_s:g} s', file=sys.stderr, flush=True)
                 if announce:
                     announce()
-            if (stop_at is not None and time.monotonic() >= stop_at) or driver.owner.finished.done() \
+            if (stop_at is not None and time.monotonic() >= stop_at) \
+                    or driver.owner.finished.done() \
                     or time.monotonic() - t_wall > duration_s + 120.0:
                 if not done.done():
                     done.set_result(True)
