@@ -21,7 +21,8 @@ from hfd_control.nodes import messages as m
 from hfd_control.nodes.base import HfdNode, node_main, spin_until_done
 from hfd_control.nodes.diagnostics import parse_counts
 from hfd_control.nodes.params import Param
-from hfd_control.nodes.time_owner import TIME_OWNER_PARAMS, CommandGate, TimeOwner, state_readers
+from hfd_control.nodes.time_owner import (TIME_OWNER_PARAMS, CommandGate, TimeOwner,
+                                          reference_readers, state_readers)
 
 SUMMARY = ('Two-mass plant simulator (thesis eq. 2.9-2.11, ZOH at the scenario rate) owning '
            'simulated time: publishes /clock, /hfd/joint_states and /hfd/disturbance of sample k '
@@ -83,10 +84,14 @@ class PlantSimNode(HfdNode):
         missing = []
         # the optimal allocator reads the joint states too (core.optimal: needs_state)
         readers = self.state_readers()
+        # and, without a plan (allocator.optimal.plan hold), the reference
+        ref_readers = reference_readers(self.scenario)
         for topic, n_pub, n_sub, who in self.GRAPH_TOPICS:
             extra_here = extra if topic in self.EXTRA_TOPICS else 0
             if topic == m.TOPIC_JOINT_STATES:
                 n_sub += readers
+            if topic == m.TOPIC_REFERENCE:
+                n_sub += ref_readers
             if self.count_publishers(topic) < n_pub:
                 missing.append(f'a publisher of {topic} ({who})')
             if self.count_subscribers(topic) < n_sub + extra_here:
@@ -96,6 +101,8 @@ class PlantSimNode(HfdNode):
             status = self._peers.get(name, {})
             for topic, n, plus_extra in wants:
                 need = n + (extra if plus_extra else 0)
+                if topic == m.TOPIC_REFERENCE:
+                    need += ref_readers
                 if int(status.get(f'matched/{topic}', 0)) < need:
                     missing.append(f'{name[4:]} reporting {need} matched subscriber(s) of {topic}')
         return missing

@@ -25,21 +25,21 @@ and the nodes import the contract, never the other way round (``test/test_layers
 ``test/bag/test_bag_has_no_ros.py`` runs it in a Python without ROS).
 """
 from hfd_control.contract.codec import (
-    ALLOCATION, APPLIED, CODECS, DISTURBANCE, FORCE, JOINT_STATES, PROXY, REFERENCE,
-    ClockCodec, JointStateCodec)
+    ALLOCATION, APPLIED, CODECS, DISTURBANCE, FORCE, JOINT_STATES, PLAN, PROXY, REFERENCE,
+    ClockCodec, JointStateCodec, PlanCodec)
 from hfd_control.contract.lti import (
     LTI_CHANNELS, LTI_EXTRA_TOPICS, LTI_GRAPH_MATCHES, LTI_GRAPH_NODES, LTI_GRAPH_TOPICS,
     LTI_TOPICS, lti_codecs)
 from hfd_control.contract.stamps import NS_PER_S, REASONS, NodeTime, StampGate, dt_to_ns
 from hfd_control.contract.topics import (
     ALLOCATION_NAMES, APPLIED_NAMES, CLOCK_TYPE, CONTRACT_TOPICS, DIAGNOSTICS_TYPE,
-    DISTURBANCE_NAMES, EXTRA_TOPICS, FIELDS, FORCE_NAMES, GRAPH_MATCHES, GRAPH_NODES,
-    GRAPH_TOPICS, JOINT_NAMES, JOINT_STATE_TYPE, PLANT, PROXY_NAMES, REFERENCE_NAMES,
-    SAMPLED_TOPICS, SERVICE_ESTOP, SERVICE_RESET, TOPICS, TOPIC_ALLOCATION,
-    TOPIC_ALLOCATION_APPLIED, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_DISTURBANCE, TOPIC_DOCS,
-    TOPIC_ESTOP, TOPIC_FORCE_CMD, TOPIC_JOINT_STATES, TOPIC_NOMINAL_FORCE, TOPIC_PROXY,
-    TOPIC_REFERENCE, TOPIC_RESET_AUTH, Topic, extra_topics, graph_matches, graph_topics,
-    parse_status, status_name, topic_docs)
+    DISTURBANCE_NAMES, EXTRA_TOPICS, FIELDS, FORCE_NAMES, GRAPH_MATCHES, GRAPH_NODES, GRAPH_TOPICS,
+    JOINT_NAMES, JOINT_STATE_TYPE, PLANT, PROXY_NAMES, REFERENCE_NAMES, SAMPLED_TOPICS,
+    SERVICE_ESTOP, SERVICE_RESET, TOPICS, TOPIC_ALLOCATION, TOPIC_ALLOCATION_APPLIED, TOPIC_CLOCK,
+    TOPIC_DIAGNOSTICS, TOPIC_DISTURBANCE, TOPIC_DOCS, TOPIC_ESTOP, TOPIC_FORCE_CMD,
+    TOPIC_JOINT_STATES, TOPIC_NOMINAL_FORCE, TOPIC_PLAN, TOPIC_PROXY, TOPIC_REFERENCE,
+    TOPIC_RESET_AUTH, Topic, extra_topics, graph_matches, graph_topics, parse_status, status_name,
+    topic_docs)
 
 #: Every public name of the package's modules (test/test_contract_package.py checks it).
 __all__ = [
@@ -50,14 +50,15 @@ __all__ = [
     'REFERENCE_NAMES', 'SAMPLED_TOPICS', 'SERVICE_ESTOP', 'SERVICE_RESET', 'TOPICS',
     'TOPIC_ALLOCATION', 'TOPIC_ALLOCATION_APPLIED', 'TOPIC_CLOCK', 'TOPIC_DIAGNOSTICS',
     'TOPIC_DISTURBANCE', 'TOPIC_DOCS', 'TOPIC_ESTOP', 'TOPIC_FORCE_CMD', 'TOPIC_JOINT_STATES',
-    'TOPIC_NOMINAL_FORCE', 'TOPIC_PROXY', 'TOPIC_REFERENCE', 'TOPIC_RESET_AUTH', 'Topic',
+    'TOPIC_NOMINAL_FORCE', 'TOPIC_PLAN', 'TOPIC_PROXY', 'TOPIC_REFERENCE', 'TOPIC_RESET_AUTH',
+    'Topic',
     'extra_topics', 'graph_matches', 'graph_topics', 'parse_status', 'status_name',
     'topic_docs',
     # stamps
     'NS_PER_S', 'REASONS', 'NodeTime', 'StampGate', 'dt_to_ns',
     # codec
-    'ALLOCATION', 'APPLIED', 'CODECS', 'DISTURBANCE', 'FORCE', 'JOINT_STATES', 'PROXY',
-    'REFERENCE', 'ClockCodec', 'JointStateCodec',
+    'ALLOCATION', 'APPLIED', 'CODECS', 'DISTURBANCE', 'FORCE', 'JOINT_STATES', 'PLAN',
+    'PROXY', 'REFERENCE', 'ClockCodec', 'JointStateCodec', 'PlanCodec',
     # lti
     'LTI_CHANNELS', 'LTI_EXTRA_TOPICS', 'LTI_GRAPH_MATCHES', 'LTI_GRAPH_NODES',
     'LTI_GRAPH_TOPICS', 'LTI_TOPICS', 'lti_codecs',
