@@ -19,7 +19,8 @@ before saving: they differ run to run. Numbers compare as equal when
 ``|a - b| <= 1e-9 * max(|a|, |b|)`` (exact for zero; NaN equals NaN); every other value exactly.
 Prints ``ALL EQUAL`` or each difference (case, key path, saved, now) and exits 1 on any;
 keys (and cases) added since the baseline are listed apart as 'added' and do not fail.
-With ``HFD_TEST_DOMAIN_SLOT=s`` set, the ROS case runs on domain ``20 + 4 s`` (test/ros_support).
+With ``HFD_TEST_DOMAIN_SLOT=s`` set, the ROS case runs on domain ``80 + s``, outside the test
+suites' domains 20-79 (test/ros_support), so a baseline and a test run of one slot do not meet.
 """
 from __future__ import annotations
 
@@ -54,7 +55,7 @@ def cases() -> List[Tuple[str, List[str]]]:
     ros = ['hfd_sim.run', '--backend', 'ros', '--allocator', 'optimal', '--json']
     slot = os.environ.get('HFD_TEST_DOMAIN_SLOT', '')
     if slot.isdigit():
-        ros += ['--domain-id', str(20 + 4 * int(slot))]
+        ros += ['--domain-id', str(80 + int(slot))]
     out.append(('ros_inprocess_optimal', ros))
     for name in ('thesis_4_4_step', 'thesis_4_4_sine'):
         out.append((f'mimo_{name}', ['hfd_control.mimo', '--scenario',
