@@ -152,7 +152,8 @@ def _short_cut():
 def _record_fits(alloc):
     """Wrap the allocator's fit start and join: [(sample k started, sample applied)]."""
     starts, joins = [], []
-    start, join = alloc._identify_controller, alloc._join_fit
+    ident = alloc.identifier                        # the fits are its (core/optimal_identify)
+    start, join = ident._identify_controller, ident._join_fit
 
     def start_w(early=False):
         ok = start(early)
@@ -162,9 +163,9 @@ def _record_fits(alloc):
 
     def join_w():
         join()
-        if alloc._pending is None:
+        if ident._pending is None:
             joins.append(alloc._k)
-    alloc._identify_controller, alloc._join_fit = start_w, join_w
+    ident._identify_controller, ident._join_fit = start_w, join_w
     return starts, joins
 
 
@@ -203,7 +204,8 @@ def test_a_free_running_fit_not_ready_at_k_plus_D_keeps_the_old_model_and_counts
     alloc.set_fit_mode('free')
     starts, joins = _record_fits(alloc)
     gates = []
-    start, fit, output = alloc._identify_controller, alloc._fit, alloc.output
+    ident = alloc.identifier
+    start, fit, output = ident._identify_controller, ident._fit, alloc.output
 
     def start_w(early=False):
         gates.append(threading.Event())
@@ -217,12 +219,12 @@ def test_a_free_running_fit_not_ready_at_k_plus_D_keeps_the_old_model_and_counts
         return fit(*args)
 
     def output_w(z=None):
-        p = alloc._pending
+        p = ident._pending
         if p is not None and alloc._k == p[0] + LATE:
             gates[-1].set()
             p[1].result(10.0)
         return output(z)
-    alloc._identify_controller, alloc._fit, alloc.output = start_w, fit_w, output_w
+    ident._identify_controller, ident._fit, alloc.output = start_w, fit_w, output_w
     run_loop(loop)
     assert len(joins) >= 2 and alloc.controller_switches >= 1
     assert joins == [k + 20 + LATE for k in starts][:len(joins)]

@@ -34,7 +34,8 @@ def _cut(delay_s=0.0):
 def _record(alloc):
     """Wrap the start and the application: samples started, (sample applied, lag) per result."""
     starts, applied = [], []
-    start, apply_ = alloc._identify, alloc._apply_identification
+    ident = alloc.identifier                        # the identifications are its
+    start, apply_ = ident._identify, ident._apply_identification
 
     def start_w():
         starts.append(alloc._k)
@@ -44,7 +45,7 @@ def _record(alloc):
         if result is not None:
             applied.append((alloc._k, lag))
         apply_(result, lag, loop)
-    alloc._identify, alloc._apply_identification = start_w, apply_w
+    ident._identify, ident._apply_identification = start_w, apply_w
     return starts, applied
 
 
@@ -80,7 +81,7 @@ def test_delay_zero_applies_in_its_own_sample_with_no_worker():
     # the default: applied in the output that started it (lag 0), lock-step too
     log, alloc, starts, applied = _run(_cut(0.0), 'lockstep')
     assert applied and all(lag == 0 and k in starts for k, lag in applied)
-    assert alloc._id_pending is None
+    assert alloc.identifier._id_pending is None
 
 
 def test_the_delayed_model_state_is_the_immediate_ones_carried_forward():
@@ -93,7 +94,7 @@ def test_the_delayed_model_state_is_the_immediate_ones_carried_forward():
 
     def at_first_redesign(key):
         def hook(alloc):
-            apply_ = alloc._apply_identification
+            apply_ = alloc.identifier._apply_identification
             output = alloc.output
 
             def apply_w(result, lag, loop):
@@ -109,7 +110,7 @@ def test_the_delayed_model_state_is_the_immediate_ones_carried_forward():
                 if (key, 'x') in seen:
                     seen[(key, 'x')][alloc._k] = alloc._X[alloc._sd].copy()
                 return v
-            alloc._apply_identification, alloc.output = apply_w, output_w
+            alloc.identifier._apply_identification, alloc.output = apply_w, output_w
         return hook
     _run(_cut(0.0), 'inline', at_first_redesign('now'))
     _run(_cut(DELAY_S), 'inline', at_first_redesign('late'))
@@ -133,29 +134,30 @@ def test_a_free_running_identification_not_done_by_k_plus_D_applies_when_it_is()
     gates = []
 
     def hold(alloc):
-        ident, output = alloc._identification, alloc.output
+        idf = alloc.identifier
+        ident, output = idf._identification, alloc.output
 
         def ident_w(*args):
             assert gates[-1].wait(10.0)
             return ident(*args)
 
-        start = alloc._identify
+        start = idf._identify
 
         def start_w():
-            before = alloc._id_pending
+            before = idf._id_pending
             if before is None:
                 gates.append(threading.Event())
             start()
-            if before is None and alloc._id_pending is None:
+            if before is None and idf._id_pending is None:
                 gates.pop()
 
         def output_w(z=None):
-            p = alloc._id_pending
+            p = idf._id_pending
             if p is not None and alloc._k == p[0] + LATE:
                 gates[-1].set()
                 p[2].result(10.0)
             return output(z)
-        alloc._identification, alloc._identify, alloc.output = ident_w, start_w, output_w
+        idf._identification, idf._identify, alloc.output = ident_w, start_w, output_w
     free = _run(_cut(DELAY_S), 'free', hold)
     log, alloc, starts, applied = free
     assert len(applied) >= 3
