@@ -29,7 +29,7 @@ from .nominal_loop import NominalLoop
 
 #: [s] the longest a lock-step sample waits for a controller fit's worker
 FIT_WAIT_S = 30.0
-#: What :meth:`OnlineIdentifier._joined` returns for a free-running job not done yet (a job's
+#: What :meth:`FitWorker.joined` returns for a free-running job not done yet (a job's
 #: own result may be None).
 NOT_READY = object()
 
@@ -218,6 +218,42 @@ def identify_disturbance(d: np.ndarray, dt: float, design: Any) -> Identified:
     return Identified(freqs_h, tuple(amps), pole, var, state)
 
 
+class FitWorker:
+    """Where the identifier's jobs compute (:class:`FitMode`): at once (``inline``) or on one
+    worker thread (``lockstep``: waited for when due, ``free``: not)."""
+
+    def __init__(self):
+        self.mode = FitMode.INLINE
+        self._pool: Any = None
+
+    def set_mode(self, mode: str) -> None:
+        self.mode = FitMode.check(mode, 'optimal allocator fit mode')
+        if mode != FitMode.INLINE and self._pool is None:
+            # the worker started here, not by the first fit on the sample path
+            from concurrent.futures import ThreadPoolExecutor
+            self._pool = ThreadPoolExecutor(max_workers=1,
+                                            thread_name_prefix='hfd-allocator-fit')
+            self._pool.submit(int).result()
+
+    def submit(self, fn, *args):
+        """``fn(*args)`` computed at once (inline: a finished job) or on the worker."""
+        if self.mode == FitMode.INLINE:
+            return _Done(fn(*args))
+        return self._pool.submit(fn, *args)
+
+    def joined(self, job, what: str):
+        """The result of a job whose sample has come, or :data:`NOT_READY`: free-running, a
+        job not done yet (the caller counts it late, keeps its current model and tries the
+        next sample); lock-step and inline wait for it, bounded by :data:`FIT_WAIT_S`."""
+        if self.mode == FitMode.FREE and not job.done():
+            return NOT_READY
+        try:
+            return job.result(timeout=FIT_WAIT_S)
+        except TimeoutError:
+            raise DesignError(f'optimal allocator: {what} did not finish within '
+                              f'{FIT_WAIT_S:g} s') from None
+
+
 # ---------------------------------------------------------------------------------------------
 # the identifier: windows, estimator, jobs in flight, counters
 # ---------------------------------------------------------------------------------------------
@@ -255,10 +291,14 @@ class OnlineIdentifier:
                 su_.start:su_.start + 2, se_.start:se_.start + 4, sr_.start:sr_.start + 3]
             r = np.asarray(R, dtype=float)
             self._rw = np.sqrt(np.array([r[0, 0], r[1, 1]]))      # heat weight [1/√W ...]
-        self.fit_mode = FitMode.INLINE
-        self._pool: Any = None
+        self.worker = FitWorker()
         self._pending: Optional[tuple] = None
         self._id_pending: Optional[tuple] = None
+
+    @property
+    def fit_mode(self) -> str:
+        """Where the jobs compute (:meth:`set_fit_mode`)."""
+        return self.worker.mode
 
     def empty_model(self) -> DisturbanceModel:
         """The model before a cut (no harmonic, the default residual pole)."""
@@ -374,10 +414,7 @@ class OnlineIdentifier:
             return                                  # one identification in flight at a time
         if self._count < self._win:                 # a view of the buffer: the worker's own
             args = (d.copy(),) + args[1:]
-        if self.fit_mode == FitMode.INLINE:
-            job: Any = _Done(self._identification(*args))
-        else:
-            job = self._pool.submit(self._identification, *args)
+        job = self.worker.submit(self._identification, *args)
         self._id_pending = (a._k + delay, a._k, job, a.loop)
 
     def _identification(self, d: np.ndarray, old: Optional[DisturbanceModel], var: float,
@@ -432,9 +469,9 @@ class OnlineIdentifier:
         worker, bounded; free: if it is not ready, count it late and try the next sample)."""
         assert self._id_pending is not None
         due, k0, job, loop = self._id_pending
-        result = self._joined(job, 'late_identifications', f'the identification started at '
-                                                           f'sample {k0}')
+        result = self.worker.joined(job, f'the identification started at sample {k0}')
         if result is NOT_READY:
+            self.late_identifications += 1
             return
         self._id_pending = None
         self._apply_identification(result, self._a._k - k0, loop)
@@ -454,10 +491,7 @@ class OnlineIdentifier:
         due = a._k + self.fit_delay - 1              # update(k) ran: _k is k + 1
         args = (rows, self._forget_per_sample ** new, self._theta, min(due, a._n_ref - 1),
                 a.loop, a.dmodel)
-        if self.fit_mode == FitMode.INLINE:
-            job: Any = _Done(self._fit(*args))
-        else:
-            job = self._pool.submit(self._fit, *args)
+        job = self.worker.submit(self._fit, *args)
         self._pending = (due, job, early)
         return True
 
@@ -492,9 +526,10 @@ class OnlineIdentifier:
         free: if it is not ready keep the current model, count a late fit, try next sample)."""
         assert self._pending is not None
         due, job, early = self._pending
-        fit = self._joined(job, 'late_fits', f'the controller fit started at sample '
-                                             f'{due - self.fit_delay + 1}')
+        fit = self.worker.joined(job, f'the controller fit started at sample '
+                                      f'{due - self.fit_delay + 1}')
         if fit is NOT_READY:
+            self.late_fits += 1
             return
         self._pending = None
         self.controller_fits += fit.fits
@@ -508,20 +543,6 @@ class OnlineIdentifier:
         self._c_armed = True
 
     # -- where they compute ---------------------------------------------------------------
-    def _joined(self, job, late_counter: str, what: str):
-        """The result of a worker job whose sample has come, or :data:`NOT_READY`:
-        free-running, a job not done yet counts one sample late on ``late_counter`` (the caller
-        keeps its current model and tries the next sample); lock-step and inline wait for it,
-        bounded by :data:`FIT_WAIT_S`."""
-        if self.fit_mode == FitMode.FREE and not job.done():
-            setattr(self, late_counter, getattr(self, late_counter) + 1)
-            return NOT_READY
-        try:
-            return job.result(timeout=FIT_WAIT_S)
-        except TimeoutError:
-            raise DesignError(f'optimal allocator: {what} did not finish within '
-                              f'{FIT_WAIT_S:g} s') from None
-
     def set_fit_mode(self, mode: str) -> None:
         """Where controller fits and disturbance identifications compute: ``inline`` (at
         once; offline), ``lockstep`` (a worker thread, joined ``fit_delay`` /
@@ -530,13 +551,7 @@ class OnlineIdentifier:
         counted in ``late_fits`` / ``late_identifications`` and applied at the first sample it
         is). Inline and lockstep give the same run bit for bit."""
         self._cancel_fit()
-        self.fit_mode = FitMode.check(mode, 'optimal allocator fit mode')
-        if mode != FitMode.INLINE and self._pool is None:
-            # the worker started here, not by the first fit on the sample path
-            from concurrent.futures import ThreadPoolExecutor
-            self._pool = ThreadPoolExecutor(max_workers=1,
-                                            thread_name_prefix='hfd-allocator-fit')
-            self._pool.submit(int).result()
+        self.worker.set_mode(mode)
 
     def _cancel_fit(self) -> None:
         if self._pending is not None:
