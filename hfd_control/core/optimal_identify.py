@@ -222,7 +222,7 @@ class FitWorker:
     """Where the identifier's jobs compute (:class:`FitMode`): at once (``inline``) or on one
     worker thread (``lockstep``: waited for when due, ``free``: not)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.mode = FitMode.INLINE
         self._pool: Any = None
 
@@ -380,7 +380,7 @@ class OnlineIdentifier:
         held = dict(self._held)
         held[self._freq_key] = held.get(self._freq_key, 0) + self._a._k - self._since
         found = {f: n for f, n in held.items() if f}
-        return max(found, key=found.get) if found else ()
+        return max(found, key=lambda f: found[f]) if found else ()
 
     def _cut_exit(self) -> None:
         """The measured force has vanished (the tool left the part): forecast zero force and
