@@ -29,6 +29,11 @@ reference preview ``c[k] = A_cᵀ c[k+1] + W r[k]``, computed once for the plann
 (``plan: scenario``, or the plan of ``/hfd/plan`` given by :meth:`OptimalAllocator.set_plan`,
 ``plan: topic``). Without a plan (``plan: hold``) the allocator takes ``r[k]`` with each sample
 and previews its extrapolation (:func:`hold_preview`): ``c[k+1] = P r[k]``.
+
+The LQ design and what follows from it for a loop and a disturbance model (Stein sums, reference
+preview, per-sample maps) is :class:`NullSpacePreview`; the estimators (the disturbance model,
+the controller fits, where they compute, their counters) are in :mod:`.optimal_identify`
+(:class:`~.optimal_identify.OnlineIdentifier`), held by the :class:`OptimalAllocator`.
 """
 from __future__ import annotations
 
