@@ -11,11 +11,6 @@ docs/allocator_node.md).
   (issue 19's bound).
 """
 import dataclasses
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
@@ -23,9 +18,9 @@ import pytest
 from hfd_control.core.simulation import run_offline
 from hfd_sim.graph import run_inprocess
 from node_helpers import short_scenario
-from ros_support import next_domain, spin_until
+from ros_support import spin_until
 from test_graph_equals_offline import assert_same
-from test_startup_log import FIRST_LINE_S, _lines_until
+from test_startup_log import FIRST_LINE_S, allocator_alone
 
 
 @pytest.mark.parametrize('plan', ['topic', 'hold'])
@@ -78,23 +73,9 @@ def test_allocator_refuses_a_plan_that_does_not_fit_and_takes_one_that_does(ros)
 
 
 def test_allocator_alone_with_plan_topic_names_the_plan_it_waits_for():
-    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    t0 = time.monotonic()
-    proc = subprocess.Popen([sys.executable, '-m', 'hfd_control.nodes.allocator', '--ros-args',
-                             '-p', 'allocator:=optimal', '-p', 'plan:=topic'],
-                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env=env)
-    try:
-        lines = _lines_until(proc, t0 + FIRST_LINE_S + 5.0, lambda ls: any(
-            '[INFO]' in x and 'waiting for' in x for _, x in ls))
-    finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
+    t0, lines = allocator_alone(['allocator:=optimal', 'plan:=topic'], FIRST_LINE_S + 5.0,
+                                lambda ls: any('[INFO]' in x and 'waiting for' in x
+                                               for _, x in ls))
     text = '\n'.join(x for _, x in lines)
     what = [x for _, x in lines if '[INFO]' in x and 'allocator optimal' in x]
     assert what and 'plan: /hfd/plan' in what[0], text

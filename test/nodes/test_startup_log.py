@@ -37,21 +37,19 @@ def _lines_until(proc, deadline: float, want) -> list:
     return lines
 
 
-def test_allocator_alone_names_what_it_waits_for():
+def allocator_alone(params: list, seconds: float, want) -> tuple:
+    """Start ``python -m hfd_control.nodes.allocator --ros-args -p <params>`` alone on its own
+    domain; return ``(t0, lines)``: its stderr lines until ``want(lines)`` or ``seconds`` after
+    the start, then SIGINT (a bounded wait, then SIGKILL)."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.pop('ROS_LOCALHOST_ONLY', None)
-    topics = (m.TOPIC_NOMINAL_FORCE, m.TOPIC_FORCE_CMD, m.TOPIC_ALLOCATION_APPLIED,
-              m.TOPIC_JOINT_STATES)
+    args = [a for p in params for a in ('-p', p)]
     t0 = time.monotonic()
     proc = subprocess.Popen([sys.executable, '-m', 'hfd_control.nodes.allocator', '--ros-args',
-                             '-p', 'allocator:=optimal'], stderr=subprocess.PIPE,
-                            stdout=subprocess.DEVNULL, env=env)
+                             *args], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env=env)
     try:
-        def waits(lines):
-            return [t for t, x in lines if '[INFO]' in x and 'waiting for' in x]
-        lines = _lines_until(proc, t0 + FIRST_LINE_S + WAIT_LOG_PERIOD_S + 5.0,
-                             lambda ls: len(waits(ls)) >= 2)
+        lines = _lines_until(proc, t0 + seconds, want)
     finally:
         proc.send_signal(signal.SIGINT)
         try:
@@ -59,6 +57,17 @@ def test_allocator_alone_names_what_it_waits_for():
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=10)
+    return t0, lines
+
+
+def test_allocator_alone_names_what_it_waits_for():
+    topics = (m.TOPIC_NOMINAL_FORCE, m.TOPIC_FORCE_CMD, m.TOPIC_ALLOCATION_APPLIED,
+              m.TOPIC_JOINT_STATES)
+
+    def waits(lines):
+        return [t for t, x in lines if '[INFO]' in x and 'waiting for' in x]
+    t0, lines = allocator_alone(['allocator:=optimal'], FIRST_LINE_S + WAIT_LOG_PERIOD_S + 5.0,
+                                lambda ls: len(waits(ls)) >= 2)
     text = '\n'.join(x for _, x in lines)
     what = [x for _, x in lines if '[INFO]' in x and 'allocator optimal' in x]
     assert what and 'agnostic' in what[0] and '10000 Hz' in what[0], text
