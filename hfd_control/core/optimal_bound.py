@@ -31,7 +31,8 @@ of it: it sees the next low-passed peak and shapes the correction for it (refere
 Its length follows from the model: the longer of the settling time of ``F N`` (a step of the
 correction's low-passed forces within ``SETTLE_TOL`` of their final value: every effect of the
 applied move lies in the plan; :func:`settling_time`, 118 ms on the presets here) and the
-period of the slowest identified harmonic (at most the identification window), in whole moves. Before that, the forecast beyond a few ms is a held random walk,
+period of the slowest identified harmonic (at most the identification window), in whole moves.
+Before that, the forecast beyond a few ms is a held random walk,
 and a 100 ms plan on it spends on peaks that never come (measured: 6.3 W/s in the cut's first
 100 ms against 2.7): the QP is then the first version's, the saturation handler's moves
 (:meth:`~.saturation.RecedingHorizon.from_seconds` of ``horizon_s``) over rows up to
@@ -60,7 +61,7 @@ tried first on the same problem with an exact-penalty slack: it stopped at its i
 """
 from __future__ import annotations
 
-from typing import NamedTuple, Optional, Tuple
+from typing import Dict, NamedTuple, Optional, Tuple, Union
 
 import daqp
 import numpy as np
@@ -293,7 +294,8 @@ class BoundedOptimalAllocator:
         # forms of the problem: the whole plan (once the cut model has harmonics; as long as
         # the settling of F N or the slowest harmonic's period, whichever is longer), and
         # before that the rows up to near_s with the handler's moves
-        self._views = {}
+        # keys: False (near form), True (the settling-time plan), ('plan', n) (a longer one)
+        self._views: Dict[Union[bool, Tuple[str, int]], _View] = {}
         near = self.grid * self.inner.dt <= self.near_s + 1e-12
         self._views[False] = self._make_view(near, self.near_blocks)
         self._views[True] = self._make_view(self.grid <= int(self.blocks.sum()), self.blocks)
