@@ -10,6 +10,7 @@ and SMB, its max tracking error against none's (issue: equal to 1e-3 relative) a
 
 Run: ``.venv/bin/python test/bench/bench_agnostic.py [pid full ee_direct ee_indirect pid2 split]``
 """
+import dataclasses
 import sys
 
 from hfd_control.core.nominal import PidGains
@@ -22,15 +23,25 @@ CONTROLLERS = ('pid', 'full', 'ee_direct', 'ee_indirect', 'pid2', 'split')
 OTHER_PID = PidGains(kp=4.0e6, ki=2.0e6, kd=7.0e4, tf=2.0e-4)     # held out: not Table 3.1's
 
 
-def run(controller: str, allocator: str):
+def build_loop(controller: str, allocator: str):
+    """``(scenario, offline loop)`` of the reference cut with ``controller`` (one of
+    :data:`CONTROLLERS`, or ``neo_full``: the NEO feedforward, eq. 2.26, with ``full``)."""
     sc = load_scenario(allocator=allocator)
-    if controller in ('full', 'ee_direct', 'ee_indirect'):
+    if controller == 'neo_full':
+        sc = with_controller(sc.replace(nominal=dataclasses.replace(sc.nominal,
+                                                                    feedforward='neo')), 'full')
+    elif controller in ('full', 'ee_direct', 'ee_indirect'):
         sc = with_controller(sc, controller)
     elif controller == 'pid2':
         sc = sc.replace(controller=OTHER_PID)
     loop = offline_loop(sc)
     if controller == 'split':
         loop.controller = SplitLoop(sc.dt)
+    return sc, loop
+
+
+def run(controller: str, allocator: str):
+    _, loop = build_loop(controller, allocator)
     return loop_metrics(loop, run_loop(loop), None)
 
 

@@ -16,7 +16,6 @@ Figures, not assertions.
 Run: ``.venv/bin/python test/bench/bench_causal_loop.py [pid full ee_direct ee_indirect pid2
 split neo_full]``
 """
-import dataclasses
 import sys
 
 from hfd_control.core.causal_limit import causal_limit, run_nominal_loop
@@ -25,11 +24,7 @@ from hfd_control.core.nominal_loop import NominalLoop
 from hfd_control.core.simulation import LOOP_INFO_LAG, loop_metrics, run_loop
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from bench_agnostic import CONTROLLERS, OTHER_PID  # noqa: E402
-from hfd_control.core.nominal_ch2 import with_controller  # noqa: E402
-from hfd_control.core.scenario import load_scenario  # noqa: E402
-from hfd_control.core.simulation import offline_loop  # noqa: E402
-from hfd_control.nodes.examples.foreign_controller import SplitLoop  # noqa: E402
+from bench_agnostic import CONTROLLERS, build_loop  # noqa: E402
 
 
 class _NoModel:
@@ -37,17 +32,7 @@ class _NoModel:
 
 
 def run(controller: str, allocator: str):
-    sc = load_scenario(allocator=allocator)
-    if controller == 'neo_full':            # held out: the NEO feedforward (eq. 2.26) + `full`
-        sc = with_controller(sc.replace(nominal=dataclasses.replace(sc.nominal,
-                                                                    feedforward='neo')), 'full')
-    if controller in ('full', 'ee_direct', 'ee_indirect'):
-        sc = with_controller(sc, controller)
-    elif controller == 'pid2':
-        sc = sc.replace(controller=OTHER_PID)
-    loop = offline_loop(sc)
-    if controller == 'split':
-        loop.controller = SplitLoop(sc.dt)
+    sc, loop = build_loop(controller, allocator)
     log = run_loop(loop)
     return sc, loop, log, loop_metrics(loop, log, None)
 
